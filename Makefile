@@ -1,0 +1,40 @@
+# eigenskill — the two entry points of the README, plus helpers.
+BUILD      ?= build
+ASAN_BUILD ?= build-asan
+JOBS       ?= $(shell nproc)
+CMAKE_ARGS ?=
+
+.PHONY: all deps build test demo asan bench report clean
+
+all: build
+
+deps:
+	@bash scripts/install-deps.sh test
+
+$(BUILD)/CMakeCache.txt:
+	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS) >/dev/null
+
+build: deps $(BUILD)/CMakeCache.txt
+	@cmake --build $(BUILD) -j $(JOBS)
+
+# Every test: unit and property tests, cross-checks against numpy/scipy/scikit-learn,
+# the install/export check and the browser check of the report. Ends with ctest's summary.
+test: build
+	@bash scripts/install-deps.sh test browser
+	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+asan: deps
+	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DEIGENSKILL_SANITIZE=ON -DEIGENSKILL_NATIVE=OFF >/dev/null
+	@cmake --build $(ASAN_BUILD) -j $(JOBS) >/dev/null
+	@cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) -LE slow
+
+# The main job end to end on the simulated robot cell.
+demo: build
+	@bash scripts/demo.sh $(BUILD)
+
+bench: build
+	@$(BUILD)/bench/eigenskill_bench --benchmark_min_time=0.2
+
+clean:
+	rm -rf $(BUILD) $(ASAN_BUILD)

@@ -1,0 +1,152 @@
+// eigenskill/bspline.hpp — the second component of the paper (§2.3, §3.2, §4.3): a B-spline
+// fuzzy controller. Each input (principal component p_j) is covered by B-spline basis
+// functions X^j_{i,k} of order k — the linguistic terms; each rule is a tensor product of one
+// term per input and has one singleton output per motion value — its control vertex. The
+// output blends the firing rules:  y(p) = Σ_rules  Π_j X^j_{i_j,k}(p_j) · c_{i_1…i_n}.
+// Because the basis is a partition of unity, y is a convex blend of control vertices (CMAC,
+// Albus 1975; Zhang & Knoll's B-spline fuzzy controller, the paper's ref. 9).
+//
+// This module knows nothing of images: inputs are plain vectors.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace eigenskill {
+
+// A clamped knot vector for `count` basis functions of order `order` (degree order−1):
+// t_0 = … = t_{k−1} = a,  interior knots,  t_count = … = t_{count+k−1} = b.
+class KnotVector {
+ public:
+  KnotVector() = default;
+  // From all knots; throws std::invalid_argument unless finite, non-decreasing, clamped
+  // (multiplicity `order` at both ends), interior multiplicity <= order, and a < b.
+  KnotVector(int order, std::vector<double> knots);
+  static KnotVector uniform(int order, int count, double a, double b);
+  // Interior knots at quantiles of the data, so every knot span sees about the same number of samples.
+  static KnotVector quantiles(int order, int count, std::span<const double> data, double a, double b);
+  static KnotVector with_interior(int order, double a, double b, std::vector<double> interior);
+
+  int order() const { return order_; }
+  int count() const { return static_cast<int>(knots_.size()) - order_; }  // basis functions
+  double lower() const { return knots_.front(); }
+  double upper() const { return knots_.back(); }
+  const std::vector<double>& knots() const { return knots_; }
+  std::vector<double> interior() const;
+
+  // The knot span μ with t_μ <= x < t_{μ+1} (x clamped to [a, b]); basis functions μ−k+1 … μ are
+  // the non-zero ones.
+  int span(double x) const noexcept;
+  // The `order` non-zero basis values at x (Cox–de Boor recursion, de Boor 1972), into values[0..k);
+  // returns the index of the first one. x outside [a, b] is clamped.
+  int basis(double x, double* values) const noexcept;
+  // The same, with first derivatives.
+  int basis(double x, double* values, double* derivatives) const noexcept;
+  // All `count` basis values at x (tests, plots).
+  std::vector<double> basis_all(double x) const;
+
+ private:
+  int order_ = 0;
+  std::vector<double> knots_;
+};
+
+inline constexpr int kMaxInputs = 8;
+inline constexpr int kMaxOrder = 6;
+
+// Status of one evaluation: which inputs fell outside their knot range (and were clamped).
+struct Evaluation {
+  std::uint32_t clamped_mask = 0;  // bit j set: input j was outside [a_j, b_j]
+  bool clamped() const { return clamped_mask != 0; }
+};
+
+class BsplineController {
+ public:
+  BsplineController() = default;
+  // One knot vector per input (1..8 inputs), `outputs` >= 1. Refused before allocation when the
+  // control vertices would need more than `memory_cap_bytes`.
+  BsplineController(std::vector<KnotVector> knots, int outputs, std::size_t memory_cap_bytes = std::size_t{1} << 30);
+
+  int inputs() const { return static_cast<int>(knots_.size()); }
+  int outputs() const { return static_cast<int>(vertices_.cols()); }
+  Eigen::Index rules() const { return vertices_.rows(); }
+  const std::vector<KnotVector>& knots() const { return knots_; }
+  // rules × outputs; row r is the rule whose term indices (i_1..i_n) have r = Σ i_j · stride_j,
+  // with input 0 varying slowest.
+  const Eigen::MatrixXd& control_vertices() const { return vertices_; }
+  Eigen::MatrixXd& control_vertices() { return vertices_; }
+  std::vector<int> term_indices(Eigen::Index rule) const;
+  // Replaces the knots (same counts), keeping the control vertices.
+  void set_knots(std::vector<KnotVector> knots);
+
+  // The online call: visits only the order^n firing rules, never allocates or throws.
+  // Non-finite inputs give NaN outputs.
+  Evaluation evaluate(const double* p, double* y) const noexcept;
+  Eigen::VectorXd evaluate(const Eigen::VectorXd& p) const;  // throws on wrong size
+  Eigen::MatrixXd evaluate_all(const Eigen::MatrixXd& P) const;  // rows are inputs
+
+  // Firing rules and their strengths Π_j X^j(p_j) at p (order^n of each); returns their count.
+  int firing(const double* p, Eigen::Index* rules, double* strengths) const noexcept;
+
+  // The rule base in the paper's form (§4.3), with each term's support [t_i, t_{i+k}].
+  std::string rules_text(const std::vector<std::string>& input_names, const std::vector<std::string>& output_names,
+                         Eigen::Index max_rules = -1) const;
+
+  static std::size_t bytes_needed(const std::vector<int>& counts, int outputs);
+
+ private:
+  std::vector<KnotVector> knots_;
+  std::array<Eigen::Index, kMaxInputs> strides_{};
+  Eigen::MatrixXd vertices_;  // rules × outputs (column-major: one column per output)
+};
+
+// ---- training (§3.2 steps 4–7)
+enum class FitMethod { gd, lsq };
+
+struct TrainingOptions {
+  FitMethod method = FitMethod::lsq;
+  // Gradient descent (the paper): online per-sample LMS c_r += η e B_r(p). Because the basis is
+  // a partition of unity, Σ_r B_r² <= 1, so any η in (0, 2) shrinks that sample's error.
+  int epochs = 2000;
+  double rate = 0.9;        // η at the first epoch
+  double rate_decay = 0.0;  // η_e = η / (1 + rate_decay · e): annealing settles the LMS jitter
+  bool batch = false;       // full-batch gradient descent with step 1/L instead of per-sample LMS
+  double tolerance = 0.0;   // stop when the training RMS changes less than this over an epoch
+  std::uint64_t seed = 1;   // order of samples in online LMS
+  // Least squares: min ‖B c − y‖² + λ ‖D c‖², D = first differences of neighbouring control
+  // vertices along each input, λ = smoothness · trace(BᵀB)/trace(DᵀD). Dense Cholesky up to
+  // `dense_limit` rules, else conjugate gradients on the sparse normal equations.
+  double smoothness = 1e-6;
+  int dense_limit = 3000;
+  int cg_max_iterations = 2000;
+  double cg_tolerance = 1e-10;
+  // Knot adaptation (§3.2 step 7): passes of coordinate search over the interior knots.
+  bool adapt_knots = false;
+  int knot_passes = 6;
+  double min_knot_gap = 1e-3;  // as a fraction of the input range
+};
+
+struct TrainingSummary {
+  std::vector<Eigen::VectorXd> rms_per_pass;  // training RMS per output after each pass
+  Eigen::VectorXd initial_rms, final_rms;
+  int epochs = 0;                 // gradient-descent epochs run
+  int knots_moved = 0;            // accepted knot moves
+  int cg_iterations = 0;
+  double seconds = 0;
+  std::string method;
+  std::string brief() const;
+  std::string full() const;
+};
+
+// Fits the control vertices (and, with adapt_knots, the interior knots) to P (samples × inputs)
+// → Y (samples × outputs). Throws std::invalid_argument for size mismatches or non-finite data.
+TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
+                      const TrainingOptions& options);
+
+// Training RMS per output.
+Eigen::VectorXd rms_error(const BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
+
+}  // namespace eigenskill

@@ -1,0 +1,72 @@
+// eigenskill/dataset.hpp — the on-disk dataset: a folder with labels.csv and image files,
+// or a plain numeric CSV file. See docs/dataset-format.md.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "eigenskill/frame.hpp"
+
+namespace eigenskill {
+
+struct DatasetError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Reads and writes the CSV dialect of labels.csv: comma separated, first row is the header,
+// no quoting, '#' starts a comment line, blank lines are skipped.
+class Dataset {
+ public:
+  // `path` is a folder holding labels.csv, or a .csv file. Throws DatasetError naming the file,
+  // row and column of the first problem (bad header, non-numeric cell, wrong cell count).
+  static Dataset open(const std::string& path);
+
+  const std::string& root() const { return root_; }  // folder the image names are relative to
+  std::size_t size() const { return rows_; }
+  // Columns whose header starts with "image" hold file names, one image per frame each.
+  const std::vector<std::string>& image_columns() const { return image_columns_; }
+  const std::vector<std::string>& numeric_columns() const { return numeric_columns_; }
+  // Index of a numeric column; throws DatasetError listing the columns when absent.
+  int numeric_index(const std::string& name) const;
+  // rows × columns matrix of the named numeric columns (in the given order).
+  Eigen::MatrixXd numeric(const std::vector<std::string>& names) const;
+  const std::string& image_file(std::size_t row, std::size_t image_column) const;
+
+  // Loads one frame: its images (all the same size as frame 0's, else DatasetError) and the
+  // named numeric sensor columns. Only this frame is held in memory.
+  Frame load_frame(std::size_t row, const std::vector<std::string>& sensor_columns) const;
+
+ private:
+  std::string root_;
+  std::string csv_;
+  std::size_t rows_ = 0;
+  std::vector<std::string> image_columns_, numeric_columns_;
+  std::vector<std::vector<std::string>> files_;  // [row][image column]
+  Eigen::MatrixXd values_;                       // rows × numeric columns
+  mutable std::vector<std::array<int, 3>> shapes_;  // per image column: w, h, c of frame 0
+};
+
+// Writes a dataset folder incrementally: images as PNG next to labels.csv. The CSV is
+// written to labels.csv.tmp and renamed by finish(), so an interrupted run leaves no
+// half-written labels.csv.
+class DatasetWriter {
+ public:
+  DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
+                std::vector<std::string> numeric_columns);
+  ~DatasetWriter();
+  void add(const Frame& frame, const std::vector<double>& numeric);  // numeric in column order
+  void finish();
+  std::size_t size() const { return rows_; }
+
+ private:
+  std::string folder_;
+  std::vector<std::string> image_columns_, numeric_columns_;
+  std::FILE* csv_ = nullptr;
+  std::size_t rows_ = 0;
+};
+
+}  // namespace eigenskill

@@ -1,0 +1,127 @@
+// eigenskill/eigenspace.hpp — the first component of the paper (§2.2): the eigenspace of the
+// (normed, mean-free) sensor patterns, spanned by the n eigenvectors a_1..a_n of their
+// covariance with the largest eigenvalues. p_i = a_i^T (x - m) is the i-th principal component.
+//
+// Solvers:
+//  exact       eigendecomposition of the covariance (m×m) or of the Gram/snapshot matrix (k×k),
+//              whichever is smaller — the paper's Jacobi route (§3.1 step 4).
+//  randomized  Halko, Martinsson & Tropp (2011), Alg. 4.4: randomized range finder with power
+//              iterations, then Rayleigh–Ritz; O(k·m·(n+p)) time, no covariance matrix.
+//  gha         the paper's "perceptron" approach (§2.2, ref. 7): Sanger's generalised Hebbian
+//              algorithm (1989), ΔW = η (y xᵀ − LT(y yᵀ) W). Needs no covariance matrix and finds
+//              the eigenvectors already in descending order; iterative, so less accurate.
+//  streaming   fit_stream(): block power iteration over data read batch by batch from disk;
+//              memory O(m·(n+p) + batch·m), one pass per iteration.
+//
+// Sign convention: each eigenvector's component of largest magnitude is positive (ties: the
+// first such index), so the basis does not depend on the solver or on the order of the data.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+
+namespace eigenskill {
+
+enum class Solver { automatic, exact, randomized, gha };
+std::string to_string(Solver s);
+Solver solver_from_string(const std::string& s);  // throws std::invalid_argument
+
+struct EigenspaceOptions {
+  int components = 8;             // n
+  Solver solver = Solver::automatic;  // automatic: exact when min(k, m) <= 1000, else randomized
+  int oversampling = 10;          // randomized and streaming: extra basis vectors p
+  int power_iterations = 4;       // randomized and streaming: q
+  int gha_epochs = 150;           // gha: passes over the data
+  int gha_batch = 32;             // gha: patterns per update (1 = the online rule)
+  double gha_rate = 0.5;          // gha: η·λ1; below 1 keeps the update stable
+  std::uint64_t seed = 1;         // randomized and gha
+  std::string check() const;      // empty when valid, else the reason
+};
+
+// Source of patterns for fit_stream: rows of `batch` are patterns.
+template <typename T>
+class PatternStream {
+ public:
+  virtual ~PatternStream() = default;
+  virtual Eigen::Index dim() const = 0;
+  virtual void rewind() = 0;
+  // Fills up to batch.rows() rows, returns how many; 0 at the end of the data.
+  virtual Eigen::Index read(Eigen::Ref<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> batch) = 0;
+};
+
+template <typename T>
+class BasicEigenspace {
+ public:
+  using Scalar = T;
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  using RowMatrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+
+  BasicEigenspace() = default;
+
+  // Rows of X are the k patterns (already normed by the preprocessor). Throws
+  // std::invalid_argument for k < 2, n > min(k-1, m), non-finite data or bad options.
+  static BasicEigenspace fit(const Eigen::Ref<const RowMatrix>& X, const EigenspaceOptions& options);
+  static BasicEigenspace fit_stream(PatternStream<T>& source, const EigenspaceOptions& options,
+                                    Eigen::Index batch_rows = 64);
+  static BasicEigenspace from_parts(Vector mean, Matrix eigenvectors, Vector eigenvalues, double total_variance,
+                                    std::string solver, Eigen::Index samples);
+
+  Eigen::Index dim() const { return mean_.size(); }                  // m
+  Eigen::Index components() const { return eigenvectors_.cols(); }  // n
+  Eigen::Index samples() const { return samples_; }                 // k
+  const Vector& mean() const { return mean_; }                      // m
+  const Matrix& eigenvectors() const { return eigenvectors_; }      // m×n, columns a_i, orthonormal
+  const Vector& eigenvalues() const { return eigenvalues_; }        // covariance eigenvalues (÷ k−1), descending
+  double total_variance() const { return total_variance_; }         // trace of the covariance
+  Eigen::VectorXd explained_variance_ratio() const;
+  const std::string& solver() const { return solver_; }             // the solver that ran
+
+  // p = Aᵀ (x − m); returns ‖(x − m) − A p‖, the distance of x from the eigenspace. No allocation.
+  T project(const T* x, T* p) const noexcept;
+  Vector project(const Eigen::Ref<const Vector>& x) const;
+  // Rows of the result are the projections of the rows of X.
+  Matrix project_all(const Eigen::Ref<const RowMatrix>& X) const;
+  Vector reconstruct(const Eigen::Ref<const Vector>& p) const;  // m + A p
+  T residual(const Eigen::Ref<const Vector>& x) const;
+
+ private:
+  void finish(Eigen::Index k);
+  Vector mean_;
+  Matrix eigenvectors_;
+  Vector eigenvalues_;
+  Vector atm_;  // Aᵀ m, so that project() reads x once
+  double total_variance_ = 0, mean_norm2_ = 0;
+  std::string solver_;
+  Eigen::Index samples_ = 0;
+};
+
+using Eigenspace = BasicEigenspace<float>;
+using EigenspaceD = BasicEigenspace<double>;
+
+// Adapter: an in-memory matrix as a PatternStream (tests, small data).
+template <typename T>
+class MatrixStream final : public PatternStream<T> {
+ public:
+  using RowMatrix = typename BasicEigenspace<T>::RowMatrix;
+  explicit MatrixStream(const RowMatrix& X) : X_(X) {}
+  Eigen::Index dim() const override { return X_.cols(); }
+  void rewind() override { next_ = 0; }
+  Eigen::Index read(Eigen::Ref<RowMatrix> batch) override {
+    const Eigen::Index r = std::min<Eigen::Index>(batch.rows(), X_.rows() - next_);
+    batch.topRows(r) = X_.middleRows(next_, r);
+    next_ += r;
+    return r;
+  }
+
+ private:
+  const RowMatrix& X_;
+  Eigen::Index next_ = 0;
+};
+
+// Largest principal angle (radians) between the column spaces of two matrices with
+// orthonormal columns — how the solvers are compared with each other and with scikit-learn.
+double largest_principal_angle(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B);
+
+}  // namespace eigenskill

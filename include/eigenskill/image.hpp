@@ -1,0 +1,75 @@
+// eigenskill/image.hpp — images of 8-bit or float pixels, gray or colour; file I/O,
+// region of interest (crop) and resize. The sensor patterns of the paper start here.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace eigenskill {
+
+// Row-major, interleaved channels (1 = gray, 3 = RGB), top row first.
+template <typename T>
+struct BasicImage {
+  int width = 0;
+  int height = 0;
+  int channels = 0;
+  std::vector<T> pixels;
+
+  BasicImage() = default;
+  BasicImage(int w, int h, int c, T fill = T{});
+
+  bool empty() const { return pixels.empty(); }
+  std::size_t size() const { return pixels.size(); }
+  T& at(int x, int y, int c = 0) { return pixels[(static_cast<std::size_t>(y) * width + x) * channels + c]; }
+  const T& at(int x, int y, int c = 0) const {
+    return pixels[(static_cast<std::size_t>(y) * width + x) * channels + c];
+  }
+  bool same_shape(const BasicImage& o) const {
+    return width == o.width && height == o.height && channels == o.channels;
+  }
+};
+
+using Image8 = BasicImage<std::uint8_t>;
+using ImageF = BasicImage<float>;
+
+// A rectangle in pixel coordinates: x, y of the top-left corner, width, height.
+struct Roi {
+  int x = 0, y = 0, width = 0, height = 0;
+  bool empty() const { return width <= 0 || height <= 0; }
+  bool inside(int image_width, int image_height) const {
+    return x >= 0 && y >= 0 && width > 0 && height > 0 && x + width <= image_width && y + height <= image_height;
+  }
+  // A width×height rectangle centred on (cx, cy), shifted to lie inside the image.
+  static Roi centred(double cx, double cy, int width, int height, int image_width, int image_height);
+  // Parses "X,Y,W,H"; throws std::invalid_argument naming the text.
+  static Roi parse(const std::string& text);
+  std::string str() const;
+};
+
+// Errors of image I/O and geometry; the message names the file or argument.
+struct ImageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Reads PGM, PPM, PNG, JPEG (and what else stb_image reads) as 8-bit gray or RGB.
+// Gray+alpha and RGBA lose their alpha. Throws ImageError naming the file.
+Image8 read_image(const std::string& path);
+// Writes by extension: .png (gray or RGB), .pgm (gray), .ppm (RGB). Atomic: temp file + rename.
+void write_image(const std::string& path, const Image8& image);
+
+Image8 crop(const Image8& image, const Roi& roi);
+ImageF crop(const ImageF& image, const Roi& roi);
+// Bilinear resize (pixel centres aligned), any channel count.
+Image8 resize(const Image8& image, int width, int height);
+ImageF resize(const ImageF& image, int width, int height);
+// ITU-R BT.601 luma; a gray image is returned unchanged.
+Image8 to_gray(const Image8& image);
+ImageF to_float(const Image8& image);
+// Clamps to [0, 255] and rounds.
+Image8 to_8bit(const ImageF& image);
+// Linear map of [min, max] to [0, 255] (for showing eigenvectors as pictures, Fig. 1c).
+Image8 to_8bit_scaled(const ImageF& image);
+
+}  // namespace eigenskill

@@ -1,0 +1,166 @@
+// eigenskill/skill.hpp — the skill model (§3, Fig. 4): the cascade
+//     frame → Preprocessor → Eigenspace.project → controller → motion correction
+// trained offline from a dataset recorded around the goal pose, applied online per frame.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "eigenskill/bspline.hpp"
+#include "eigenskill/dataset.hpp"
+#include "eigenskill/eigenspace.hpp"
+#include "eigenskill/preprocess.hpp"
+
+namespace eigenskill {
+
+enum class ControllerKind {
+  bspline,  // the paper's B-spline fuzzy controller
+  knn,      // parametric eigenspace (Murase & Nayar, the paper's ref. 5): nearest training projections
+  linear,   // least squares on the components: the baseline a B-spline must beat
+};
+std::string to_string(ControllerKind k);
+ControllerKind controller_from_string(const std::string& s);
+
+struct SkillOptions {
+  PreprocessOptions preprocess;
+  EigenspaceOptions eigenspace;  // components = 0: no PCA, the numeric inputs feed the controller directly
+  bool streaming = false;        // fit the eigenspace from disk batch by batch (data larger than memory)
+  ControllerKind controller = ControllerKind::bspline;
+  int order = 3;                 // §4: order 3 basis functions on every component
+  std::vector<int> basis;        // basis functions per component; empty: 11,7,7,5,5,3,3,3 (Table 1's grids)
+  bool quantile_knots = false;   // interior knots at data quantiles instead of uniform
+  TrainingOptions training;
+  double knot_margin = 0.05;     // knot range = training range widened by this fraction each side
+  int knn_neighbours = 4;
+  double unfamiliar_factor = 2.0;  // unfamiliar when residual > factor × 99th percentile of training residuals
+  std::vector<std::string> inputs;   // numeric sensor columns fed in beside the images (e.g. fx..tz)
+  std::vector<std::string> outputs;  // motion columns to learn; empty: every numeric column not in inputs
+  std::string check() const;
+};
+
+enum class PredictStatus {
+  ok,
+  outside_trained_region,  // a component fell outside the knot range: the output is clamped
+  unfamiliar_pattern,      // far from the eigenspace: unlike anything seen in training; do not move
+  bad_input,               // wrong image size, all-zero image, NaN/Inf
+};
+std::string to_string(PredictStatus s);
+
+// Result of one online prediction; buffers are sized once by SkillModel::make_prediction().
+struct Prediction {
+  PredictStatus status = PredictStatus::bad_input;
+  PatternStatus pattern = PatternStatus::ok;
+  Eigen::VectorXd action;      // motion correction per output
+  Eigen::VectorXd components;  // principal components p_1..p_n
+  double residual = 0;         // distance from the eigenspace
+  std::uint32_t outside_mask = 0;
+  Eigen::VectorXf pattern_buffer;
+  Eigen::VectorXf projection_buffer;
+};
+
+// The controller half of the cascade (a B-spline, knn or linear map from components to actions).
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual ControllerKind kind() const = 0;
+  virtual int inputs() const = 0;
+  virtual int outputs() const = 0;
+  virtual std::uint32_t evaluate(const double* p, double* y) const noexcept = 0;  // returns outside mask
+  virtual std::unique_ptr<Controller> clone() const = 0;
+};
+
+class BsplineSkillController;
+std::unique_ptr<Controller> make_knn(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y, int neighbours);
+std::unique_ptr<Controller> make_linear(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
+
+struct FitProgress {
+  std::string stage;  // "load", "eigenspace", "controller"
+  std::size_t done = 0, total = 0;
+};
+using ProgressFn = std::function<void(const FitProgress&)>;
+
+struct EvaluationReport {
+  std::vector<std::string> outputs;
+  Eigen::VectorXd rms, max_error;
+  std::size_t frames = 0, unfamiliar = 0, outside = 0, bad = 0;
+};
+
+class SkillModel {
+ public:
+  SkillModel();
+  SkillModel(const SkillModel&);
+  SkillModel& operator=(const SkillModel&);
+  SkillModel(SkillModel&&) noexcept;
+  SkillModel& operator=(SkillModel&&) noexcept;
+  ~SkillModel();
+
+  // Offline: trains the cascade from a dataset. Throws std::invalid_argument / DatasetError with
+  // a message naming the input and the fix.
+  static SkillModel fit(const Dataset& data, const SkillOptions& options, const ProgressFn& progress = {});
+
+  // Online: never throws, never allocates (after make_prediction()).
+  Prediction make_prediction() const;
+  PredictStatus predict(const Frame& frame, Prediction& out) const noexcept;
+  // Frame loading helper matching the model's columns.
+  Frame load_frame(const Dataset& data, std::size_t row) const;
+  EvaluationReport evaluate(const Dataset& data, const ProgressFn& progress = {}) const;
+
+  // Model file (docs/model-format.md): written to a temporary name and renamed.
+  void save(const std::string& path) const;
+  static SkillModel load(const std::string& path);  // throws std::runtime_error naming the file and the fault
+
+  const SkillOptions& options() const { return options_; }
+  const Preprocessor& preprocessor() const { return pre_; }
+  bool has_eigenspace() const { return eigenspace_.components() > 0; }
+  const Eigenspace& eigenspace() const { return eigenspace_; }
+  const Controller& controller() const { return *controller_; }
+  const BsplineController* bspline() const;  // null unless the controller is a B-spline
+  const std::vector<std::string>& image_columns() const { return image_columns_; }
+  const std::vector<std::string>& input_columns() const { return options_.inputs; }
+  const std::vector<std::string>& output_columns() const { return options_.outputs; }
+  double unfamiliar_threshold() const { return unfamiliar_threshold_; }
+  const Eigen::MatrixXd& training_projections() const { return train_P_; }  // k × n (for figures)
+  const Eigen::MatrixXd& training_outputs() const { return train_Y_; }
+  const Eigen::VectorXd& training_residuals() const { return train_residuals_; }
+  const std::string& training_report() const { return training_report_; }
+  std::uint64_t data_fingerprint() const { return fingerprint_; }
+
+ private:
+  friend class ModelFile;
+  SkillOptions options_;
+  std::vector<std::string> image_columns_;
+  Preprocessor pre_;
+  Eigenspace eigenspace_;
+  std::unique_ptr<Controller> controller_;
+  double unfamiliar_threshold_ = 0;
+  Eigen::MatrixXd train_P_, train_Y_;
+  Eigen::VectorXd train_residuals_;
+  std::string training_report_;
+  std::uint64_t fingerprint_ = 0;
+};
+
+// The B-spline controller inside a skill model.
+class BsplineSkillController final : public Controller {
+ public:
+  explicit BsplineSkillController(BsplineController c) : c_(std::move(c)) {}
+  ControllerKind kind() const override { return ControllerKind::bspline; }
+  int inputs() const override { return c_.inputs(); }
+  int outputs() const override { return c_.outputs(); }
+  std::uint32_t evaluate(const double* p, double* y) const noexcept override { return c_.evaluate(p, y).clamped_mask; }
+  std::unique_ptr<Controller> clone() const override { return std::make_unique<BsplineSkillController>(*this); }
+  const BsplineController& bspline() const { return c_; }
+
+ private:
+  BsplineController c_;
+};
+
+// Model file I/O, exposed for tests of its error paths.
+std::vector<std::uint8_t> serialise(const SkillModel& model);
+SkillModel deserialise(const std::vector<std::uint8_t>& bytes, const std::string& name);
+std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
+
+}  // namespace eigenskill

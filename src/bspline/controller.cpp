@@ -1,0 +1,191 @@
+// The tensor-product B-spline fuzzy controller: evaluation of the firing rules (§2.3, §4.3).
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "eigenskill/bspline.hpp"
+
+namespace eigenskill {
+
+std::size_t BsplineController::bytes_needed(const std::vector<int>& counts, int outputs) {
+  double rules = 1;
+  for (int c : counts) rules *= c;
+  const double bytes = rules * outputs * sizeof(double);
+  return bytes > static_cast<double>(std::numeric_limits<std::size_t>::max() / 2)
+             ? std::numeric_limits<std::size_t>::max() / 2
+             : static_cast<std::size_t>(bytes);
+}
+
+BsplineController::BsplineController(std::vector<KnotVector> knots, int outputs, std::size_t cap)
+    : knots_(std::move(knots)) {
+  const int n = static_cast<int>(knots_.size());
+  if (n < 1 || n > kMaxInputs)
+    throw std::invalid_argument("controller: " + std::to_string(n) + " inputs; need 1.." + std::to_string(kMaxInputs));
+  if (outputs < 1) throw std::invalid_argument("controller: need at least one output");
+  std::vector<int> counts;
+  std::string grid;
+  for (const auto& k : knots_) {
+    if (k.order() < 1) throw std::invalid_argument("controller: an input has no knot vector");
+    counts.push_back(k.count());
+    grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
+  }
+  const std::size_t need = bytes_needed(counts, outputs);
+  if (need > cap)
+    throw std::invalid_argument("controller: the grid " + grid + " with " + std::to_string(outputs) + " outputs needs " +
+                                std::to_string(need >> 20) + " MiB of control vertices, over the cap of " +
+                                std::to_string(cap >> 20) + " MiB; use fewer basis functions or components");
+  Eigen::Index stride = 1;
+  for (int j = n - 1; j >= 0; --j) {
+    strides_[static_cast<std::size_t>(j)] = stride;
+    stride *= counts[static_cast<std::size_t>(j)];
+  }
+  vertices_.setZero(stride, outputs);
+}
+
+void BsplineController::set_knots(std::vector<KnotVector> knots) {
+  if (knots.size() != knots_.size()) throw std::invalid_argument("controller: wrong number of knot vectors");
+  for (std::size_t j = 0; j < knots.size(); ++j)
+    if (knots[j].count() != knots_[j].count() || knots[j].order() != knots_[j].order())
+      throw std::invalid_argument("controller: new knots must keep count and order");
+  knots_ = std::move(knots);
+}
+
+std::vector<int> BsplineController::term_indices(Eigen::Index rule) const {
+  std::vector<int> idx(knots_.size());
+  for (std::size_t j = 0; j < knots_.size(); ++j) {
+    idx[j] = static_cast<int>(rule / strides_[j]);
+    rule %= strides_[j];
+  }
+  return idx;
+}
+
+namespace {
+// Odometer over the firing rules: calls visit(rule, strength) for each of the Π k_j rules.
+template <typename Visit>
+std::uint32_t for_each_firing(const std::vector<KnotVector>& knots, const std::array<Eigen::Index, kMaxInputs>& strides,
+                              const double* p, Visit&& visit) {
+  const int n = static_cast<int>(knots.size());
+  double B[kMaxInputs][kMaxOrder];
+  int order[kMaxInputs];
+  Eigen::Index base = 0;
+  std::uint32_t clamped = 0;
+  for (int j = 0; j < n; ++j) {
+    const auto& kv = knots[static_cast<std::size_t>(j)];
+    if (!(p[j] >= kv.lower() && p[j] <= kv.upper())) clamped |= 1u << j;
+    base += kv.basis(p[j], B[j]) * strides[static_cast<std::size_t>(j)];
+    order[j] = kv.order();
+  }
+  int digit[kMaxInputs] = {};
+  double partial[kMaxInputs + 1];
+  Eigen::Index offs[kMaxInputs + 1];
+  partial[0] = 1.0;
+  offs[0] = base;
+  for (int j = 0; j < n - 1; ++j) {
+    partial[j + 1] = partial[j] * B[j][0];
+    offs[j + 1] = offs[j];
+  }
+  const int last = n - 1;
+  for (;;) {
+    visit(offs[last], partial[last], B[last], order[last]);  // the innermost input's k rules are contiguous
+    int j = last - 1;
+    while (j >= 0 && ++digit[j] == order[j]) digit[j--] = 0;
+    if (j < 0) break;
+    for (int jj = j; jj < last; ++jj) {
+      partial[jj + 1] = partial[jj] * B[jj][digit[jj]];
+      offs[jj + 1] = offs[jj] + digit[jj] * strides[static_cast<std::size_t>(jj)];
+    }
+  }
+  return clamped;
+}
+}  // namespace
+
+Evaluation BsplineController::evaluate(const double* p, double* y) const noexcept {
+  const int q = outputs();
+  for (int o = 0; o < q; ++o) y[o] = 0.0;
+  for (int j = 0; j < inputs(); ++j)
+    if (!std::isfinite(p[j])) {
+      for (int o = 0; o < q; ++o) y[o] = std::numeric_limits<double>::quiet_NaN();
+      return {~0u >> (32 - inputs())};
+    }
+  const double* V = vertices_.data();
+  const Eigen::Index R = vertices_.rows();
+  Evaluation ev;
+  ev.clamped_mask = for_each_firing(knots_, strides_, p, [&](Eigen::Index off, double w, const double* b, int k) {
+    for (int o = 0; o < q; ++o) {
+      const double* v = V + o * R + off;
+      double acc = 0;
+      for (int t = 0; t < k; ++t) acc += b[t] * v[t];
+      y[o] += w * acc;
+    }
+  });
+  return ev;
+}
+
+int BsplineController::firing(const double* p, Eigen::Index* rules, double* strengths) const noexcept {
+  int count = 0;
+  for_each_firing(knots_, strides_, p, [&](Eigen::Index off, double w, const double* b, int k) {
+    for (int t = 0; t < k; ++t) {
+      rules[count] = off + t;
+      strengths[count++] = w * b[t];
+    }
+  });
+  return count;
+}
+
+Eigen::VectorXd BsplineController::evaluate(const Eigen::VectorXd& p) const {
+  if (p.size() != inputs())
+    throw std::invalid_argument("controller: input has " + std::to_string(p.size()) + " values, the controller " +
+                                std::to_string(inputs()));
+  Eigen::VectorXd y(outputs());
+  evaluate(p.data(), y.data());
+  return y;
+}
+
+Eigen::MatrixXd BsplineController::evaluate_all(const Eigen::MatrixXd& P) const {
+  if (P.cols() != inputs()) throw std::invalid_argument("controller: inputs have the wrong number of columns");
+  Eigen::MatrixXd Y(P.rows(), outputs());
+  Eigen::VectorXd p(inputs()), y(outputs());
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    p = P.row(i).transpose();
+    evaluate(p.data(), y.data());
+    Y.row(i) = y.transpose();
+  }
+  return Y;
+}
+
+std::string BsplineController::rules_text(const std::vector<std::string>& in, const std::vector<std::string>& out,
+                                          Eigen::Index max_rules) const {
+  std::ostringstream s;
+  s.precision(4);
+  s << "# linguistic terms X^j_i: support [t_i, t_{i+k}] of basis function i on input j\n";
+  for (int j = 0; j < inputs(); ++j) {
+    const auto& kv = knots_[static_cast<std::size_t>(j)];
+    const std::string name = j < static_cast<int>(in.size()) ? in[static_cast<std::size_t>(j)] : "p" + std::to_string(j + 1);
+    s << name << " (order " << kv.order() << "):";
+    for (int i = 0; i < kv.count(); ++i)
+      s << " X" << j + 1 << "_" << i << "=[" << kv.knots()[static_cast<std::size_t>(i)] << ","
+        << kv.knots()[static_cast<std::size_t>(i + kv.order())] << "]";
+    s << "\n";
+  }
+  s << "# rules\n";
+  const Eigen::Index n = max_rules < 0 ? rules() : std::min(rules(), max_rules);
+  for (Eigen::Index r = 0; r < n; ++r) {
+    const auto idx = term_indices(r);
+    s << "IF ";
+    for (int j = 0; j < inputs(); ++j) {
+      const std::string name = j < static_cast<int>(in.size()) ? in[static_cast<std::size_t>(j)] : "p" + std::to_string(j + 1);
+      s << (j ? " AND " : "") << name << " IS X" << j + 1 << "_" << idx[static_cast<std::size_t>(j)];
+    }
+    s << " THEN ";
+    for (int o = 0; o < outputs(); ++o) {
+      const std::string name = o < static_cast<int>(out.size()) ? out[static_cast<std::size_t>(o)] : "y" + std::to_string(o + 1);
+      s << (o ? " AND " : "") << name << " IS " << vertices_(r, o);
+    }
+    s << "\n";
+  }
+  if (n < rules()) s << "# … " << rules() - n << " more rules\n";
+  return s.str();
+}
+
+}  // namespace eigenskill

@@ -1,0 +1,194 @@
+// labels.csv reading and writing (docs/dataset-format.md).
+#include "eigenskill/dataset.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace eigenskill {
+namespace fs = std::filesystem;
+
+namespace {
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) {
+    const auto b = cell.find_first_not_of(" \t\r"), e = cell.find_last_not_of(" \t\r");
+    cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+  }
+  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  return cells;
+}
+
+bool parse_double(const std::string& s, double& v) {
+  if (s.empty()) return false;
+  const char* end = s.data() + s.size();
+  auto [p, ec] = std::from_chars(s.data(), end, v);
+  return ec == std::errc() && p == end;
+}
+
+bool is_image_column(const std::string& name) { return name.rfind("image", 0) == 0; }
+}  // namespace
+
+Dataset Dataset::open(const std::string& path) {
+  Dataset d;
+  if (fs::is_directory(path)) {
+    d.root_ = path;
+    d.csv_ = (fs::path(path) / "labels.csv").string();
+  } else {
+    d.csv_ = path;
+    d.root_ = fs::path(path).parent_path().string();
+  }
+  std::ifstream in(d.csv_);
+  if (!in)
+    throw DatasetError("dataset '" + path + "': cannot open " + d.csv_ +
+                       (fs::is_directory(path) ? " (a dataset folder needs a labels.csv)" : ""));
+  std::string line;
+  std::size_t lineno = 0;
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
+    auto cells = split(line);
+    if (header.empty()) {
+      header = cells;
+      for (std::size_t j = 0; j < header.size(); ++j) {
+        if (header[j].empty())
+          throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": header column " + std::to_string(j + 1) +
+                             " has no name");
+        for (std::size_t i = 0; i < j; ++i)
+          if (header[i] == header[j])
+            throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": column '" + header[j] + "' appears twice");
+        (is_image_column(header[j]) ? d.image_columns_ : d.numeric_columns_).push_back(header[j]);
+      }
+      continue;
+    }
+    if (cells.size() != header.size())
+      throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": " + std::to_string(cells.size()) +
+                         " cells, the header has " + std::to_string(header.size()));
+    std::vector<double> vals;
+    std::vector<std::string> files;
+    for (std::size_t j = 0; j < cells.size(); ++j) {
+      if (is_image_column(header[j])) {
+        if (cells[j].empty())
+          throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": column '" + header[j] + "' names no image file");
+        files.push_back(cells[j]);
+        continue;
+      }
+      double v = 0;
+      if (!parse_double(cells[j], v) || !std::isfinite(v))
+        throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": column '" + header[j] + "': '" + cells[j] +
+                           "' is not a finite number");
+      vals.push_back(v);
+    }
+    rows.push_back(std::move(vals));
+    d.files_.push_back(std::move(files));
+  }
+  if (header.empty()) throw DatasetError(d.csv_ + ": empty file (need a header row and data rows)");
+  if (rows.empty()) throw DatasetError(d.csv_ + ": header but no data rows");
+  d.rows_ = rows.size();
+  d.values_.resize(static_cast<Eigen::Index>(d.rows_), static_cast<Eigen::Index>(d.numeric_columns_.size()));
+  for (std::size_t i = 0; i < d.rows_; ++i)
+    for (std::size_t j = 0; j < d.numeric_columns_.size(); ++j)
+      d.values_(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = rows[i][j];
+  d.shapes_.assign(d.image_columns_.size(), {0, 0, 0});
+  return d;
+}
+
+int Dataset::numeric_index(const std::string& name) const {
+  for (std::size_t j = 0; j < numeric_columns_.size(); ++j)
+    if (numeric_columns_[j] == name) return static_cast<int>(j);
+  std::string have;
+  for (const auto& c : numeric_columns_) have += (have.empty() ? "" : ",") + c;
+  throw DatasetError(csv_ + ": no numeric column '" + name + "' (numeric columns: " + have + ")");
+}
+
+Eigen::MatrixXd Dataset::numeric(const std::vector<std::string>& names) const {
+  Eigen::MatrixXd m(values_.rows(), static_cast<Eigen::Index>(names.size()));
+  for (std::size_t j = 0; j < names.size(); ++j) m.col(static_cast<Eigen::Index>(j)) = values_.col(numeric_index(names[j]));
+  return m;
+}
+
+const std::string& Dataset::image_file(std::size_t row, std::size_t col) const { return files_.at(row).at(col); }
+
+Frame Dataset::load_frame(std::size_t row, const std::vector<std::string>& sensor_columns) const {
+  if (row >= rows_) throw DatasetError(csv_ + ": frame " + std::to_string(row) + " out of range");
+  Frame f;
+  for (std::size_t c = 0; c < image_columns_.size(); ++c) {
+    const fs::path p = fs::path(root_) / files_[row][c];
+    Image8 img;
+    try {
+      img = read_image(p.string());
+    } catch (const ImageError& e) {
+      throw DatasetError(csv_ + ": data row " + std::to_string(row + 1) + ": " + e.what());
+    }
+    auto& s = shapes_[c];
+    if (s[0] == 0) {
+      s = {img.width, img.height, img.channels};
+    } else if (s[0] != img.width || s[1] != img.height || s[2] != img.channels) {
+      throw DatasetError(csv_ + ": data row " + std::to_string(row + 1) + ": image '" + p.string() + "' is " +
+                         std::to_string(img.width) + "x" + std::to_string(img.height) + "x" +
+                         std::to_string(img.channels) + ", the first frame's is " + std::to_string(s[0]) + "x" +
+                         std::to_string(s[1]) + "x" + std::to_string(s[2]) + " (all frames must match)");
+    }
+    f.images.push_back(std::move(img));
+  }
+  for (const auto& name : sensor_columns) f.values.push_back(values_(static_cast<Eigen::Index>(row), numeric_index(name)));
+  return f;
+}
+
+DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
+                             std::vector<std::string> numeric_columns)
+    : folder_(folder), image_columns_(std::move(image_columns)), numeric_columns_(std::move(numeric_columns)) {
+  std::error_code ec;
+  fs::create_directories(folder_, ec);
+  if (ec) throw DatasetError("dataset '" + folder_ + "': cannot create folder (" + ec.message() + ")");
+  for (const auto& c : image_columns_)
+    if (!is_image_column(c)) throw DatasetError("dataset writer: image column '" + c + "' must start with 'image'");
+  csv_ = std::fopen((fs::path(folder_) / "labels.csv.tmp").c_str(), "w");
+  if (!csv_) throw DatasetError("dataset '" + folder_ + "': cannot write labels.csv.tmp");
+  std::string header;
+  for (const auto& c : image_columns_) header += (header.empty() ? "" : ",") + c;
+  for (const auto& c : numeric_columns_) header += (header.empty() ? "" : ",") + c;
+  std::fprintf(csv_, "%s\n", header.c_str());
+}
+
+DatasetWriter::~DatasetWriter() {
+  if (csv_) std::fclose(csv_);
+}
+
+void DatasetWriter::add(const Frame& frame, const std::vector<double>& numeric) {
+  if (frame.images.size() != image_columns_.size() || numeric.size() != numeric_columns_.size())
+    throw DatasetError("dataset writer: frame has " + std::to_string(frame.images.size()) + " images and " +
+                       std::to_string(numeric.size()) + " values, expected " + std::to_string(image_columns_.size()) +
+                       " and " + std::to_string(numeric_columns_.size()));
+  std::string line;
+  char name[64];
+  for (std::size_t c = 0; c < frame.images.size(); ++c) {
+    std::snprintf(name, sizeof name, "%s_%05zu.png", image_columns_[c].c_str(), rows_);
+    write_image((fs::path(folder_) / name).string(), frame.images[c]);
+    line += (line.empty() ? "" : ",") + std::string(name);
+  }
+  char num[40];
+  for (double v : numeric) {
+    std::snprintf(num, sizeof num, "%.17g", v);
+    line += (line.empty() ? "" : ",") + std::string(num);
+  }
+  std::fprintf(csv_, "%s\n", line.c_str());
+  ++rows_;
+}
+
+void DatasetWriter::finish() {
+  if (!csv_) return;
+  const bool ok = std::fflush(csv_) == 0;
+  std::fclose(csv_);
+  csv_ = nullptr;
+  if (!ok) throw DatasetError("dataset '" + folder_ + "': write failed");
+  fs::rename(fs::path(folder_) / "labels.csv.tmp", fs::path(folder_) / "labels.csv");
+}
+
+}  // namespace eigenskill

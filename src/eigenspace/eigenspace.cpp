@@ -1,0 +1,371 @@
+// The eigenspace solvers (§2.2, §3.1). See eigenskill/eigenspace.hpp for the maths and references.
+#include "eigenskill/eigenspace.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+
+namespace eigenskill {
+
+std::string to_string(Solver s) {
+  switch (s) {
+    case Solver::automatic: return "auto";
+    case Solver::exact: return "exact";
+    case Solver::randomized: return "randomized";
+    case Solver::gha: return "gha";
+  }
+  return "?";
+}
+
+Solver solver_from_string(const std::string& s) {
+  if (s == "auto") return Solver::automatic;
+  if (s == "exact" || s == "jacobi") return Solver::exact;
+  if (s == "randomized") return Solver::randomized;
+  if (s == "gha" || s == "perceptron") return Solver::gha;
+  throw std::invalid_argument("solver '" + s + "': use auto, exact, randomized or gha");
+}
+
+std::string EigenspaceOptions::check() const {
+  if (components < 1) return "components must be >= 1";
+  if (oversampling < 0) return "oversampling must be >= 0";
+  if (power_iterations < 0 || power_iterations > 100) return "power_iterations must be in 0..100";
+  if (gha_epochs < 1) return "gha_epochs must be >= 1";
+  if (gha_batch < 1) return "gha_batch must be >= 1";
+  if (!(gha_rate > 0 && gha_rate < 2)) return "gha_rate must be in (0, 2)";
+  return {};
+}
+
+namespace {
+using Eigen::Index;
+
+// Standard normal matrix from a seeded engine (deterministic for a given seed and library).
+template <typename M>
+M gaussian(Index rows, Index cols, std::mt19937_64& rng) {
+  std::normal_distribution<double> nd;
+  M g(rows, cols);
+  for (Index j = 0; j < cols; ++j)
+    for (Index i = 0; i < rows; ++i) g(i, j) = static_cast<typename M::Scalar>(nd(rng));
+  return g;
+}
+
+// Thin Q of a tall matrix (Householder QR).
+template <typename M>
+M orth(const M& A) {
+  Eigen::HouseholderQR<M> qr(A);
+  return qr.householderQ() * M::Identity(A.rows(), A.cols());
+}
+
+// Modified Gram–Schmidt in double: restores exact orthonormality, keeps the order of columns.
+template <typename M>
+void orthonormalise(M& A) {
+  Eigen::MatrixXd D = A.template cast<double>();
+  for (Index j = 0; j < D.cols(); ++j) {
+    for (Index i = 0; i < j; ++i) D.col(j) -= D.col(i).dot(D.col(j)) * D.col(i);
+    const double nrm = D.col(j).norm();
+    if (nrm > 0) D.col(j) /= nrm;
+  }
+  A = D.cast<typename M::Scalar>();
+}
+
+template <typename RowMatrix>
+Eigen::VectorXd column_mean(const Eigen::Ref<const RowMatrix>& X) {
+  Eigen::VectorXd m = Eigen::VectorXd::Zero(X.cols());
+  for (Index i = 0; i < X.rows(); ++i) m += X.row(i).transpose().template cast<double>();
+  return m / static_cast<double>(X.rows());
+}
+
+void check_finite_rows(bool ok) {
+  if (!ok) throw std::invalid_argument("eigenspace: the patterns contain NaN or Inf");
+}
+}  // namespace
+
+template <typename T>
+BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X, const EigenspaceOptions& opt) {
+  if (auto why = opt.check(); !why.empty()) throw std::invalid_argument("eigenspace: " + why);
+  const Index k = X.rows(), m = X.cols();
+  if (k < 2) throw std::invalid_argument("eigenspace: need at least 2 patterns, got " + std::to_string(k));
+  const Index n = opt.components;
+  if (n > std::min(k - 1, m))
+    throw std::invalid_argument("eigenspace: " + std::to_string(n) + " components need more than " +
+                                std::to_string(std::min(k - 1, m)) + " (k−1 = " + std::to_string(k - 1) +
+                                " patterns, m = " + std::to_string(m) + " values); use fewer components");
+  check_finite_rows(X.allFinite());
+
+  BasicEigenspace e;
+  e.mean_ = column_mean<RowMatrix>(X).template cast<T>();
+  double total = 0;
+  for (Index i = 0; i < k; ++i) total += (X.row(i).transpose() - e.mean_).template cast<double>().squaredNorm();
+  e.total_variance_ = total / static_cast<double>(k - 1);
+
+  Solver s = opt.solver;
+  if (s == Solver::automatic) s = std::min(k, m) <= 1000 ? Solver::exact : Solver::randomized;
+  e.solver_ = to_string(s);
+  const Eigen::Matrix<T, 1, Eigen::Dynamic> mean_row = e.mean_.transpose();
+
+  if (s == Solver::exact) {
+    RowMatrix Xc = X.rowwise() - mean_row;
+    if (m <= k) {  // covariance m×m
+      Eigen::MatrixXd C = (Xc.transpose() * Xc).template cast<double>();
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(C);
+      e.eigenvectors_ = es.eigenvectors().rightCols(n).rowwise().reverse().template cast<T>();
+      e.eigenvalues_ = (es.eigenvalues().tail(n).reverse() / static_cast<double>(k - 1)).template cast<T>();
+    } else {  // Gram / snapshot matrix k×k: a_i = Xcᵀ v_i / sqrt(μ_i)
+      Eigen::MatrixXd G = (Xc * Xc.transpose()).template cast<double>();
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
+      const Eigen::MatrixXd V = es.eigenvectors().rightCols(n).rowwise().reverse();
+      const Eigen::VectorXd mu = es.eigenvalues().tail(n).reverse().cwiseMax(0.0);
+      Matrix A = Xc.transpose() * V.template cast<T>();
+      for (Index j = 0; j < n; ++j)
+        if (mu[j] > 0) A.col(j) /= static_cast<T>(std::sqrt(mu[j]));
+      orthonormalise(A);
+      e.eigenvectors_ = std::move(A);
+      e.eigenvalues_ = (mu / static_cast<double>(k - 1)).template cast<T>();
+    }
+  } else if (s == Solver::randomized) {
+    // Halko et al. 2011, Alg. 4.4 on the implicitly centred Xc = X − 1 mᵀ (no copy of X).
+    const Index l = std::min<Index>(n + opt.oversampling, std::min(k, m));
+    std::mt19937_64 rng(opt.seed);
+    const Matrix omega = gaussian<Matrix>(m, l, rng);
+    auto Xc_times = [&](const Matrix& Q) -> Matrix {  // Xc Q, k×l
+      Matrix Y = X * Q;
+      Y.rowwise() -= mean_row * Q;
+      return Y;
+    };
+    auto Xct_times = [&](const Matrix& Y) -> Matrix {  // Xcᵀ Y, m×l
+      Matrix Z = X.transpose() * Y;
+      Z -= e.mean_ * Y.colwise().sum();
+      return Z;
+    };
+    Matrix Qk = orth(Xc_times(omega));
+    for (int it = 0; it < opt.power_iterations; ++it) Qk = orth(Xc_times(orth(Xct_times(Qk))));
+    // B = Qkᵀ Xc = (Xcᵀ Qk)ᵀ; its right singular vectors via the small l×l problem B Bᵀ.
+    const Eigen::MatrixXd Bt = Xct_times(Qk).template cast<double>();  // m×l
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Bt.transpose() * Bt);
+    const Eigen::MatrixXd U = es.eigenvectors().rightCols(n).rowwise().reverse();
+    const Eigen::VectorXd s2 = es.eigenvalues().tail(n).reverse().cwiseMax(0.0);
+    Eigen::MatrixXd A = Bt * U;
+    for (Index j = 0; j < n; ++j)
+      if (s2[j] > 0) A.col(j) /= std::sqrt(s2[j]);
+    Matrix At = A.cast<T>();
+    orthonormalise(At);
+    e.eigenvectors_ = std::move(At);
+    e.eigenvalues_ = (s2 / static_cast<double>(k - 1)).template cast<T>();
+  } else {
+    // Sanger's rule in mini-batches: W ← W + η/b (Yᵀ B − LT(Yᵀ Y) W), Y = B Wᵀ.
+    std::mt19937_64 rng(opt.seed);
+    Matrix W = orth(gaussian<Matrix>(m, n, rng)).transpose();  // n×m, rows are the estimates
+    // η = rate / λ1, λ1 estimated by a few power iterations on up to 256 patterns.
+    const Index ks = std::min<Index>(k, 256);
+    const RowMatrix S = X.topRows(ks).rowwise() - mean_row;
+    Vector v = gaussian<Matrix>(m, 1, rng).col(0);
+    double lambda1 = 0;
+    for (int it = 0; it < 20; ++it) {
+      Vector w = S.transpose() * (S * v);
+      lambda1 = static_cast<double>(w.norm()) / static_cast<double>(std::max<Index>(ks - 1, 1));
+      if (!(lambda1 > 0)) break;
+      v = w / w.norm();
+    }
+    if (!(lambda1 > 0)) throw std::invalid_argument("eigenspace: the patterns do not vary (all equal)");
+    std::vector<Index> order(static_cast<std::size_t>(k));
+    std::iota(order.begin(), order.end(), 0);
+    const Index b = std::min<Index>(opt.gha_batch, k);
+    RowMatrix B(b, m);
+    for (int epoch = 0; epoch < opt.gha_epochs; ++epoch) {
+      std::shuffle(order.begin(), order.end(), rng);
+      // The step decays to a fifth over the epochs, so the stochastic jitter settles.
+      const T eta = static_cast<T>(opt.gha_rate / lambda1 / (1.0 + 4.0 * epoch / opt.gha_epochs));
+      for (Index start = 0; start + b <= k; start += b) {
+        for (Index r = 0; r < b; ++r) B.row(r) = X.row(order[static_cast<std::size_t>(start + r)]) - mean_row;
+        const Matrix Y = B * W.transpose();                                         // b×n
+        const Matrix YtY = (Y.transpose() * Y).template triangularView<Eigen::Lower>();  // LT(yyᵀ)
+        W.noalias() += (eta / static_cast<T>(b)) * (Y.transpose() * B - YtY * W);
+      }
+    }
+    Matrix A = W.transpose();
+    orthonormalise(A);  // Gram–Schmidt in GHA order keeps a_1 as learnt
+    // Eigenvalues as the variance along each direction; order descending.
+    Eigen::VectorXd var = Eigen::VectorXd::Zero(n);
+    for (Index i = 0; i < k; ++i) {
+      const Vector p = A.transpose() * (X.row(i).transpose() - e.mean_);
+      var += p.template cast<double>().cwiseAbs2();
+    }
+    var /= static_cast<double>(k - 1);
+    std::vector<Index> idx(static_cast<std::size_t>(n));
+    std::iota(idx.begin(), idx.end(), 0);
+    std::stable_sort(idx.begin(), idx.end(), [&](Index a, Index c) { return var[a] > var[c]; });
+    e.eigenvectors_.resize(m, n);
+    e.eigenvalues_.resize(n);
+    for (Index j = 0; j < n; ++j) {
+      e.eigenvectors_.col(j) = A.col(idx[static_cast<std::size_t>(j)]);
+      e.eigenvalues_[j] = static_cast<T>(var[idx[static_cast<std::size_t>(j)]]);
+    }
+  }
+  e.finish(k);
+  return e;
+}
+
+template <typename T>
+BasicEigenspace<T> BasicEigenspace<T>::fit_stream(PatternStream<T>& src, const EigenspaceOptions& opt,
+                                                  Index batch_rows) {
+  if (auto why = opt.check(); !why.empty()) throw std::invalid_argument("eigenspace: " + why);
+  if (batch_rows < 1) throw std::invalid_argument("eigenspace: batch_rows must be >= 1");
+  const Index m = src.dim(), n = opt.components;
+  const Index l = std::min<Index>(n + opt.oversampling, m);
+  RowMatrix batch(batch_rows, m);
+  std::mt19937_64 rng(opt.seed);
+  Eigen::MatrixXd Q = gaussian<Eigen::MatrixXd>(m, l, rng);
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(m);
+  Eigen::MatrixXd Z(m, l);
+  Index k = 0;
+  double sumsq = 0;
+  // One pass: Z = Σ x (xᵀ Q) and, on the first pass, the mean and Σ‖x‖². Centring afterwards:
+  // Σ (x−m)(x−m)ᵀ Q = Σ x xᵀ Q − k m (mᵀ Q).
+  auto pass = [&](bool first) {
+    src.rewind();
+    Z.setZero();
+    const Matrix Qt = Q.cast<T>();
+    Index rows;
+    while ((rows = src.read(batch)) > 0) {
+      check_finite_rows(batch.topRows(rows).allFinite());
+      const auto Bk = batch.topRows(rows);
+      Z.noalias() += (Bk.transpose() * (Bk * Qt)).template cast<double>();
+      if (first) {
+        for (Index r = 0; r < rows; ++r) mean += Bk.row(r).transpose().template cast<double>();
+        sumsq += Bk.template cast<double>().squaredNorm();
+        k += rows;
+      }
+    }
+    if (first) {
+      if (k < 2) throw std::invalid_argument("eigenspace: the stream has fewer than 2 patterns");
+      if (n > std::min(k - 1, m))
+        throw std::invalid_argument("eigenspace: " + std::to_string(n) + " components need more patterns");
+      mean /= static_cast<double>(k);
+    }
+    Z -= static_cast<double>(k) * mean * (mean.transpose() * Q);
+  };
+  Eigen::MatrixXd Qprev;
+  for (int it = 0; it <= opt.power_iterations; ++it) {
+    pass(it == 0);
+    Qprev = Q;
+    Q = orth(Z);
+  }
+  // Rayleigh–Ritz on the last basis: H = Qᵀ C Q with C Q = Z / (k−1).
+  Eigen::MatrixXd H = Qprev.transpose() * Z;
+  H = 0.5 * (H + H.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+  Eigen::MatrixXd A = Qprev * es.eigenvectors().rightCols(n).rowwise().reverse();
+  BasicEigenspace e;
+  e.mean_ = mean.cast<T>();
+  e.eigenvectors_ = A.cast<T>();
+  orthonormalise(e.eigenvectors_);
+  e.eigenvalues_ = (es.eigenvalues().tail(n).reverse().cwiseMax(0.0) / static_cast<double>(k - 1)).template cast<T>();
+  e.total_variance_ = (sumsq - static_cast<double>(k) * mean.squaredNorm()) / static_cast<double>(k - 1);
+  e.solver_ = "streaming";
+  e.finish(k);
+  return e;
+}
+
+template <typename T>
+BasicEigenspace<T> BasicEigenspace<T>::from_parts(Vector mean, Matrix vecs, Vector vals, double total_variance,
+                                                  std::string solver, Index samples) {
+  if (vecs.rows() != mean.size() || vals.size() != vecs.cols())
+    throw std::invalid_argument("eigenspace: parts of inconsistent size");
+  if (!mean.allFinite() || !vecs.allFinite() || !vals.allFinite())
+    throw std::invalid_argument("eigenspace: parts contain NaN or Inf");
+  BasicEigenspace e;
+  e.mean_ = std::move(mean);
+  e.eigenvectors_ = std::move(vecs);
+  e.eigenvalues_ = std::move(vals);
+  e.total_variance_ = total_variance;
+  e.solver_ = std::move(solver);
+  e.samples_ = samples;
+  e.atm_ = e.eigenvectors_.transpose() * e.mean_;
+  e.mean_norm2_ = e.mean_.template cast<double>().squaredNorm();
+  return e;
+}
+
+template <typename T>
+void BasicEigenspace<T>::finish(Index k) {
+  samples_ = k;
+  for (Index j = 0; j < eigenvectors_.cols(); ++j) {  // sign convention: largest |component| positive
+    Index imax = 0;
+    eigenvectors_.col(j).cwiseAbs().maxCoeff(&imax);
+    if (eigenvectors_(imax, j) < 0) eigenvectors_.col(j) = -eigenvectors_.col(j);
+  }
+  atm_ = eigenvectors_.transpose() * mean_;
+  mean_norm2_ = mean_.template cast<double>().squaredNorm();
+}
+
+template <typename T>
+Eigen::VectorXd BasicEigenspace<T>::explained_variance_ratio() const {
+  return eigenvalues_.template cast<double>() / (total_variance_ > 0 ? total_variance_ : 1.0);
+}
+
+template <typename T>
+T BasicEigenspace<T>::project(const T* x, T* p) const noexcept {
+  const Index m = dim(), n = components();
+  Eigen::Map<const Vector> xv(x, m);
+  Eigen::Map<Vector> pv(p, n);
+  pv.noalias() = eigenvectors_.transpose() * xv;
+  pv -= atm_;
+  // ‖x − m‖² − ‖p‖², because A has orthonormal columns; accumulated in double.
+  double xx = 0, xm = 0;
+  for (Index i = 0; i < m; ++i) {
+    xx += static_cast<double>(x[i]) * x[i];
+    xm += static_cast<double>(x[i]) * mean_[i];
+  }
+  const double r2 = xx - 2 * xm + mean_norm2_ - pv.template cast<double>().squaredNorm();
+  return static_cast<T>(std::sqrt(std::max(r2, 0.0)));
+}
+
+template <typename T>
+typename BasicEigenspace<T>::Vector BasicEigenspace<T>::project(const Eigen::Ref<const Vector>& x) const {
+  if (x.size() != dim())
+    throw std::invalid_argument("eigenspace: pattern has " + std::to_string(x.size()) + " values, the eigenspace " +
+                                std::to_string(dim()));
+  Vector xc = x;
+  Vector p(components());
+  project(xc.data(), p.data());
+  return p;
+}
+
+template <typename T>
+typename BasicEigenspace<T>::Matrix BasicEigenspace<T>::project_all(const Eigen::Ref<const RowMatrix>& X) const {
+  if (X.cols() != dim()) throw std::invalid_argument("eigenspace: patterns have the wrong length");
+  Matrix P = X * eigenvectors_;
+  P.rowwise() -= atm_.transpose();
+  return P;
+}
+
+template <typename T>
+typename BasicEigenspace<T>::Vector BasicEigenspace<T>::reconstruct(const Eigen::Ref<const Vector>& p) const {
+  if (p.size() != components()) throw std::invalid_argument("eigenspace: wrong number of components");
+  return mean_ + eigenvectors_ * p;
+}
+
+template <typename T>
+T BasicEigenspace<T>::residual(const Eigen::Ref<const Vector>& x) const {
+  const Vector p = project(x);
+  return static_cast<T>(((x - mean_) - eigenvectors_ * p).template cast<double>().norm());
+}
+
+template class BasicEigenspace<float>;
+template class BasicEigenspace<double>;
+
+double largest_principal_angle(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B) {
+  if (A.rows() != B.rows()) throw std::invalid_argument("principal angle: different dimensions");
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A.transpose() * B);
+  const double smin = svd.singularValues().minCoeff();
+  // arccos loses accuracy near 1; use the sine of the angle via the residual of B off A.
+  const Eigen::MatrixXd R = B - A * (A.transpose() * B);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svr(R);
+  const double smax_r = svr.singularValues().maxCoeff();
+  return smin > 0.7 ? std::asin(std::min(smax_r, 1.0)) : std::acos(std::clamp(smin, 0.0, 1.0));
+}
+
+}  // namespace eigenskill

@@ -1,0 +1,188 @@
+// Energy normalisation (§3.1) and modality fusion (§6, Fig. 13).
+#include "eigenskill/preprocess.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace eigenskill {
+
+bool normalise_energy(std::span<const float> f, float c, std::span<float> g) {
+  if (f.empty() || g.size() != f.size()) return false;
+  double energy = 0;
+  for (float v : f) energy += static_cast<double>(v) * v;
+  if (!(energy > 0) || !std::isfinite(energy)) return false;
+  const float s = static_cast<float>(c * std::sqrt(static_cast<double>(f.size()) / energy));
+  for (std::size_t j = 0; j < f.size(); ++j) g[j] = s * f[j];
+  return true;
+}
+
+std::string to_string(ImageFilter f) { return f == ImageFilter::gradient ? "gradient" : "none"; }
+ImageFilter image_filter_from_string(const std::string& s) {
+  if (s == "none") return ImageFilter::none;
+  if (s == "gradient") return ImageFilter::gradient;
+  throw std::invalid_argument("filter '" + s + "': use none or gradient");
+}
+
+std::string to_string(PatternStatus s) {
+  switch (s) {
+    case PatternStatus::ok: return "ok";
+    case PatternStatus::bad_shape: return "image size differs from the training images";
+    case PatternStatus::no_energy: return "pattern has no energy (all-zero image)";
+    case PatternStatus::not_finite: return "pattern has NaN or Inf values";
+  }
+  return "?";
+}
+
+Preprocessor::Preprocessor(PreprocessOptions options) : options_(std::move(options)) {
+  if (!(options_.c > 0) || !std::isfinite(options_.c))
+    throw std::invalid_argument("preprocess: c must be a positive number");
+  if (options_.images.empty() && options_.numeric.indices.empty())
+    throw std::invalid_argument("preprocess: no modality (need at least one image or numeric input)");
+  for (const auto& m : options_.images)
+    if (!(m.weight > 0) || m.source < 0) throw std::invalid_argument("preprocess: image weight must be > 0");
+  if (!options_.numeric.indices.empty() && !(options_.numeric.weight > 0))
+    throw std::invalid_argument("preprocess: numeric weight must be > 0");
+}
+
+void Preprocessor::fit(const Frame& first, const Eigen::MatrixXd& values) {
+  shapes_.clear();
+  for (const auto& img : first.images) shapes_.push_back({img.width, img.height, img.channels});
+  for (const auto& m : options_.images) {
+    if (m.source >= static_cast<int>(first.images.size()))
+      throw std::invalid_argument("preprocess: image modality " + std::to_string(m.source) + " but the frame has " +
+                                  std::to_string(first.images.size()) + " images");
+    const auto& s = shapes_[static_cast<std::size_t>(m.source)];
+    if (m.roi && !m.roi->inside(s[0], s[1]))
+      throw std::invalid_argument("preprocess: region of interest " + m.roi->str() + " is not inside the " +
+                                  std::to_string(s[0]) + "x" + std::to_string(s[1]) + " image");
+  }
+  const auto& idx = options_.numeric.indices;
+  num_mean_.setZero(static_cast<Eigen::Index>(idx.size()));
+  num_scale_.setOnes(static_cast<Eigen::Index>(idx.size()));
+  for (std::size_t j = 0; j < idx.size(); ++j) {
+    if (idx[j] < 0 || idx[j] >= values.cols())
+      throw std::invalid_argument("preprocess: numeric input " + std::to_string(idx[j]) + " out of range");
+    const auto col = values.col(idx[j]);
+    const double mean = col.mean();
+    const double sd = values.rows() > 1 ? std::sqrt((col.array() - mean).square().sum() / (values.rows() - 1)) : 0.0;
+    num_mean_[static_cast<Eigen::Index>(j)] = mean;
+    num_scale_[static_cast<Eigen::Index>(j)] = sd > 1e-12 ? 1.0 / sd : 1.0;  // constant column: just centred
+  }
+  layout();
+}
+
+Preprocessor Preprocessor::from_parts(PreprocessOptions options, std::vector<std::array<int, 3>> shapes,
+                                      Eigen::VectorXd mean, Eigen::VectorXd scale) {
+  Preprocessor p(std::move(options));
+  p.shapes_ = std::move(shapes);
+  p.num_mean_ = std::move(mean);
+  p.num_scale_ = std::move(scale);
+  if (p.num_mean_.size() != static_cast<Eigen::Index>(p.options_.numeric.indices.size()) ||
+      p.num_scale_.size() != p.num_mean_.size())
+    throw std::invalid_argument("preprocess: numeric scaling does not match the numeric inputs");
+  for (const auto& m : p.options_.images)
+    if (m.source >= static_cast<int>(p.shapes_.size())) throw std::invalid_argument("preprocess: image source missing");
+  p.layout();
+  return p;
+}
+
+void Preprocessor::layout() {
+  blocks_.clear();
+  Eigen::Index off = 0;
+  for (const auto& m : options_.images) {
+    const auto& s = shapes_[static_cast<std::size_t>(m.source)];
+    const int w = m.roi ? m.roi->width : s[0], h = m.roi ? m.roi->height : s[1];
+    const int c = m.colour ? s[2] : 1;
+    blocks_.push_back({off, static_cast<Eigen::Index>(w) * h * c, w, h, c});
+    off += blocks_.back().size;
+  }
+  if (!options_.numeric.indices.empty()) {
+    const auto n = static_cast<Eigen::Index>(options_.numeric.indices.size());
+    blocks_.push_back({off, n, static_cast<int>(n), 1, 1});
+    off += n;
+  }
+  dim_ = off;
+}
+
+namespace {
+// Brightness (gray or colour) of the region into out, row-major, interleaved channels.
+void extract(const Image8& img, int x0, int y0, int w, int h, bool colour, float* out) {
+  const int c = img.channels;
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* row = &img.pixels[(static_cast<std::size_t>(y0 + y) * img.width + x0) * c];
+    if (colour || c == 1) {
+      for (int i = 0; i < w * (colour ? c : 1); ++i) *out++ = row[i];
+    } else {  // BT.601 luma, as to_gray
+      for (int x = 0; x < w; ++x, row += 3) *out++ = 0.299f * row[0] + 0.587f * row[1] + 0.114f * row[2];
+    }
+  }
+}
+
+float gray_at(const Image8& img, int x, int y) {
+  x = x < 0 ? 0 : (x >= img.width ? img.width - 1 : x);
+  y = y < 0 ? 0 : (y >= img.height ? img.height - 1 : y);
+  const std::uint8_t* p = &img.pixels[(static_cast<std::size_t>(y) * img.width + x) * img.channels];
+  return img.channels == 1 ? p[0] : 0.299f * p[0] + 0.587f * p[1] + 0.114f * p[2];
+}
+
+// Sobel gradient magnitude of the gray image over the region (borders replicated).
+void gradient(const Image8& img, int x0, int y0, int w, int h, float* out) {
+  for (int y = y0; y < y0 + h; ++y)
+    for (int x = x0; x < x0 + w; ++x) {
+      const float a = gray_at(img, x - 1, y - 1), b = gray_at(img, x, y - 1), c = gray_at(img, x + 1, y - 1);
+      const float d = gray_at(img, x - 1, y), f = gray_at(img, x + 1, y);
+      const float g = gray_at(img, x - 1, y + 1), hh = gray_at(img, x, y + 1), i = gray_at(img, x + 1, y + 1);
+      const float gx = (c + 2 * f + i) - (a + 2 * d + g), gy = (g + 2 * hh + i) - (a + 2 * b + c);
+      *out++ = std::sqrt(gx * gx + gy * gy);
+    }
+}
+}  // namespace
+
+PatternStatus Preprocessor::apply(const Frame& frame, std::span<float> out) const noexcept {
+  if (static_cast<Eigen::Index>(out.size()) != dim_ || frame.images.size() < shapes_.size())
+    return PatternStatus::bad_shape;
+  for (std::size_t i = 0; i < shapes_.size(); ++i) {
+    const auto& img = frame.images[i];
+    if (img.width != shapes_[i][0] || img.height != shapes_[i][1] || img.channels != shapes_[i][2] ||
+        img.pixels.size() != static_cast<std::size_t>(img.width) * img.height * img.channels)
+      return PatternStatus::bad_shape;
+  }
+  const float c = options_.c;
+  for (std::size_t k = 0; k < options_.images.size(); ++k) {
+    const auto& m = options_.images[k];
+    const auto& b = blocks_[k];
+    const auto& img = frame.images[static_cast<std::size_t>(m.source)];
+    const int x0 = m.roi ? m.roi->x : 0, y0 = m.roi ? m.roi->y : 0;
+    float* dst = out.data() + b.offset;
+    if (m.filter == ImageFilter::gradient)
+      gradient(img, x0, y0, b.width, b.height, dst);
+    else
+      extract(img, x0, y0, b.width, b.height, m.colour, dst);
+    std::span<float> block(dst, static_cast<std::size_t>(b.size));
+    const float scale = m.weight * (options_.balance ? 1.0f / std::sqrt(static_cast<float>(b.size)) : 1.0f);
+    if (!normalise_energy(block, c * scale, block)) return PatternStatus::no_energy;
+  }
+  const auto& idx = options_.numeric.indices;
+  if (!idx.empty()) {
+    const auto& b = blocks_.back();
+    if (frame.values.size() < idx.size()) return PatternStatus::bad_shape;
+    const float scale = c * options_.numeric.weight *
+                        (options_.balance ? 1.0f / std::sqrt(static_cast<float>(b.size)) : 1.0f);
+    for (std::size_t j = 0; j < idx.size(); ++j) {
+      const double v = frame.values[static_cast<std::size_t>(idx[j])];
+      if (!std::isfinite(v)) return PatternStatus::not_finite;
+      const auto jj = static_cast<Eigen::Index>(j);
+      out[static_cast<std::size_t>(b.offset) + j] = static_cast<float>(scale * (v - num_mean_[jj]) * num_scale_[jj]);
+    }
+  }
+  return PatternStatus::ok;
+}
+
+Eigen::VectorXf Preprocessor::apply(const Frame& frame) const {
+  Eigen::VectorXf out(dim_);
+  const auto s = apply(frame, std::span<float>(out.data(), static_cast<std::size_t>(out.size())));
+  if (s != PatternStatus::ok) throw std::invalid_argument("preprocess: " + to_string(s));
+  return out;
+}
+
+}  // namespace eigenskill

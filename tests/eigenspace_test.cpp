@@ -1,0 +1,176 @@
+// Eigenspace: every solver against scikit-learn and numpy, and the invariants.
+#include "eigenskill/eigenspace.hpp"
+
+#include <Eigen/QR>
+#include <numeric>
+
+#include "helpers.hpp"
+
+using namespace eigenskill;
+using namespace testing_helpers;
+using RowMatrixD = EigenspaceD::RowMatrix;
+
+namespace {
+struct Reference {
+  Eigen::MatrixXd sk_vecs, sk_vals, np_vecs, np_vals;
+};
+
+Reference reference(const Eigen::MatrixXd& X, int n, const std::string& name) {
+  const auto dir = temp_dir(name);
+  write_matrix(dir / "X.bin", X);
+  run_python("pca_ref.py", (dir / "X.bin").string() + " " + std::to_string(n) + " " + dir.string());
+  Reference r{read_matrix(dir / "sk_vecs.bin"), read_matrix(dir / "sk_vals.bin"), read_matrix(dir / "np_vecs.bin"),
+              read_matrix(dir / "np_vals.bin")};
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
+EigenspaceOptions with(Solver s, int n) {
+  EigenspaceOptions o;
+  o.solver = s;
+  o.components = n;
+  return o;
+}
+
+// The shapes under test: m > k (Gram route) and m < k (covariance route).
+struct Shape {
+  int k, m;
+};
+class EigenspaceVsReference : public ::testing::TestWithParam<Shape> {};
+}  // namespace
+
+TEST_P(EigenspaceVsReference, ExactMatchesScikitLearnAndNumpy) {
+  const auto [k, m] = GetParam();
+  const Eigen::MatrixXd X = spectrum_data(k, m, 7);
+  const Reference ref = reference(X, 8, "exact" + std::to_string(m));
+  const RowMatrixD Xr = X;
+  const auto e = EigenspaceD::fit(Xr, with(Solver::exact, 8));
+  EXPECT_EQ(e.solver(), "exact");
+  EXPECT_LE(largest_principal_angle(e.eigenvectors(), ref.sk_vecs), 1e-6);
+  EXPECT_LE(largest_principal_angle(e.eigenvectors(), ref.np_vecs), 1e-6);
+  for (int j = 0; j < 8; ++j) {
+    EXPECT_NEAR(e.eigenvalues()[j], ref.sk_vals(j, 0), 1e-6 * ref.sk_vals(j, 0)) << j;
+    EXPECT_NEAR(e.eigenvalues()[j], ref.np_vals(j, 0), 1e-6 * ref.np_vals(j, 0)) << j;
+    // each single eigenvector, not just the subspace, agrees up to sign
+    EXPECT_NEAR(std::abs(e.eigenvectors().col(j).dot(ref.sk_vecs.col(j))), 1.0, 1e-9) << j;
+  }
+}
+
+TEST_P(EigenspaceVsReference, RandomizedStreamingAndGhaWithinTheirTolerances) {
+  const auto [k, m] = GetParam();
+  const Eigen::MatrixXd X = spectrum_data(k, m, 11);
+  const Reference ref = reference(X, 8, "approx" + std::to_string(m));
+  const RowMatrixD Xr = X;
+  const auto r = EigenspaceD::fit(Xr, with(Solver::randomized, 8));
+  EXPECT_EQ(r.solver(), "randomized");
+  EXPECT_LE(largest_principal_angle(r.eigenvectors(), ref.sk_vecs), 1e-3);
+  MatrixStream<double> stream(Xr);
+  const auto s = EigenspaceD::fit_stream(stream, with(Solver::automatic, 8), 37);
+  EXPECT_EQ(s.solver(), "streaming");
+  EXPECT_LE(largest_principal_angle(s.eigenvectors(), ref.sk_vecs), 1e-3);
+  EXPECT_NEAR(s.total_variance(), r.total_variance(), 1e-9 * r.total_variance());
+  const auto g = EigenspaceD::fit(Xr, with(Solver::gha, 8));  // documented default: 150 epochs
+  EXPECT_EQ(g.solver(), "gha");
+  EXPECT_LE(largest_principal_angle(g.eigenvectors(), ref.sk_vecs), 1e-2);
+  for (int j = 0; j < 8; ++j) EXPECT_NEAR(g.eigenvalues()[j], ref.sk_vals(j, 0), 0.02 * ref.sk_vals(j, 0)) << j;
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, EigenspaceVsReference, ::testing::Values(Shape{300, 500}, Shape{400, 60}));
+
+TEST(Eigenspace, OrthonormalDescendingAndSignConvention) {
+  const RowMatrixD X = spectrum_data(200, 120, 3);
+  for (Solver s : {Solver::exact, Solver::randomized, Solver::gha}) {
+    const auto e = EigenspaceD::fit(X, with(s, 6));
+    const Eigen::MatrixXd G = e.eigenvectors().transpose() * e.eigenvectors();
+    EXPECT_LE((G - Eigen::MatrixXd::Identity(6, 6)).cwiseAbs().maxCoeff(), 1e-12) << to_string(s);
+    for (int j = 1; j < 6; ++j) EXPECT_GE(e.eigenvalues()[j - 1], e.eigenvalues()[j]) << to_string(s);
+    for (int j = 0; j < 6; ++j) {
+      Eigen::Index i = 0;
+      e.eigenvectors().col(j).cwiseAbs().maxCoeff(&i);
+      EXPECT_GT(e.eigenvectors()(i, j), 0) << "largest component of a_" << j + 1 << " must be positive";
+    }
+  }
+}
+
+TEST(Eigenspace, SignConventionStableUnderRowPermutation) {
+  const RowMatrixD X = spectrum_data(150, 80, 5);
+  std::vector<int> perm(150);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::mt19937_64 rng(9);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  RowMatrixD Xp(150, 80);
+  for (int i = 0; i < 150; ++i) Xp.row(i) = X.row(perm[static_cast<std::size_t>(i)]);
+  for (Solver s : {Solver::exact, Solver::randomized}) {
+    const auto a = EigenspaceD::fit(X, with(s, 5)), b = EigenspaceD::fit(Xp, with(s, 5));
+    EXPECT_LE((a.eigenvectors() - b.eigenvectors()).cwiseAbs().maxCoeff(), 1e-6) << to_string(s);
+  }
+}
+
+TEST(Eigenspace, ProjectReconstructResidualConsistent) {
+  const RowMatrixD X = spectrum_data(100, 70, 8);
+  const auto e = EigenspaceD::fit(X, with(Solver::exact, 5));
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> nd;
+  for (int t = 0; t < 5; ++t) {
+    Eigen::VectorXd x = X.row(t).transpose();
+    for (int i = 0; i < x.size(); ++i) x[i] += nd(rng);  // off the eigenspace
+    const Eigen::VectorXd p = e.project(x);
+    const double direct = (x - e.reconstruct(p)).norm();
+    Eigen::VectorXd p2(5);
+    const double fast = e.project(x.data(), p2.data());
+    EXPECT_NEAR(fast, direct, 1e-9 * (1 + direct));
+    EXPECT_NEAR(e.residual(x), direct, 1e-9 * (1 + direct));
+    EXPECT_LE((p - p2).cwiseAbs().maxCoeff(), 1e-12);
+    // a point of the eigenspace has zero residual and reconstructs exactly
+    const Eigen::VectorXd y = e.reconstruct(p);
+    EXPECT_NEAR(e.residual(y), 0.0, 1e-9);
+    EXPECT_LE((e.project(y) - p).cwiseAbs().maxCoeff(), 1e-9);
+  }
+  // project_all agrees with project
+  const Eigen::MatrixXd P = e.project_all(X);
+  EXPECT_LE((P.row(3).transpose() - e.project(X.row(3).transpose())).cwiseAbs().maxCoeff(), 1e-10);
+}
+
+TEST(Eigenspace, FloatAgreesWithDouble) {
+  const RowMatrixD X = spectrum_data(120, 300, 4);
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Xf = X.cast<float>();
+  const auto d = EigenspaceD::fit(X, with(Solver::exact, 6));
+  const auto f = Eigenspace::fit(Xf, with(Solver::exact, 6));
+  EXPECT_LE(largest_principal_angle(d.eigenvectors(), f.eigenvectors().cast<double>()), 1e-3);
+  const Eigen::MatrixXf G = f.eigenvectors().transpose() * f.eigenvectors();
+  EXPECT_LE((G - Eigen::MatrixXf::Identity(6, 6)).cwiseAbs().maxCoeff(), 1e-5f);
+}
+
+TEST(Eigenspace, ExplainedVarianceSumsToOneWithAllComponents) {
+  const RowMatrixD X = spectrum_data(40, 12, 2);
+  const auto e = EigenspaceD::fit(X, with(Solver::exact, 12));
+  EXPECT_NEAR(e.explained_variance_ratio().sum(), 1.0, 1e-10);
+}
+
+TEST(Eigenspace, SameSeedIsBitIdentical) {
+  const RowMatrixD X = spectrum_data(100, 200, 6);
+  for (Solver s : {Solver::randomized, Solver::gha}) {
+    const auto a = EigenspaceD::fit(X, with(s, 4)), b = EigenspaceD::fit(X, with(s, 4));
+    EXPECT_TRUE((a.eigenvectors().array() == b.eigenvectors().array()).all()) << to_string(s);
+  }
+}
+
+TEST(Eigenspace, BadInputIsRefusedWithAReason) {
+  RowMatrixD one = spectrum_data(1, 10, 1);
+  EXPECT_THROW(EigenspaceD::fit(one, with(Solver::exact, 1)), std::invalid_argument);
+  RowMatrixD X = spectrum_data(10, 5, 1);
+  try {
+    EigenspaceD::fit(X, with(Solver::exact, 6));
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fewer components"), std::string::npos) << e.what();
+  }
+  X(3, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(EigenspaceD::fit(X, with(Solver::exact, 2)), std::invalid_argument);
+  EigenspaceOptions bad = with(Solver::gha, 2);
+  bad.gha_rate = 3;
+  EXPECT_THROW(EigenspaceD::fit(spectrum_data(10, 5, 1), bad), std::invalid_argument);
+  EXPECT_THROW(solver_from_string("jacobian-ish"), std::invalid_argument);
+  const auto e = EigenspaceD::fit(spectrum_data(10, 5, 1), with(Solver::exact, 2));
+  EXPECT_THROW(e.project(Eigen::VectorXd::Zero(4)), std::invalid_argument);
+}

@@ -1,0 +1,92 @@
+// Test helpers: matrices exchanged with the Python reference scripts, temp folders, data.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <unistd.h>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "eigenskill/image.hpp"
+
+namespace testing_helpers {
+
+inline std::string source_dir() { return EIGENSKILL_SOURCE_DIR; }
+
+// A fresh, empty folder under the build tree's temp dir.
+inline std::filesystem::path temp_dir(const std::string& name) {
+  auto p = std::filesystem::temp_directory_path() / ("eigenskill_test_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(p);
+  std::filesystem::create_directories(p);
+  return p;
+}
+
+// Raw matrix file: int64 rows, int64 cols, then rows×cols float64 in row-major order.
+inline void write_matrix(const std::filesystem::path& path, const Eigen::MatrixXd& m) {
+  std::ofstream out(path, std::ios::binary);
+  const std::int64_t r = m.rows(), c = m.cols();
+  out.write(reinterpret_cast<const char*>(&r), 8);
+  out.write(reinterpret_cast<const char*>(&c), 8);
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = m;
+  out.write(reinterpret_cast<const char*>(rm.data()), static_cast<std::streamsize>(rm.size() * 8));
+}
+
+inline Eigen::MatrixXd read_matrix(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::int64_t r = 0, c = 0;
+  in.read(reinterpret_cast<char*>(&r), 8);
+  in.read(reinterpret_cast<char*>(&c), 8);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm(r, c);
+  in.read(reinterpret_cast<char*>(rm.data()), static_cast<std::streamsize>(rm.size() * 8));
+  if (!in) ADD_FAILURE() << "cannot read matrix " << path;
+  return rm;
+}
+
+// Runs a reference script with Debian's python3 (numpy, scipy, scikit-learn).
+inline void run_python(const std::string& script, const std::string& args) {
+  const std::string cmd = "/usr/bin/python3 " + source_dir() + "/tests/ref/" + script + " " + args;
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+}
+
+// k patterns of dimension m with a known, decaying spectrum plus a little isotropic noise.
+inline Eigen::MatrixXd spectrum_data(int k, int m, std::uint64_t seed, double noise = 0.05) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> nd;
+  const double s[] = {10, 8, 6.5, 5, 4, 3.2, 2.5, 2, 1.5, 1.2};
+  const int r = 10;
+  Eigen::MatrixXd V(m, r), Z(k, r), N(k, m);
+  for (int i = 0; i < V.size(); ++i) V.data()[i] = nd(rng);
+  for (int i = 0; i < Z.size(); ++i) Z.data()[i] = nd(rng);
+  for (int i = 0; i < N.size(); ++i) N.data()[i] = nd(rng);
+  Eigen::MatrixXd Q = Eigen::MatrixXd(V.householderQr().householderQ()).leftCols(r);
+  for (int j = 0; j < r; ++j) Z.col(j) *= s[j];
+  Eigen::MatrixXd X = Z * Q.transpose() + noise * N;
+  X.rowwise() += Eigen::RowVectorXd::LinSpaced(m, 1.0, 2.0);  // a non-zero mean
+  return X;
+}
+
+// A textured gray image: smooth blobs plus a fine pattern, shifted by (dx, dy) pixels and rotated by th.
+inline eigenskill::Image8 texture(int w, int h, double dx, double dy, double th) {
+  eigenskill::Image8 img(w, h, 1);
+  const double cx = w / 2.0, cy = h / 2.0, c = std::cos(th), s = std::sin(th);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double u0 = x - cx - dx, v0 = y - cy - dy;
+      const double u = c * u0 + s * v0, v = -s * u0 + c * v0;
+      double val = 110 + 60 * std::exp(-((u - 6) * (u - 6) + (v + 3) * (v + 3)) / 60.0) -
+                   50 * std::exp(-((u + 7) * (u + 7) + (v - 5) * (v - 5)) / 40.0) + 25 * std::sin(0.35 * u) * std::cos(0.2 * v) +
+                   20 * (u > 0 && v > 0 ? 1 : 0);
+      img.at(x, y) = static_cast<std::uint8_t>(std::clamp(val, 1.0, 255.0));
+    }
+  return img;
+}
+
+}  // namespace testing_helpers

@@ -1,0 +1,109 @@
+// §3.1 energy normalisation and Fig. 13 modality fusion.
+#include "eigenskill/preprocess.hpp"
+
+#include "helpers.hpp"
+
+using namespace eigenskill;
+using namespace testing_helpers;
+
+TEST(Preprocess, EnergyNormalisationIsThePapersFormula) {
+  const std::vector<float> f = {1, 2, 3, 4, 0, 2};
+  std::vector<float> g(6);
+  ASSERT_TRUE(normalise_energy(f, 2.0f, g));
+  double e = 0;
+  for (float v : f) e += v * v;
+  for (std::size_t j = 0; j < f.size(); ++j) EXPECT_NEAR(g[j], 2.0 * std::sqrt(6.0) / std::sqrt(e) * f[j], 1e-6);
+  double ge = 0;
+  for (float v : g) ge += v * v;
+  EXPECT_NEAR(ge, 4.0 * 6, 1e-4);  // energy c²·dim
+  // brightness scaling does not change the normed pattern
+  std::vector<float> f3(f), g3(6);
+  for (float& v : f3) v *= 3.7f;
+  ASSERT_TRUE(normalise_energy(f3, 2.0f, g3));
+  for (std::size_t j = 0; j < f.size(); ++j) EXPECT_NEAR(g3[j], g[j], 1e-5);
+}
+
+TEST(Preprocess, AllZeroAndNonFiniteAreErrorsNotNaN) {
+  std::vector<float> z(10, 0.0f), g(10, 5.0f);
+  EXPECT_FALSE(normalise_energy(z, 1, g));
+  EXPECT_EQ(g[0], 5.0f);
+  z[2] = std::numeric_limits<float>::infinity();
+  EXPECT_FALSE(normalise_energy(z, 1, g));
+  Preprocessor p{PreprocessOptions{}};
+  Frame f{{Image8(8, 6, 1, 10)}, {}};
+  p.fit(f, Eigen::MatrixXd(1, 0));
+  Frame zero{{Image8(8, 6, 1, 0)}, {}};
+  std::vector<float> out(static_cast<std::size_t>(p.dim()));
+  EXPECT_EQ(p.apply(zero, out), PatternStatus::no_energy);
+  EXPECT_THROW(p.apply(zero), std::invalid_argument);
+  Frame wrong{{Image8(9, 6, 1, 10)}, {}};
+  EXPECT_EQ(p.apply(wrong, out), PatternStatus::bad_shape);
+  EXPECT_EQ(p.apply(Frame{}, out), PatternStatus::bad_shape);
+}
+
+TEST(Preprocess, FusionLaysOutModalitiesWithWeights) {
+  PreprocessOptions o;
+  o.c = 1;
+  ImageModality gray;  // whole image, gray
+  ImageModality roi_colour;
+  roi_colour.roi = Roi{2, 1, 4, 3};
+  roi_colour.colour = true;
+  roi_colour.weight = 2;
+  ImageModality grad;
+  grad.filter = ImageFilter::gradient;
+  o.images = {gray, roi_colour, grad};
+  o.numeric.indices = {0, 1};
+  o.numeric.weight = 0.5f;
+  Preprocessor p(o);
+  Image8 rgb(8, 5, 3);
+  for (std::size_t i = 0; i < rgb.size(); ++i) rgb.pixels[i] = static_cast<std::uint8_t>(20 + (i * 37) % 200);
+  Eigen::MatrixXd vals(3, 2);
+  vals << 1, 10, 2, 20, 3, 30;  // mean 2, 20; sd 1, 10
+  p.fit(Frame{{rgb}, {2, 20}}, vals);
+  ASSERT_EQ(p.blocks().size(), 4u);
+  EXPECT_EQ(p.dim(), 40 + 36 + 40 + 2);
+  const Eigen::VectorXf x = p.apply(Frame{{rgb}, {3, 0}});
+  auto energy = [&](int b) { return x.segment(p.blocks()[b].offset, p.blocks()[b].size).squaredNorm(); };
+  EXPECT_NEAR(energy(0), 40.0, 1e-3);
+  EXPECT_NEAR(energy(1), 4.0 * 36, 1e-2);  // weight² · c² · dim
+  EXPECT_NEAR(energy(2), 40.0, 1e-3);
+  EXPECT_NEAR(x[x.size() - 2], 0.5 * (3 - 2) / 1.0, 1e-6);   // standardised × weight
+  EXPECT_NEAR(x[x.size() - 1], 0.5 * (0 - 20) / 10.0, 1e-6);
+  // the colour block is the ROI, interleaved channels
+  EXPECT_NEAR(x[40] / x[41], static_cast<float>(rgb.at(2, 1, 0)) / rgb.at(2, 1, 1), 1e-4);
+  // balance: every modality ends with energy weight² c²
+  o.balance = true;
+  Preprocessor b(o);
+  b.fit(Frame{{rgb}, {2, 20}}, vals);
+  const Eigen::VectorXf xb = b.apply(Frame{{rgb}, {3, 0}});
+  EXPECT_NEAR(xb.segment(0, 40).squaredNorm(), 1.0, 1e-4);
+  EXPECT_NEAR(xb.segment(40, 36).squaredNorm(), 4.0, 1e-4);
+  // NaN in a numeric input
+  std::vector<float> out(static_cast<std::size_t>(b.dim()));
+  EXPECT_EQ(b.apply(Frame{{rgb}, {std::nan(""), 0}}, out), PatternStatus::not_finite);
+}
+
+TEST(Preprocess, GradientOfARampIsConstantInside) {
+  Image8 ramp(10, 6, 1);
+  for (int y = 0; y < 6; ++y)
+    for (int x = 0; x < 10; ++x) ramp.at(x, y) = static_cast<std::uint8_t>(10 + 5 * x);
+  PreprocessOptions o;
+  o.images[0].filter = ImageFilter::gradient;
+  o.c = 1;
+  Preprocessor p(o);
+  p.fit(Frame{{ramp}, {}}, Eigen::MatrixXd(1, 0));
+  const Eigen::VectorXf g = p.apply(Frame{{ramp}, {}});
+  for (int y = 1; y < 5; ++y)
+    for (int x = 1; x < 9; ++x) EXPECT_NEAR(g[y * 10 + x], g[10 + 1], 1e-5);  // Sobel of a ramp: 8·slope everywhere inside
+}
+
+TEST(Preprocess, BadOptionsAreRefused) {
+  PreprocessOptions o;
+  o.c = 0;
+  EXPECT_THROW(Preprocessor{o}, std::invalid_argument);
+  PreprocessOptions r;
+  r.images[0].roi = Roi{5, 5, 10, 10};
+  Preprocessor p(r);
+  EXPECT_THROW(p.fit(Frame{{Image8(8, 8, 1, 3)}, {}}, Eigen::MatrixXd(1, 0)), std::invalid_argument);
+  EXPECT_THROW(image_filter_from_string("sharpen"), std::invalid_argument);
+}
