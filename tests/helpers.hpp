@@ -73,17 +73,19 @@ inline Eigen::MatrixXd spectrum_data(int k, int m, std::uint64_t seed, double no
   return X;
 }
 
-// A textured gray image: smooth blobs plus a fine pattern, shifted by (dx, dy) pixels and rotated by th.
+// A gray test scene: an elongated bright blob and a smaller dark one beside it on a mild
+// texture, shifted by (dx, dy) pixels and rotated by th about the image centre.
 inline eigenskill::Image8 texture(int w, int h, double dx, double dy, double th) {
   eigenskill::Image8 img(w, h, 1);
   const double cx = w / 2.0, cy = h / 2.0, c = std::cos(th), s = std::sin(th);
+  const double su = w / 5.0, sv = h / 9.0;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const double u0 = x - cx - dx, v0 = y - cy - dy;
       const double u = c * u0 + s * v0, v = -s * u0 + c * v0;
-      double val = 110 + 60 * std::exp(-((u - 6) * (u - 6) + (v + 3) * (v + 3)) / 60.0) -
-                   50 * std::exp(-((u + 7) * (u + 7) + (v - 5) * (v - 5)) / 40.0) + 25 * std::sin(0.35 * u) * std::cos(0.2 * v) +
-                   20 * (u > 0 && v > 0 ? 1 : 0);
+      const double val = 90 + 120 * std::exp(-0.5 * (u * u / (su * su) + v * v / (sv * sv))) -
+                         60 * std::exp(-0.5 * ((u - su) * (u - su) + (v - 2 * sv) * (v - 2 * sv)) / (sv * sv)) +
+                         6 * std::sin(0.3 * x) * std::cos(0.25 * y);
       img.at(x, y) = static_cast<std::uint8_t>(std::clamp(val, 1.0, 255.0));
     }
   return img;

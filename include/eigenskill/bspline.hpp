@@ -138,7 +138,7 @@ struct TrainingSummary {
   double seconds = 0;
   std::string method;
   std::string brief() const;
-  std::string full() const;
+  std::string full() const;  // without the time, so equal runs give equal text
 };
 
 // Fits the control vertices (and, with adapt_knots, the interior knots) to P (samples × inputs)

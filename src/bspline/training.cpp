@@ -366,7 +366,6 @@ std::string TrainingSummary::full() const {
   std::ostringstream o;
   o.precision(6);
   o << "method        " << method << "\n";
-  o << "seconds       " << seconds << "\n";
   o << "epochs        " << epochs << "\n";
   o << "knots moved   " << knots_moved << "\n";
   o << "CG iterations " << cg_iterations << "\n";

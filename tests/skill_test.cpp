@@ -1,0 +1,223 @@
+// The cascade: fit → save → load → predict, controllers compared, diagnostics, model-file faults.
+#include "eigenskill/skill.hpp"
+
+#include "eigenskill/servo.hpp"
+#include "helpers.hpp"
+
+using namespace eigenskill;
+using namespace testing_helpers;
+
+namespace {
+constexpr int W = 48, H = 36;
+
+// Images of a texture displaced by (x, y) pixels and rotated by th; the label is the motion back.
+void make_dataset(const std::filesystem::path& dir, int n, std::uint64_t seed, bool grid) {
+  DatasetWriter w(dir.string(), {"image"}, {"dx", "dy", "dth"});
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const int g = grid ? static_cast<int>(std::round(std::cbrt(n))) : 0;
+  for (int i = 0; i < n; ++i) {
+    double x, y, th;
+    if (grid) {
+      x = -1 + 2.0 * (i / (g * g)) / (g - 1), y = -1 + 2.0 * ((i / g) % g) / (g - 1), th = -1 + 2.0 * (i % g) / (g - 1);
+    } else {
+      x = 0.9 * u(rng), y = 0.9 * u(rng), th = 0.9 * u(rng);
+    }
+    w.add(Frame{{texture(W, H, 4 * x, 4 * y, 0.3 * th)}, {}}, {-x, -y, -th});
+  }
+  w.finish();
+}
+
+struct Fixture : ::testing::Test {
+  static void SetUpTestSuite() {
+    dir = new std::filesystem::path(temp_dir("skill"));
+    make_dataset(*dir / "train", 343, 1, true);
+    make_dataset(*dir / "test", 60, 2, false);
+  }
+  static void TearDownTestSuite() {
+    std::filesystem::remove_all(*dir);
+    delete dir;
+  }
+  static SkillOptions options(ControllerKind kind, int n = 3) {
+    SkillOptions o;
+    o.eigenspace.components = n;
+    o.controller = kind;
+    o.basis = {7, 7, 7, 5, 5};
+    return o;
+  }
+  static std::filesystem::path* dir;
+};
+std::filesystem::path* Fixture::dir = nullptr;
+}  // namespace
+
+TEST_F(Fixture, BsplineBeatsKnnAndLinearOnHeldOutData) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const Dataset test = Dataset::open((*dir / "test").string());
+  double rms[3];
+  for (auto kind : {ControllerKind::bspline, ControllerKind::knn, ControllerKind::linear}) {
+    const SkillModel m = SkillModel::fit(train, options(kind));
+    const auto r = m.evaluate(test);
+    EXPECT_EQ(r.outputs, (std::vector<std::string>{"dx", "dy", "dth"}));
+    EXPECT_EQ(r.unfamiliar, 0u) << to_string(kind);
+    rms[static_cast<int>(kind)] = r.rms.norm();
+  }
+  EXPECT_LT(rms[0], rms[1]) << "bspline " << rms[0] << " knn " << rms[1];
+  EXPECT_LT(rms[0], rms[2]) << "bspline " << rms[0] << " linear " << rms[2];
+  EXPECT_LT(rms[0], 0.1);  // of a label range of ±0.9
+}
+
+TEST_F(Fixture, SaveLoadPredictIsBitIdentical) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const Dataset test = Dataset::open((*dir / "test").string());
+  for (auto kind : {ControllerKind::bspline, ControllerKind::knn, ControllerKind::linear}) {
+    const SkillModel m = SkillModel::fit(train, options(kind));
+    const std::string path = (*dir / ("m_" + to_string(kind) + ".esk")).string();
+    m.save(path);
+    EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+    const SkillModel l = SkillModel::load(path);
+    Prediction a = m.make_prediction(), b = l.make_prediction();
+    for (std::size_t i = 0; i < test.size(); ++i) {
+      const Frame f = m.load_frame(test, i);
+      ASSERT_EQ(m.predict(f, a), l.predict(f, b));
+      EXPECT_TRUE((a.action.array() == b.action.array()).all()) << to_string(kind) << " row " << i;
+      EXPECT_EQ(a.residual, b.residual);
+    }
+    EXPECT_EQ(l.data_fingerprint(), m.data_fingerprint());
+    EXPECT_EQ(l.training_report(), m.training_report());
+  }
+}
+
+TEST_F(Fixture, SameDataSameModelBytes) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  SkillOptions o = options(ControllerKind::bspline);
+  o.eigenspace.solver = Solver::randomized;
+  EXPECT_EQ(serialise(SkillModel::fit(train, o)), serialise(SkillModel::fit(train, o)));
+}
+
+TEST_F(Fixture, UnfamiliarAndBadPatternsAreFlagged) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const SkillModel m = SkillModel::fit(train, options(ControllerKind::bspline));
+  Prediction p = m.make_prediction();
+  Image8 other(W, H, 1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) other.at(x, y) = static_cast<std::uint8_t>(((x / 6 + y / 6) % 2) ? 230 : 20);
+  EXPECT_EQ(m.predict(Frame{{other}, {}}, p), PredictStatus::unfamiliar_pattern);
+  EXPECT_GT(p.residual, m.unfamiliar_threshold());
+  EXPECT_EQ(m.predict(Frame{{texture(W, H, 1, 1, 0.1)}, {}}, p), PredictStatus::ok);
+  EXPECT_EQ(m.predict(Frame{{Image8(W + 1, H, 1, 100)}, {}}, p), PredictStatus::bad_input);
+  EXPECT_EQ(p.pattern, PatternStatus::bad_shape);
+  EXPECT_EQ(m.predict(Frame{{Image8(W, H, 1, 0)}, {}}, p), PredictStatus::bad_input);
+  EXPECT_EQ(p.pattern, PatternStatus::no_energy);
+  // far outside the training displacements: outside the knot range, or unfamiliar
+  const auto s = m.predict(Frame{{texture(W, H, 14, -14, 0.9)}, {}}, p);
+  EXPECT_NE(s, PredictStatus::ok);
+}
+
+TEST_F(Fixture, CorruptModelFilesAreRefusedWithAReason) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const auto bytes = serialise(SkillModel::fit(train, options(ControllerKind::linear)));
+  auto message = [&](std::vector<std::uint8_t> b) {
+    try {
+      deserialise(b, "m.esk");
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(message(bytes), "");
+  auto wrong_magic = bytes;
+  wrong_magic[0] = 'X';
+  EXPECT_NE(message(wrong_magic).find("magic"), std::string::npos);
+  auto newer = bytes;
+  newer[8] = 9;
+  EXPECT_NE(message(newer).find("newer"), std::string::npos);
+  auto truncated = bytes;
+  truncated.resize(bytes.size() / 2);
+  EXPECT_NE(message(truncated).find("m.esk"), std::string::npos);
+  EXPECT_NE(message(std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + 10)).find("truncated"), std::string::npos);
+  for (std::size_t at : {std::size_t{40}, bytes.size() / 2, bytes.size() - 10}) {
+    auto flipped = bytes;
+    flipped[at] ^= 0x10;
+    EXPECT_NE(message(flipped).find("checksum"), std::string::npos) << at;
+  }
+  EXPECT_THROW(SkillModel::load((*dir / "absent.esk").string()), std::runtime_error);
+}
+
+TEST_F(Fixture, BadTrainingRequestsAreRefused) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  SkillOptions o = options(ControllerKind::bspline);
+  o.outputs = {"dx", "nope"};
+  EXPECT_THROW(SkillModel::fit(train, o), DatasetError);
+  o = options(ControllerKind::bspline);
+  o.basis = {7, 7};
+  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);
+  o = options(ControllerKind::bspline, 0);
+  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);  // images need PCA
+  o = options(ControllerKind::bspline, 9);
+  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);
+  o = options(ControllerKind::bspline);
+  o.inputs = {"dx"};
+  o.outputs = {"dx"};
+  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);
+}
+
+TEST(SkillNumeric, PlainCsvWithoutPca) {
+  const auto dir = temp_dir("skill_csv");
+  {
+    std::ofstream f(dir / "f.csv");
+    f << "x1,x2,y\n";
+    for (int i = 0; i < 20; ++i)
+      for (int j = 0; j < 20; ++j) f << i / 19.0 << "," << j / 19.0 << "," << std::sin(3 * i / 19.0) + j / 19.0 << "\n";
+  }
+  const Dataset d = Dataset::open((dir / "f.csv").string());
+  SkillOptions o;
+  o.eigenspace.components = 0;
+  o.inputs = {"x1", "x2"};
+  o.basis = {9, 4};
+  const SkillModel m = SkillModel::fit(d, o);
+  EXPECT_EQ(m.output_columns(), std::vector<std::string>{"y"});
+  const auto r = m.evaluate(d);
+  EXPECT_LT(r.rms[0], 2e-3);
+  m.save((dir / "m.esk").string());
+  const SkillModel l = SkillModel::load((dir / "m.esk").string());
+  EXPECT_EQ(l.evaluate(d).rms[0], r.rms[0]);
+  std::filesystem::remove_all(dir);
+}
+
+namespace {
+// A cell whose sensor is the texture camera of the fixture: the pose is (x, y, th) in label units.
+class TextureCell final : public Cell {
+ public:
+  explicit TextureCell(Eigen::Vector3d pose) : pose_(std::move(pose)) {}
+  Frame sense() override { return Frame{{texture(W, H, 4 * pose_[0], 4 * pose_[1], 0.3 * pose_[2])}, {}}; }
+  void move(const Eigen::VectorXd& c) override { pose_ += c; }
+  Eigen::VectorXd pose_error() const override { return pose_; }
+
+ private:
+  Eigen::Vector3d pose_;
+};
+}  // namespace
+
+TEST_F(Fixture, ServoLoopReturnsToTheGoal) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const SkillModel m = SkillModel::fit(train, options(ControllerKind::bspline));
+  ServoOptions so;
+  so.tolerance = Eigen::Vector3d::Constant(0.05);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-0.8, 0.8);
+  int ok = 0;
+  for (int t = 0; t < 10; ++t) {
+    TextureCell cell(Eigen::Vector3d(u(rng), u(rng), u(rng)));
+    const auto r = run_servo(m, cell, so);
+    ok += r.success();
+    if (r.success()) {
+      EXPECT_LE(r.final_error.cwiseAbs().maxCoeff(), 0.05);
+      EXPECT_EQ(static_cast<int>(r.trace.size()), r.steps);
+    }
+  }
+  EXPECT_GE(ok, 9);
+  ServoOptions bad = so;
+  bad.tolerance = Eigen::VectorXd::Constant(2, 0.1);
+  TextureCell cell(Eigen::Vector3d::Zero());
+  EXPECT_THROW(run_servo(m, cell, bad), std::invalid_argument);
+}
