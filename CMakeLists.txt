@@ -74,16 +74,17 @@ endif()
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json REQUIRED)
-add_executable(eigenskill_cli src/cli/main.cpp src/cli/experiments.cpp src/report/report.cpp)
+if(NOT EIGENSKILL_SIM)
+  message(FATAL_ERROR "the eigenskill command needs the simulated cell (EIGENSKILL_SIM=ON)")
+endif()
+add_executable(eigenskill_cli src/cli/main.cpp src/cli/experiments.cpp src/cli/sim_commands.cpp src/report/report.cpp)
 set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill)
 target_link_libraries(eigenskill_cli PRIVATE eigenskill CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}"
   EIGENSKILL_REPORT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/scripts/report.py"
   EIGENSKILL_INSTALLED_REPORT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/report.py")
-if(EIGENSKILL_SIM)
-  target_link_libraries(eigenskill_cli PRIVATE eigenskill_sim)
-  target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_HAVE_SIM=1)
-endif()
+target_link_libraries(eigenskill_cli PRIVATE eigenskill_sim)
+target_include_directories(eigenskill_cli PRIVATE src/cli src/report)
 
 # ---- install + export: find_package(eigenskill) gives eigenskill::eigenskill
 install(TARGETS eigenskill EXPORT eigenskillTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

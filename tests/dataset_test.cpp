@@ -82,3 +82,14 @@ TEST(Dataset, ErrorsNameFileRowAndColumn) {
   EXPECT_NE(message_of([&] { d.numeric_index("z"); }).find("numeric columns: x"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
+
+TEST(Dataset, DeclaredOutputsComeFromTheOutputsLine) {
+  const auto dir = temp_dir("dataset_outputs");
+  DatasetWriter w(dir.string(), {"image"}, {"dx", "fz"}, {"dx"});
+  w.add(Frame{{texture(8, 8, 0, 0, 0)}, {}}, {1, 2});
+  w.finish();
+  EXPECT_EQ(Dataset::open(dir.string()).default_outputs(), std::vector<std::string>{"dx"});
+  std::ofstream(dir / "labels.csv") << "# outputs: dq\nimage,dx\nimage_00000.png,1\n";
+  EXPECT_NE(message_of([&] { Dataset::open(dir.string()); }).find("'dq'"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}

@@ -30,6 +30,8 @@ class Dataset {
   // Columns whose header starts with "image" hold file names, one image per frame each.
   const std::vector<std::string>& image_columns() const { return image_columns_; }
   const std::vector<std::string>& numeric_columns() const { return numeric_columns_; }
+  // The motion columns the dataset declares with a "# outputs: dx,dy" line (may be empty).
+  const std::vector<std::string>& default_outputs() const { return default_outputs_; }
   // Index of a numeric column; throws DatasetError listing the columns when absent.
   int numeric_index(const std::string& name) const;
   // rows × columns matrix of the named numeric columns (in the given order).
@@ -44,7 +46,7 @@ class Dataset {
   std::string root_;
   std::string csv_;
   std::size_t rows_ = 0;
-  std::vector<std::string> image_columns_, numeric_columns_;
+  std::vector<std::string> image_columns_, numeric_columns_, default_outputs_;
   std::vector<std::vector<std::string>> files_;  // [row][image column]
   Eigen::MatrixXd values_;                       // rows × numeric columns
   mutable std::vector<std::array<int, 3>> shapes_;  // per image column: w, h, c of frame 0
@@ -56,7 +58,7 @@ class Dataset {
 class DatasetWriter {
  public:
   DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
-                std::vector<std::string> numeric_columns);
+                std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs = {});
   ~DatasetWriter();
   void add(const Frame& frame, const std::vector<double>& numeric);  // numeric in column order
   void finish();

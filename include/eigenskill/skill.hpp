@@ -33,12 +33,17 @@ struct SkillOptions {
   int order = 3;                 // §4: order 3 basis functions on every component
   std::vector<int> basis;        // basis functions per component; empty: 11,7,7,5,5,3,3,3 (Table 1's grids)
   bool quantile_knots = false;   // interior knots at data quantiles instead of uniform
-  TrainingOptions training;
+  // Least squares with a clear smoothness penalty: image grids leave many rules with little data.
+  TrainingOptions training = [] {
+    TrainingOptions t;
+    t.smoothness = 1e-2;
+    return t;
+  }();
   double knot_margin = 0.05;     // knot range = training range widened by this fraction each side
   int knn_neighbours = 4;
   double unfamiliar_factor = 2.0;  // unfamiliar when residual > factor × 99th percentile of training residuals
   std::vector<std::string> inputs;   // numeric sensor columns fed in beside the images (e.g. fx..tz)
-  std::vector<std::string> outputs;  // motion columns to learn; empty: every numeric column not in inputs
+  std::vector<std::string> outputs;  // motion columns to learn; empty: the dataset's '# outputs:', else every numeric column not in inputs
   std::string check() const;
 };
 

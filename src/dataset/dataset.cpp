@@ -1,6 +1,7 @@
 // labels.csv reading and writing (docs/dataset-format.md).
 #include "eigenskill/dataset.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -52,6 +53,10 @@ Dataset Dataset::open(const std::string& path) {
   std::vector<std::vector<double>> rows;
   while (std::getline(in, line)) {
     ++lineno;
+    if (line.rfind("# outputs:", 0) == 0) {
+      for (auto& c : split(line.substr(10))) d.default_outputs_.push_back(c);
+      continue;
+    }
     if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
     auto cells = split(line);
     if (header.empty()) {
@@ -96,6 +101,9 @@ Dataset Dataset::open(const std::string& path) {
     for (std::size_t j = 0; j < d.numeric_columns_.size(); ++j)
       d.values_(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = rows[i][j];
   d.shapes_.assign(d.image_columns_.size(), {0, 0, 0});
+  for (const auto& c : d.default_outputs_)
+    if (std::find(d.numeric_columns_.begin(), d.numeric_columns_.end(), c) == d.numeric_columns_.end())
+      throw DatasetError(d.csv_ + ": '# outputs:' names '" + c + "', which is not a numeric column");
   return d;
 }
 
@@ -142,7 +150,7 @@ Frame Dataset::load_frame(std::size_t row, const std::vector<std::string>& senso
 }
 
 DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
-                             std::vector<std::string> numeric_columns)
+                             std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs)
     : folder_(folder), image_columns_(std::move(image_columns)), numeric_columns_(std::move(numeric_columns)) {
   std::error_code ec;
   fs::create_directories(folder_, ec);
@@ -151,6 +159,9 @@ DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string>
     if (!is_image_column(c)) throw DatasetError("dataset writer: image column '" + c + "' must start with 'image'");
   csv_ = std::fopen((fs::path(folder_) / "labels.csv.tmp").c_str(), "w");
   if (!csv_) throw DatasetError("dataset '" + folder_ + "': cannot write labels.csv.tmp");
+  std::string outs;
+  for (const auto& c : default_outputs) outs += (outs.empty() ? "" : ",") + c;
+  if (!outs.empty()) std::fprintf(csv_, "# outputs: %s\n", outs.c_str());
   std::string header;
   for (const auto& c : image_columns_) header += (header.empty() ? "" : ",") + c;
   for (const auto& c : numeric_columns_) header += (header.empty() ? "" : ",") + c;

@@ -1,1 +1,263 @@
-// placeholder
+// The paper's two scenarios on the MuJoCo cell: grasp (§4) and hole search (§5), and the
+// systematic-perturbation data collection (§4.2).
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <stdexcept>
+
+#include "eigenskill/dataset.hpp"
+#include "eigenskill/sim.hpp"
+#include "sim_internal.hpp"
+
+namespace eigenskill::sim {
+
+ScenarioSpec spec(Scenario s) {
+  ScenarioSpec p;
+  if (s == Scenario::grasp) {
+    p.outputs = {"dx", "dy", "dth"};
+    p.units = {"mm", "mm", "deg"};
+    p.range = (Eigen::VectorXd(3) << 15, 15, 20).finished();
+    p.tolerance = (Eigen::VectorXd(3) << 1.0, 1.0, 1.0).finished();
+    p.grid = {7, 7, 7};  // 343 frames, the paper's "about 300 training images"
+  } else {
+    p.outputs = {"dx", "dy"};
+    p.units = {"mm", "mm"};
+    p.range = (Eigen::VectorXd(2) << 4, 4).finished();
+    p.tolerance = (Eigen::VectorXd(2) << 0.3, 0.3).finished();  // the 8 mm head enters the 9 mm hole: 0.5 mm radial clearance
+    p.grid = {20, 20};                         // 400 frames (§5.3: 200 and 400 training images)
+  }
+  return p;
+}
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kContactRise = 0.15;  // [N] wrist force change that means contact
+}  // namespace
+
+struct ScenarioCell::Impl {
+  CellOptions opt;
+  std::unique_ptr<World> world;
+  int moved = -1, screw = -1;  // mocap ids: the gripper that is displaced; hole: the screw's gripper
+  std::array<double, 3> home{}, screw_home{};
+  double screw_z = 0;          // hole: the screw gripper's height after contact was established
+  double nominal_z = 0;        // hole: that height found once with the head clearly beside the hole
+  Eigen::Matrix<double, 6, 1> free_ft = Eigen::Matrix<double, 6, 1>::Zero();
+  Roi roi;
+  std::mt19937_64 noise_rng;
+};
+
+ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
+    : impl_(std::make_unique<Impl>()), scenario_(s), spec_(sim::spec(s)) {
+  auto& I = *impl_;
+  I.opt = options;
+  if (I.opt.camera.empty()) I.opt.camera = "handcam";
+  if (I.opt.body.empty()) I.opt.body = s == Scenario::grasp ? "hand" : "slat_hand";
+  if (I.opt.force_sensor.empty()) I.opt.force_sensor = "wrist_force";
+  if (I.opt.torque_sensor.empty()) I.opt.torque_sensor = "wrist_torque";
+  if (I.opt.camera_noise < 0 || I.opt.light_jitter < 0 || I.opt.actuation_noise < 0 || I.opt.screw_turn < 0)
+    throw std::invalid_argument("sim: noise levels and the screw turn must be >= 0");
+  const std::string scene = I.opt.scene.empty() ? scene_path(to_string(s) + ".xml") : I.opt.scene;
+  I.world = std::make_unique<World>(scene, I.opt.width, I.opt.height, I.opt.shadows, I.opt.seed);
+  I.noise_rng.seed(I.opt.seed ^ 0x9E3779B97F4A7C15ull);
+  I.moved = I.world->mocap(I.opt.body);
+  I.home = I.world->mocap_home(I.moved);
+  I.world->force_torque(I.opt.force_sensor, I.opt.torque_sensor);  // fail early on missing sensors
+  displacement_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(spec_.outputs.size()));
+  if (s == Scenario::hole) {
+    I.screw = I.world->mocap("screw_hand");
+    I.screw_home = I.world->mocap_home(I.screw);
+    // free-space reading: the screw far below the slat
+    I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_home[2] - 0.02, 0);
+    I.world->step(300);
+    I.free_ft = I.world->force_torque(I.opt.force_sensor, I.opt.torque_sensor);
+    I.screw_z = I.nominal_z = I.screw_home[2];
+    hole_roi();
+    Eigen::VectorXd beside = Eigen::VectorXd::Zero(2);
+    beside[0] = spec_.range[0];
+    set_displacement(beside);
+    if (establish_contact() == 0) throw std::runtime_error("sim: the screw never touched the slat (scene geometry?)");
+    I.nominal_z = I.screw_z;
+    displacement_.setZero();
+  }
+  set_displacement(displacement_);
+}
+
+ScenarioCell::~ScenarioCell() = default;
+
+void ScenarioCell::set_displacement(const Eigen::VectorXd& d) {
+  if (d.size() != displacement_.size())
+    throw std::invalid_argument("sim: displacement needs " + std::to_string(displacement_.size()) + " values");
+  displacement_ = d;
+  auto& I = *impl_;
+  const double th = d.size() > 2 ? d[2] * kPi / 180 : 0.0;
+  I.world->set_mocap(I.moved, I.home[0] + d[0] / 1000, I.home[1] + d[1] / 1000, I.home[2], th);
+}
+
+void ScenarioCell::move(const Eigen::VectorXd& c) {
+  if (c.size() != displacement_.size()) throw std::invalid_argument("sim: move needs " + std::to_string(displacement_.size()) + " values");
+  Eigen::VectorXd executed = c;
+  if (impl_->opt.actuation_noise > 0) {
+    std::normal_distribution<double> nd;
+    for (Eigen::Index i = 0; i < c.size(); ++i) executed[i] *= 1 + impl_->opt.actuation_noise * nd(impl_->noise_rng);
+  }
+  set_displacement(displacement_ + executed);
+}
+
+Eigen::Matrix<double, 6, 1> ScenarioCell::wrist() {
+  auto& I = *impl_;
+  if (scenario_ == Scenario::hole) {
+    I.world->step(120);  // the compliant screw settles against the slat (≈ 0.24 s)
+  } else {
+    I.world->forward();
+  }
+  return I.world->force_torque(I.opt.force_sensor, I.opt.torque_sensor);
+}
+
+Frame ScenarioCell::sense() {
+  auto& I = *impl_;
+  if (scenario_ == Scenario::hole) {
+    std::uniform_real_distribution<double> turn(-I.opt.screw_turn, I.opt.screw_turn);
+    const double th = turn(I.noise_rng) * kPi / 180;  // the screw head's slot turns (Fig. 9)
+    // Retract the screw 5 mm, then press it on again at the contact height: every frame sees the
+    // head freshly pressed against the slat (or risen into the hole), whatever the path before.
+    I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_z - 0.005, th);
+    I.world->step(40);
+    I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_z, th);
+  }
+  const auto ft = wrist();
+  Frame f;
+  Image8 img = I.world->render(I.opt.camera, I.opt.gray, I.opt.camera_noise, I.opt.light_jitter);
+  f.images.push_back(scenario_ == Scenario::hole ? crop(img, I.roi) : std::move(img));
+  f.values.assign(ft.data(), ft.data() + 6);
+  return f;
+}
+
+double ScenarioCell::establish_contact() {
+  auto& I = *impl_;
+  if (scenario_ != Scenario::hole) throw std::logic_error("sim: establish_contact is for the hole scenario");
+  // §5.4 force control: raise the screw in 0.2 mm steps from 5 mm below the known contact height
+  // until the wrist force rises, then preload by 2 mm (the compliant joint presses the head on).
+  const double from = (I.nominal_z == I.screw_home[2] ? I.screw_home[2] : I.nominal_z - 0.007);
+  double z = from;
+  for (int i = 0; i < 100; ++i, z += 0.0002) {
+    I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], z, 0);
+    I.world->step(25);
+    const auto ft = I.world->force_torque(I.opt.force_sensor, I.opt.torque_sensor);
+    if (std::abs(ft[2] - I.free_ft[2]) > kContactRise) {
+      I.screw_z = z + 0.002;
+      I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_z, 0);
+      return (wrist() - I.free_ft).head<3>().norm();
+    }
+  }
+  // No contact: the head is (almost) under the hole and slid in; work at the known height.
+  I.screw_z = I.nominal_z;
+  I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_z, 0);
+  wrist();
+  return 0;
+}
+
+bool ScenarioCell::screw_in_hole() {
+  const auto ft = wrist();
+  return std::abs(ft[2] - impl_->free_ft[2]) < kContactRise;
+}
+
+Roi ScenarioCell::hole_roi(int width, int height) {
+  auto& I = *impl_;
+  if (scenario_ != Scenario::hole) throw std::logic_error("sim: hole_roi is for the hole scenario");
+  // §5.1: at grasp time the slat lies on the black desk top, so the hole shows black.
+  I.world->set_mocap(I.moved, 0.3, 0.0, 0.003, 0);
+  I.world->set_mocap(I.screw, -0.5, 0, 0.1, 0);
+  I.world->forward();
+  const Image8 view = I.world->render(I.opt.camera, true, 0, 0);
+  // The dark connected region that does not touch the border is the hole.
+  std::vector<int> label(view.size(), 0);
+  double best_area = 0, cx = view.width / 2.0, cy = view.height / 2.0;
+  int next = 0;
+  for (int y0 = 0; y0 < view.height; ++y0)
+    for (int x0 = 0; x0 < view.width; ++x0) {
+      const std::size_t i0 = static_cast<std::size_t>(y0) * view.width + x0;
+      if (view.pixels[i0] > 25 || label[i0]) continue;
+      ++next;
+      std::vector<std::pair<int, int>> stack{{x0, y0}};
+      label[i0] = next;
+      double sx = 0, sy = 0, area = 0;
+      bool border = false;
+      while (!stack.empty()) {
+        const auto [x, y] = stack.back();
+        stack.pop_back();
+        sx += x, sy += y, ++area;
+        border |= x == 0 || y == 0 || x == view.width - 1 || y == view.height - 1;
+        const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+        for (const auto& n : nb) {
+          const int u = x + n[0], v = y + n[1];
+          if (u < 0 || v < 0 || u >= view.width || v >= view.height) continue;
+          const std::size_t j = static_cast<std::size_t>(v) * view.width + u;
+          if (view.pixels[j] <= 25 && !label[j]) label[j] = next, stack.push_back({u, v});
+        }
+      }
+      if (!border && area > best_area) best_area = area, cx = sx / area, cy = sy / area;
+    }
+  if (best_area < 20) throw std::runtime_error("sim: the hole was not found in the grasp-time view (no dark region)");
+  I.roi = Roi::centred(cx, cy, std::min(width, view.width), std::min(height, view.height), view.width, view.height);
+  // back to the assembly poses
+  I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_z, 0);
+  set_displacement(displacement_);
+  I.world->forward();
+  return I.roi;
+}
+
+double ScenarioCell::render_seconds() const { return impl_->world->seconds(); }
+
+std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::string& folder,
+                    const std::function<void(std::size_t, std::size_t)>& progress) {
+  const auto& sp = cell.spec();
+  const auto axes = static_cast<Eigen::Index>(sp.outputs.size());
+  std::vector<int> grid = o.grid.empty() ? sp.grid : o.grid;
+  if (static_cast<Eigen::Index>(grid.size()) != axes)
+    throw std::invalid_argument("collect: --grid needs " + std::to_string(axes) + " counts for " + to_string(cell.scenario()));
+  for (int g : grid)
+    if (g < 2 || g > 1000) throw std::invalid_argument("collect: grid counts must be in 2..1000");
+  if (!(o.range_scale > 0)) throw std::invalid_argument("collect: range scale must be > 0");
+  std::vector<Eigen::VectorXd> poses;
+  const Eigen::VectorXd r = sp.range * o.range_scale;
+  if (o.samples > 0) {
+    std::mt19937_64 rng(o.seed);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int i = 0; i < o.samples; ++i) {
+      Eigen::VectorXd d(axes);
+      for (Eigen::Index a = 0; a < axes; ++a) d[a] = r[a] * u(rng);
+      poses.push_back(d);
+    }
+  } else {
+    std::size_t total = 1;
+    for (int g : grid) total *= static_cast<std::size_t>(g);
+    for (std::size_t i = 0; i < total; ++i) {
+      Eigen::VectorXd d(axes);
+      std::size_t rest = i;
+      for (Eigen::Index a = axes - 1; a >= 0; --a) {
+        const int g = grid[static_cast<std::size_t>(a)];
+        d[a] = -r[a] + 2 * r[a] * static_cast<double>(rest % static_cast<std::size_t>(g)) / (g - 1);
+        rest /= static_cast<std::size_t>(g);
+      }
+      poses.push_back(d);
+    }
+  }
+  std::vector<std::string> cols = sp.outputs;
+  const std::vector<std::string> ft = {"fx", "fy", "fz", "tx", "ty", "tz"};
+  if (o.with_ft) cols.insert(cols.end(), ft.begin(), ft.end());
+  DatasetWriter w(folder, {"image"}, cols, sp.outputs);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    cell.set_displacement(poses[i]);
+    const Frame f = cell.sense();
+    std::vector<double> row(poses[i].size());
+    for (Eigen::Index a = 0; a < axes; ++a) row[static_cast<std::size_t>(a)] = -poses[i][a];  // the move back to the goal
+    if (o.with_ft) row.insert(row.end(), f.values.begin(), f.values.end());
+    w.add(Frame{{f.images[0]}, {}}, row);
+    if (progress) progress(i + 1, poses.size());
+  }
+  w.finish();
+  cell.set_displacement(Eigen::VectorXd::Zero(axes));
+  return poses.size();
+}
+
+}  // namespace eigenskill::sim

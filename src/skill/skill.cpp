@@ -122,6 +122,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   m.options_ = options;
   auto& opt = m.options_;
   for (const auto& c : opt.inputs) data.numeric_index(c);  // throws naming the column
+  if (opt.outputs.empty()) opt.outputs = data.default_outputs();
   if (opt.outputs.empty())
     for (const auto& c : data.numeric_columns())
       if (std::find(opt.inputs.begin(), opt.inputs.end(), c) == opt.inputs.end()) opt.outputs.push_back(c);

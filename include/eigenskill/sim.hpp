@@ -1,0 +1,107 @@
+// eigenskill/sim.hpp — the simulated robot cell: MuJoCo 2.2 rendered offscreen on the CPU
+// (OSMesa). Scenarios of the paper: `grasp` (§4, a self-viewing hand camera over a Baufix
+// cube; displacements x, y, θ) and `hole` (§5, two grippers: the slat's hand camera looks
+// through the hole at the screw head; displacements x, y; wrist force/torque on contact).
+// A user scene (MJCF) can be used instead by naming its camera, moved body and sensors.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "eigenskill/frame.hpp"
+#include "eigenskill/servo.hpp"
+
+namespace eigenskill::sim {
+
+enum class Scenario { grasp, hole };
+std::string to_string(Scenario s);
+Scenario scenario_from_string(const std::string& s);  // throws std::invalid_argument
+
+struct CellOptions {
+  std::string scene;          // MJCF file; empty: the scenario's built-in scene
+  std::string camera;         // empty: "handcam"
+  std::string body;           // mocap body the robot moves; empty: the scenario's gripper
+  std::string force_sensor;   // empty: "wrist_force"
+  std::string torque_sensor;  // empty: "wrist_torque"
+  int width = 0, height = 0;  // 0: the scene's offscreen size
+  bool gray = true;           // hand-camera image as gray (false: RGB)
+  double camera_noise = 0;    // standard deviation of Gaussian pixel noise [gray levels]
+  double light_jitter = 0;    // relative random change of the lights per frame
+  double actuation_noise = 0; // relative error of each executed move (per axis)
+  double screw_turn = 20;     // hole: the screw head turns at random within ±this [deg] per frame
+  bool shadows = true;
+  std::uint64_t seed = 1;
+};
+
+// The displacement space of a scenario: names, units, training ranges, default tolerances.
+struct ScenarioSpec {
+  std::vector<std::string> outputs;  // motion columns: the move back to the goal
+  std::vector<std::string> units;
+  Eigen::VectorXd range;             // training displacements are within ±range
+  Eigen::VectorXd tolerance;         // servo success
+  std::vector<int> grid;             // default collect grid per axis
+};
+ScenarioSpec spec(Scenario s);
+
+// A robot cell of one scenario. Displacements and moves are in the spec's units (mm, deg)
+// in the world frame; the move that returns to the goal is −displacement.
+class ScenarioCell : public Cell {
+ public:
+  ScenarioCell(Scenario s, const CellOptions& options);
+  ~ScenarioCell() override;
+  ScenarioCell(const ScenarioCell&) = delete;
+  ScenarioCell& operator=(const ScenarioCell&) = delete;
+
+  Scenario scenario() const { return scenario_; }
+  const ScenarioSpec& spec() const { return spec_; }
+  // Places the gripper at goal + displacement (exact, no actuation noise).
+  void set_displacement(const Eigen::VectorXd& d);
+  Eigen::VectorXd displacement() const { return displacement_; }
+
+  Frame sense() override;  // image (+ the 6 wrist F/T values fx fy fz [N], tx ty tz [N m])
+  void move(const Eigen::VectorXd& correction) override;
+  Eigen::VectorXd pose_error() const override { return displacement_; }
+
+  // Wrist force/torque after the physics settled at the current pose.
+  Eigen::Matrix<double, 6, 1> wrist();
+  // hole (§5.4): contact is established by raising the screw until the wrist force rises;
+  // then it is pressed on with a small preload. Returns the contact force [N], 0 when the head
+  // met no resistance (it is under the hole already) and the known contact height is used.
+  double establish_contact();
+  // hole (§5.4): after fine positioning — does the screw head sit in the hole? (it has risen
+  // into the hole and the spring is relaxed: the contact force has vanished)
+  bool screw_in_hole();
+  // hole (§5.1): the region of interest around the hole, found where the hole showed the
+  // black desk top at grasp time; fixed afterwards because the slat stays in the gripper.
+  Roi hole_roi(int width = 111, int height = 103);
+
+  // Seconds spent rendering and stepping physics so far (for progress and benchmarks).
+  double render_seconds() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  Scenario scenario_;
+  ScenarioSpec spec_;
+  Eigen::VectorXd displacement_;
+};
+
+struct CollectOptions {
+  std::vector<int> grid;  // points per axis over ±range (empty: the spec's grid)
+  int samples = 0;        // > 0: uniform random displacements instead of the grid
+  double range_scale = 1.0;
+  bool with_ft = true;    // write the wrist F/T columns fx..tz
+  std::uint64_t seed = 1;
+};
+
+// §4.2: from the goal pose the gripper is moved systematically; each pose gives one frame and
+// its label, the move back to the goal. Writes a dataset folder (labels.csv + PNGs) and
+// returns the number of frames. progress(done, total) is called after each frame.
+std::size_t collect(ScenarioCell& cell, const CollectOptions& options, const std::string& folder,
+                    const std::function<void(std::size_t, std::size_t)>& progress = {});
+
+}  // namespace eigenskill::sim

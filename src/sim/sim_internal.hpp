@@ -1,0 +1,52 @@
+// Internal: a thin C++ owner of one MuJoCo model, its data and its offscreen renderer.
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "eigenskill/image.hpp"
+
+namespace eigenskill::sim {
+
+std::string scene_path(const std::string& file);
+
+class World {
+ public:
+  World(const std::string& scene, int width, int height, bool shadows, std::uint64_t seed);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  int mocap(const std::string& body) const;  // mocap index of a body; throws naming the body
+  std::array<double, 3> mocap_home(int id) const;
+  void set_mocap(int id, double x, double y, double z, double theta);
+  void step(int n);
+  void forward();
+  Image8 render(const std::string& camera, bool gray, double noise, double light_jitter);
+  Eigen::Matrix<double, 6, 1> force_torque(const std::string& force, const std::string& torque) const;
+  double seconds() const { return seconds_; }
+  std::mt19937_64& rng() { return rng_; }
+  mjModel* model() { return m_; }
+  mjData* data() { return d_; }
+
+ private:
+  int mocap_body(int id) const;
+  std::string scene_;
+  mjModel* m_ = nullptr;
+  mjData* d_ = nullptr;
+  mjvScene scn_;
+  mjvCamera cam_;
+  mjvOption opt_;
+  mjrContext con_;
+  int width_ = 0, height_ = 0;
+  std::vector<float> light_diffuse_;
+  std::mt19937_64 rng_;
+  double seconds_ = 0;
+};
+
+}  // namespace eigenskill::sim
