@@ -272,6 +272,74 @@ TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eige
     };
     std::vector<KnotVector> knots = c.knots();
     double best = score(knots);
+    // One input: start from de Boor's knot placement (NEWNOT, de Boor 1978, ch. XII): knots that
+    // equidistribute |D^k f|^(1/k), estimated from the jumps of the fitted spline's (k−1)-th
+    // derivative. It finds the basin that local search alone misses (Fig. 3: denser knots where
+    // sin(2πx²) oscillates faster).
+    if (knots.size() == 1 && knots[0].order() >= 2 && !knots[0].interior().empty()) {
+      std::vector<KnotVector> trial = knots;
+      for (int round = 0; round < 6; ++round) {
+        BsplineController fitc = c;
+        fitc.set_knots(trial);
+        const Design dd = design(fitc, P);
+        Eigen::MatrixXd V = fitc.control_vertices();
+        least_squares(fitc, dd, Y, inner, V);
+        fitc.control_vertices() = V;
+        const auto& t = trial[0].knots();
+        const int k = trial[0].order(), n = trial[0].count();
+        // (k−1)-th derivative per non-empty span, from k−1-th differences of k points inside it
+        std::vector<double> mid, dk1;
+        for (int sp = k - 1; sp < n; ++sp) {
+          const double lo = t[static_cast<std::size_t>(sp)], hi = t[static_cast<std::size_t>(sp + 1)];
+          if (!(hi > lo)) continue;
+          const double h = (hi - lo) / (k + 1);
+          double d = 0;
+          for (Index o = 0; o < Y.cols(); ++o) {
+            double diff = 0, binom = 1;
+            for (int i = 0; i < k; ++i) {  // Σ (−1)^(k−1−i) C(k−1, i) s(lo + (i+1) h)
+              const double x = lo + (i + 1) * h;
+              Eigen::VectorXd y(Y.cols());
+              fitc.evaluate(&x, y.data());
+              diff += ((k - 1 - i) % 2 ? -1.0 : 1.0) * binom * y[o];
+              binom = binom * (k - 1 - i) / (i + 1);
+            }
+            d += std::abs(diff) / std::pow(h, k - 1) / std::sqrt(var[o]);
+          }
+          mid.push_back(0.5 * (lo + hi));
+          dk1.push_back(d);
+        }
+        if (mid.size() < 2) break;
+        // |D^k f| on each span from the jumps to its neighbours; density ρ = |D^k f|^(1/k)
+        std::vector<double> rho(mid.size());
+        for (std::size_t i = 0; i < mid.size(); ++i) {
+          const std::size_t a = i == 0 ? 0 : i - 1, b = i + 1 == mid.size() ? i : i + 1;
+          const double jump = std::abs(dk1[b] - dk1[a]) / std::max(mid[b] - mid[a], 1e-300);
+          rho[i] = std::pow(jump + 1e-12, 1.0 / k);
+        }
+        // new interior knots at equal shares of ∫ρ over the spans
+        std::vector<double> edges = {t.front()}, mass = {0.0};
+        for (std::size_t i = 0, sp = 0; sp + 1 < t.size(); ++sp) {
+          if (!(t[sp + 1] > t[sp])) continue;
+          edges.push_back(t[sp + 1]);
+          mass.push_back(mass.back() + rho[i++] * (t[sp + 1] - t[sp]));
+        }
+        const int nint = n - k;
+        std::vector<double> in;
+        for (int q = 1; q <= nint; ++q) {
+          const double target = mass.back() * q / (nint + 1);
+          const auto it = std::lower_bound(mass.begin(), mass.end(), target);
+          const auto e = static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, it - mass.begin()));
+          const double fr = (target - mass[e - 1]) / std::max(mass[e] - mass[e - 1], 1e-300);
+          in.push_back(edges[e - 1] + fr * (edges[e] - edges[e - 1]));
+        }
+        const double a = t.front(), b = t.back(), gap = opt.min_knot_gap * (b - a);
+        for (std::size_t q = 0; q < in.size(); ++q) in[q] = std::clamp(in[q], a + gap * (q + 1), b - gap * (in.size() - q));
+        for (std::size_t q = 1; q < in.size(); ++q) in[q] = std::max(in[q], in[q - 1] + gap);
+        trial[0] = KnotVector::with_interior(k, a, b, in);
+        const double f = score(trial);
+        if (f < best) best = f, knots = trial, ++s.knots_moved;
+      }
+    }
     for (int pass = 0; pass < opt.knot_passes; ++pass) {
       bool moved = false;
       for (std::size_t j = 0; j < knots.size(); ++j) {
@@ -327,6 +395,81 @@ TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eige
         s.rms_per_pass.push_back(rms_of(dd, V, Y));
       }
       if (!moved) break;
+    }
+    // Joint refinement of all interior knots: Levenberg–Marquardt on the variable-projection
+    // residual r(t) = (B(t) c*(t) − y)/sqrt(K var), Jacobian by forward differences. The coordinate
+    // search above finds the basin; this settles the knots jointly. Only improving steps are taken.
+    auto residuals = [&](const std::vector<KnotVector>& kv) {
+      BsplineController trial = c;
+      trial.set_knots(kv);
+      const Design dd = design(trial, P);
+      Eigen::MatrixXd V = trial.control_vertices();
+      least_squares(trial, dd, Y, inner, V);
+      Eigen::VectorXd r(Y.size());
+      for (Index o = 0; o < Y.cols(); ++o)
+        r.segment(o * Y.rows(), Y.rows()) =
+            (apply(dd, V.col(o), Y.rows()) - Y.col(o)) / std::sqrt(var[o] * static_cast<double>(Y.rows()));
+      return r;
+    };
+    struct Slot { std::size_t input, index; };
+    std::vector<Slot> slots;
+    for (std::size_t j = 0; j < knots.size(); ++j)
+      for (std::size_t q = 0; q < knots[j].interior().size(); ++q) slots.push_back({j, q});
+    auto with = [&](const Eigen::VectorXd& t) {  // knots from a parameter vector, projected to be feasible
+      std::vector<KnotVector> kv = knots;
+      std::size_t at = 0;
+      for (std::size_t j = 0; j < knots.size(); ++j) {
+        const double a = knots[j].lower(), b = knots[j].upper(), gap = opt.min_knot_gap * (b - a);
+        std::vector<double> in = knots[j].interior();
+        const auto m = static_cast<double>(in.size());
+        for (std::size_t q = 0; q < in.size(); ++q, ++at)
+          in[q] = std::clamp(t[static_cast<Index>(at)], a + gap * (q + 1), b - gap * (m - q));
+        std::sort(in.begin(), in.end());
+        for (std::size_t q = 1; q < in.size(); ++q) in[q] = std::max(in[q], in[q - 1] + gap);
+        kv[j] = KnotVector::with_interior(knots[j].order(), a, b, in);
+      }
+      return kv;
+    };
+    if (!slots.empty()) {
+      Eigen::VectorXd t(static_cast<Index>(slots.size()));
+      for (std::size_t i = 0; i < slots.size(); ++i) t[static_cast<Index>(i)] = knots[slots[i].input].interior()[slots[i].index];
+      Eigen::VectorXd r = residuals(knots);
+      double f = r.squaredNorm(), mu = 1e-3;
+      for (int it = 0; it < opt.knot_passes * 10 && mu < 1e12; ++it) {
+        Eigen::MatrixXd J(r.size(), t.size());
+        for (Index i = 0; i < t.size(); ++i) {
+          const auto& kv = knots[slots[static_cast<std::size_t>(i)].input];
+          const double h = 1e-7 * (kv.upper() - kv.lower());
+          Eigen::VectorXd tp = t;
+          tp[i] += h;
+          J.col(i) = (residuals(with(tp)) - r) / h;
+        }
+        const Eigen::MatrixXd A = J.transpose() * J;
+        const Eigen::VectorXd g = J.transpose() * r;
+        bool improved = false;
+        for (int tries = 0; tries < 12 && !improved; ++tries) {
+          Eigen::MatrixXd M = A;
+          M.diagonal() += mu * A.diagonal() + Eigen::VectorXd::Constant(t.size(), 1e-12 * (A.diagonal().maxCoeff() + 1e-300));
+          const Eigen::VectorXd step = -M.ldlt().solve(g);
+          const auto kv = with(t + step);
+          const Eigen::VectorXd rn = residuals(kv);
+          if (rn.squaredNorm() < f * (1 - 1e-12)) {
+            for (std::size_t i = 0; i < slots.size(); ++i) t[static_cast<Index>(i)] = kv[slots[i].input].interior()[slots[i].index];
+            knots = kv;
+            r = rn;
+            const double fn = rn.squaredNorm();
+            improved = fn < f;
+            const bool small = f - fn < 1e-9 * f;
+            f = fn;
+            mu = std::max(mu / 3, 1e-9);
+            ++s.knots_moved;
+            if (small) mu = 1e13;  // converged
+          } else {
+            mu *= 4;
+          }
+        }
+        if (!improved) break;
+      }
     }
     c.set_knots(knots);
     d = design(c, P);
