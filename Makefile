@@ -15,7 +15,7 @@ $(BUILD)/CMakeCache.txt:
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS) >/dev/null
 
 build: deps $(BUILD)/CMakeCache.txt
-	@cmake --build $(BUILD) -j $(JOBS)
+	@cmake --build $(BUILD) -j $(JOBS) -- --no-print-directory
 
 # Every test: unit and property tests, cross-checks against numpy/scipy/scikit-learn,
 # the install/export check and the browser check of the report. Ends with ctest's summary.
@@ -26,7 +26,7 @@ test: build
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
 asan: deps
 	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DEIGENSKILL_SANITIZE=ON -DEIGENSKILL_NATIVE=OFF >/dev/null
-	@cmake --build $(ASAN_BUILD) -j $(JOBS) >/dev/null
+	@cmake --build $(ASAN_BUILD) -j $(JOBS) -- --no-print-directory
 	@cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) -LE slow
 
 # The main job end to end on the simulated robot cell.

@@ -16,3 +16,11 @@ eigenskill_test(preprocess_test)
 eigenskill_test(eigenspace_test)
 eigenskill_test(bspline_test)
 eigenskill_test(skill_test)
+eigenskill_test(sim_test eigenskill_sim)
+
+# The command end to end (shell + Debian's python3 for JSON checks).
+foreach(case help bad_usage numeric_csv fig3 model_numpy table1_quick servo_grasp)
+  add_test(NAME cli.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${case})
+  set_tests_properties(cli.${case} PROPERTIES TIMEOUT 600)
+endforeach()
+set_tests_properties(cli.table1_quick cli.servo_grasp PROPERTIES LABELS slow)

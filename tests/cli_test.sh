@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# End-to-end checks of the eigenskill command. usage: cli_test.sh BUILD_DIR SOURCE_DIR CASE
+set -uo pipefail
+E="$1/eigenskill"
+SRC="$2"
+CASE="$3"
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+expect_exit() {  # expect_exit CODE PATTERN command...
+  local code=$1 pattern=$2; shift 2
+  "$@" >"$T/out" 2>"$T/err"; local rc=$?
+  [ "$rc" -eq "$code" ] || fail "'$*' exited $rc, expected $code: $(cat "$T/err")"
+  [ -z "$pattern" ] || grep -q -- "$pattern" "$T/err" "$T/out" || fail "'$*': no '$pattern' in: $(cat "$T/err" "$T/out")"
+}
+py() { /usr/bin/python3 -c "$@"; }
+
+numeric_csv() {
+  py "
+import math
+with open('$T/f.csv','w') as f:
+    f.write('x,y\n')
+    for i in range(200): f.write(f'{i/199},{math.sin(2*math.pi*(i/199)**2)}\n')"
+}
+
+case "$CASE" in
+help)
+  expect_exit 0 "eigenskill" "$E" --help
+  expect_exit 0 "eigenskill 0" "$E" --version
+  for s in train predict evaluate inspect servo experiment report "sim collect" "sim view"; do
+    # shellcheck disable=SC2086
+    expect_exit 0 "Usage" "$E" $s --help
+  done ;;
+bad_usage)
+  expect_exit 2 "required" "$E" train --out "$T/m.esk"
+  expect_exit 2 "not expected" "$E" train --data x --out y --frobnicate
+  expect_exit 2 "cannot open" "$E" train --data "$T/nowhere" --out "$T/m.esk"
+  printf 'x,y\n1,2\n3,oops\n' >"$T/bad.csv"
+  expect_exit 2 "bad.csv:3" "$E" train --data "$T/bad.csv" --inputs x --components 0 --out "$T/m.esk"
+  [ ! -e "$T/m.esk" ] || fail "a model was written despite the error"
+  numeric_csv
+  expect_exit 2 "basis" "$E" train --data "$T/f.csv" --inputs x --components 0 --basis 2 --out "$T/m.esk"
+  expect_exit 2 "no numeric column 'z'" "$E" train --data "$T/f.csv" --inputs z --components 0 --out "$T/m.esk"
+  expect_exit 2 "use bspline, knn or linear" "$E" train --data "$T/f.csv" --inputs x --components 0 --controller svm --out "$T/m.esk"
+  expect_exit 0 "" "$E" train --data "$T/f.csv" --inputs x --components 0 --basis 11 --out "$T/m.esk"
+  head -c 300 "$T/m.esk" >"$T/trunc.esk"
+  expect_exit 2 "truncated\|checksum" "$E" inspect --model "$T/trunc.esk"
+  cp "$T/m.esk" "$T/flip.esk"
+  printf '\x55' | dd of="$T/flip.esk" bs=1 seek=200 conv=notrunc 2>/dev/null
+  expect_exit 2 "checksum" "$E" inspect --model "$T/flip.esk"
+  expect_exit 2 "wrong magic" "$E" inspect --model "$T/f.csv"
+  expect_exit 2 "cannot open" "$E" inspect --model "$T/none.esk"
+  expect_exit 2 "use fig3, table1 or grasp\|not in" "$E" experiment table9
+  expect_exit 2 "not a number" "$E" predict --model "$T/m.esk" --values abc ;;
+numeric_csv)
+  numeric_csv
+  "$E" -q train --data "$T/f.csv" --inputs x --components 0 --basis 11 --adapt-knots --smoothness 1e-6 --out "$T/m.esk" || fail "train"
+  "$E" evaluate --model "$T/m.esk" --data "$T/f.csv" --json >"$T/ev.json" || fail "evaluate"
+  py "
+import json; j=json.load(open('$T/ev.json'))
+assert set(j['outputs']) == {'y'}, j
+assert j['outputs']['y']['rms'] < 2e-3, j" || fail "evaluate --json: $(cat "$T/ev.json")"
+  "$E" predict --model "$T/m.esk" --values 0.5 --json >"$T/p.json" || fail "predict"
+  py "
+import json, math; j=json.load(open('$T/p.json'))[0]
+assert abs(j['action']['y'] - math.sin(2*math.pi*0.25)) < 1e-2, j
+assert j['status'] == 'ok'" || fail "predict: $(cat "$T/p.json")"
+  "$E" predict --model "$T/m.esk" --values 7 --json | grep -q outside_trained_region || fail "clamped input not reported"
+  "$E" inspect --model "$T/m.esk" --rules --max-rules 3 | grep -q "IF x IS X1_0 THEN y IS" || fail "rules" ;;
+fig3)
+  "$E" experiment fig3 --json >"$T/f3.json" || fail "fig3"
+  py "
+import json; j=json.load(open('$T/f3.json'))
+assert abs(j['b_zero']['rms'] - 0.6420) < 1e-3, j['b_zero']
+assert j['c_gd']['rms'] <= 1.01 * 5.400e-3, j['c_gd']          # (c) within 1% of the scipy LSQ optimum
+assert j['d_gd_adapt']['rms'] <= 1.6e-3, j['d_gd_adapt']        # (d) the goal
+for s in j['sweep']:
+    assert s['gain'] >= 3, s                                    # >= 3x for N = 7, 9, 11, 15, 21
+" || fail "fig3 goals: $(head -c 2000 "$T/f3.json")" ;;
+model_numpy)
+  # docs/model-format.md: the file is readable from numpy without the library
+  "$E" -q sim collect --scenario grasp --grid 3,3,3 --out "$T/d" >/dev/null || fail "collect"
+  "$E" -q train --data "$T/d" --components 3 --basis 5,4,4 --out "$T/m.esk" >/dev/null || fail "train"
+  "$E" inspect --model "$T/m.esk" --json >"$T/i.json" || fail "inspect"
+  /usr/bin/python3 "$SRC/scripts/read_model.py" "$T/m.esk" >"$T/np.json" || fail "numpy reader"
+  py "
+import json; a=json.load(open('$T/i.json')); b=json.load(open('$T/np.json'))
+ev=a['eigenspace']['eigenvalues']
+assert len(ev) == len(b['eigenvalues']) and all(abs(x-y) <= 1e-6*abs(x) for x,y in zip(ev, b['eigenvalues'])), (ev, b)
+assert b['orthonormal'] and b['rules'] == a['rules'], b" || fail "numpy reading: $(cat "$T/np.json")" ;;
+table1_quick)
+  "$E" experiment table1 --quick --json --out "$T/t1" >"$T/t1.json" || fail "table1"
+  py "
+import json; j=json.load(open('$T/t1.json'))
+names=[v['name'] for v in j['variants']]
+assert any('7 EV' in n for n in names) and any('knn' in n for n in names) and any('F/T' in n for n in names), names
+assert len(j['directions']) == 8
+seven=[v for v in j['variants'] if v['name'].startswith('7 EV')][0]
+rate=sum(c['success_rate'] for c in seven['cells'])/8
+assert rate >= 0.75, seven" || fail "table1: $(head -c 3000 "$T/t1.json")"
+  [ -f "$T/t1/fig12_trace.csv" ] && [ -f "$T/t1/fig12_trace_strip.png" ] || fail "no Fig. 12 trace" ;;
+servo_grasp)
+  "$E" -q sim collect --scenario grasp --out "$T/g" >/dev/null || fail "collect"
+  "$E" -q train --data "$T/g" --components 5 --basis 11,7,7,5,5 --out "$T/g.esk" >/dev/null || fail "train"
+  "$E" servo --model "$T/g.esk" --scenario grasp --trials 5 --json >"$T/s.json" || fail "servo"
+  py "
+import json; j=json.load(open('$T/s.json'))
+assert j['success_rate'] >= 0.8, j" || fail "grasp servo: $(head -c 3000 "$T/s.json")"
+  expect_exit 2 "not the hole scenario" "$E" servo --model "$T/g.esk" --scenario hole --trials 1 ;;
+*) fail "unknown case $CASE" ;;
+esac
+echo "ok: $CASE"

@@ -1,0 +1,129 @@
+// The simulated cell: determinism, labels, force/torque, and a trained controller that servos home.
+#include "eigenskill/sim.hpp"
+
+#include "eigenskill/skill.hpp"
+#include "helpers.hpp"
+
+using namespace eigenskill;
+using namespace eigenskill::sim;
+using namespace testing_helpers;
+
+TEST(Sim, SameSeedRendersTheSameImageBitForBit) {
+  CellOptions o;
+  o.camera_noise = 3;
+  o.light_jitter = 0.1;
+  o.seed = 5;
+  Eigen::VectorXd d(3);
+  d << 4, -3, 7;
+  std::vector<std::uint8_t> first;
+  for (int run = 0; run < 2; ++run) {
+    ScenarioCell cell(Scenario::grasp, o);
+    cell.set_displacement(d);
+    const Frame f = cell.sense();
+    ASSERT_EQ(f.images.size(), 1u);
+    EXPECT_EQ(f.images[0].width, 192);
+    EXPECT_EQ(f.images[0].height, 144);
+    if (run == 0)
+      first = f.images[0].pixels;
+    else
+      EXPECT_EQ(f.images[0].pixels, first);
+  }
+  // a different pose gives a different image
+  ScenarioCell cell(Scenario::grasp, o);
+  const Frame g = cell.sense();
+  EXPECT_NE(g.images[0].pixels, first);
+}
+
+TEST(Sim, ForceTorqueIsTheFingersWeightInFreeSpaceAndRisesOnContact) {
+  ScenarioCell grasp(Scenario::grasp, {});
+  const auto ft = grasp.wrist();
+  EXPECT_NEAR(ft.head<3>().norm(), 0.12 * 9.81, 1e-3);  // palm + two fingers: 0.12 kg
+  EXPECT_NEAR(ft.tail<3>().norm(), 0.0, 1e-9);          // weight along the sensor axis: no torque
+  ScenarioCell hole(Scenario::hole, {});
+  Eigen::VectorXd d(2);
+  d << 3, 0;
+  hole.set_displacement(d);
+  const double contact = hole.establish_contact();
+  EXPECT_GT(contact, 0.5);  // the compliant screw is pressed against the slat
+  EXPECT_FALSE(hole.screw_in_hole());
+  hole.set_displacement(Eigen::VectorXd::Zero(2));
+  EXPECT_TRUE(hole.screw_in_hole());  // aligned: the head rises into the hole, the force vanishes
+}
+
+TEST(Sim, HoleRoiIsFoundAroundTheHole) {
+  ScenarioCell hole(Scenario::hole, {});
+  const Roi r = hole.hole_roi();
+  EXPECT_EQ(r.width, 111);
+  EXPECT_EQ(r.height, 103);
+  const Frame f = hole.sense();
+  EXPECT_EQ(f.images[0].width, 111);  // the frames are the region of interest
+  // the hole is dark-rimmed and the slat bright: the ROI centre is darker than its corners
+  const auto& im = f.images[0];
+  EXPECT_LT(im.at(55, 51), im.at(3, 3));
+}
+
+TEST(Sim, LabelsAgreeWithTheCommandedPoses) {
+  const auto dir = temp_dir("sim_collect");
+  ScenarioCell cell(Scenario::grasp, {});
+  CollectOptions c;
+  c.grid = {2, 3, 2};
+  EXPECT_EQ(collect(cell, c, dir.string()), 12u);
+  const Dataset d = Dataset::open(dir.string());
+  EXPECT_EQ(d.default_outputs(), (std::vector<std::string>{"dx", "dy", "dth"}));
+  const Eigen::MatrixXd y = d.numeric({"dx", "dy", "dth"});
+  // grid order: θ fastest, then y, then x; label = the move back = −displacement
+  EXPECT_DOUBLE_EQ(y(0, 0), 15);
+  EXPECT_DOUBLE_EQ(y(0, 1), 15);
+  EXPECT_DOUBLE_EQ(y(0, 2), 20);
+  EXPECT_DOUBLE_EQ(y(3, 1), 0);
+  EXPECT_DOUBLE_EQ(y(11, 0), -15);
+  EXPECT_DOUBLE_EQ(y(11, 2), -20);
+  // the recorded frame is the one rendered at that pose
+  cell.set_displacement(-y.row(4).transpose());
+  EXPECT_EQ(d.load_frame(4, {}).images[0].pixels, cell.sense().images[0].pixels);
+  EXPECT_NEAR(d.numeric({"fz"})(0, 0), 0.12 * 9.81, 1e-3);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Sim, BadScenesAndOptionsAreRefused) {
+  CellOptions o;
+  o.scene = "/nonexistent.xml";
+  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), std::runtime_error);
+  o = {};
+  o.camera = "nocam";
+  ScenarioCell cell(Scenario::grasp, o);
+  EXPECT_THROW(cell.sense(), std::runtime_error);
+  o = {};
+  o.body = "cube";  // not a mocap body
+  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), std::runtime_error);
+  EXPECT_THROW(scenario_from_string("weld"), std::invalid_argument);
+  ScenarioCell g(Scenario::grasp, {});
+  EXPECT_THROW(g.set_displacement(Eigen::VectorXd::Zero(2)), std::invalid_argument);
+}
+
+TEST(Sim, TrainedControllerServosBackFromHeldOutStarts) {
+  const auto dir = temp_dir("sim_servo");
+  ScenarioCell cell(Scenario::hole, {});
+  CollectOptions c;
+  c.grid = {14, 14};
+  collect(cell, c, dir.string());
+  SkillOptions so;
+  so.eigenspace.components = 5;
+  so.basis = {11, 7, 7, 5, 5};
+  const SkillModel m = SkillModel::fit(Dataset::open(dir.string()), so);
+  ServoOptions sv;
+  sv.tolerance = cell.spec().tolerance;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-3.5, 3.5);
+  int ok = 0;
+  for (int t = 0; t < 6; ++t) {
+    Eigen::VectorXd start(2);
+    start << u(rng), u(rng);
+    cell.set_displacement(start);
+    cell.establish_contact();
+    const auto r = run_servo(m, cell, sv);
+    ok += r.success() && cell.screw_in_hole();
+  }
+  EXPECT_GE(ok, 5);
+  std::filesystem::remove_all(dir);
+}
