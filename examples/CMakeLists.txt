@@ -1,0 +1,12 @@
+# Numbered examples, each writing one picture; built with the project and run as tests.
+foreach(ex 01_eigenspace 02_fig3)
+  add_executable(example_${ex} ${ex}.cpp)
+  target_link_libraries(example_${ex} PRIVATE eigenskill)
+endforeach()
+add_executable(example_03_grasp_servo 03_grasp_servo.cpp)
+target_link_libraries(example_03_grasp_servo PRIVATE eigenskill_sim)
+if(EIGENSKILL_TESTS)
+  foreach(ex 01_eigenspace 02_fig3 03_grasp_servo)
+    add_test(NAME example.${ex} COMMAND example_${ex} ${PROJECT_BINARY_DIR}/examples/${ex}.png)
+  endforeach()
+endif()

@@ -24,3 +24,11 @@ foreach(case help bad_usage numeric_csv fig3 model_numpy table1_quick servo_gras
   set_tests_properties(cli.${case} PROPERTIES TIMEOUT 600)
 endforeach()
 set_tests_properties(cli.table1_quick cli.servo_grasp PROPERTIES LABELS slow)
+
+# Install into a temporary prefix and build an example against it with find_package(eigenskill).
+add_test(NAME install.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install.find_package PROPERTIES TIMEOUT 600 LABELS slow)
+
+# The HTML report in a real browser (headless Chromium).
+add_test(NAME report.browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(report.browser PROPERTIES TIMEOUT 300 LABELS slow)
