@@ -75,7 +75,10 @@ TEST_P(EigenspaceVsReference, RandomizedStreamingAndGhaWithinTheirTolerances) {
   for (int j = 0; j < 8; ++j) EXPECT_NEAR(g.eigenvalues()[j], ref.sk_vals(j, 0), 0.02 * ref.sk_vals(j, 0)) << j;
 }
 
-INSTANTIATE_TEST_SUITE_P(Shapes, EigenspaceVsReference, ::testing::Values(Shape{300, 500}, Shape{400, 60}));
+INSTANTIATE_TEST_SUITE_P(Shapes, EigenspaceVsReference, ::testing::Values(Shape{300, 500}, Shape{400, 60}),
+                         [](const ::testing::TestParamInfo<Shape>& p) {
+                           return "k" + std::to_string(p.param.k) + "_m" + std::to_string(p.param.m);
+                         });
 
 TEST(Eigenspace, OrthonormalDescendingAndSignConvention) {
   const RowMatrixD X = spectrum_data(200, 120, 3);

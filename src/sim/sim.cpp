@@ -35,6 +35,9 @@ struct GlContext {
   OSMesaContext ctx = nullptr;
   std::vector<unsigned char> buffer;
   int w = 0, h = 0;
+  ~GlContext() {
+    if (ctx) OSMesaDestroyContext(ctx);
+  }
   void ensure(int width, int height) {
     if (ctx && width <= w && height <= h) return;
     if (!ctx) {

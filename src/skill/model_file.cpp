@@ -156,7 +156,7 @@ class Reader {
     const char* want = std::is_same_v<T, double> ? "f64" : std::is_same_v<T, float> ? "f32" : "u8";
     if (r.dtype != want) fail("array '" + nm + "' has type " + r.dtype + ", expected " + want);
     Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> m(r.rows, r.cols);
-    std::memcpy(m.data(), b_.data() + blob_ + r.offset, static_cast<std::size_t>(m.size()) * sizeof(T));
+    if (m.size() > 0) std::memcpy(m.data(), b_.data() + blob_ + r.offset, static_cast<std::size_t>(m.size()) * sizeof(T));
     return m;
   }
 

@@ -1,0 +1,197 @@
+// Speed goals of the issues (medians are what the notes quote): eigenspace fits, projection,
+// controller evaluation and training, and the online predict of the whole cascade.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <random>
+
+#include "data.hpp"
+#include "eigenskill/bspline.hpp"
+#include "eigenskill/eigenspace.hpp"
+#include "eigenskill/preprocess.hpp"
+#include "eigenskill/skill.hpp"
+
+using namespace eigenskill;
+
+namespace {
+const RowMatrixF& patterns(int k, int m) {
+  static RowMatrixF small = bench_patterns(400, 192 * 144);
+  static RowMatrixF large;
+  if (k == 400) return small;
+  if (large.size() == 0) large = bench_patterns(2000, 320 * 240);
+  return large;
+}
+
+void BM_Fit(benchmark::State& st, Solver solver, int k, int m) {
+  const RowMatrixF& X = patterns(k, m);
+  EigenspaceOptions o;
+  o.components = 8;
+  o.solver = solver;
+  Eigenspace e;
+  for (auto _ : st) {
+    e = Eigenspace::fit(X, o);
+    benchmark::DoNotOptimize(e.eigenvalues().data());
+  }
+  if (solver != Solver::exact) {  // accuracy: largest principal angle to the exact eigenspace
+    EigenspaceOptions x = o;
+    x.solver = Solver::exact;
+    const Eigenspace ref = Eigenspace::fit(X, x);
+    st.counters["angle_rad"] = largest_principal_angle(ref.eigenvectors().cast<double>(), e.eigenvectors().cast<double>());
+  }
+}
+BENCHMARK_CAPTURE(BM_Fit, exact_400x27648, Solver::exact, 400, 27648)->Unit(benchmark::kMillisecond)->MinTime(2);
+BENCHMARK_CAPTURE(BM_Fit, randomized_400x27648, Solver::randomized, 400, 27648)->Unit(benchmark::kMillisecond)->MinTime(2);
+BENCHMARK_CAPTURE(BM_Fit, gha_400x27648, Solver::gha, 400, 27648)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_Fit, exact_2000x76800, Solver::exact, 2000, 76800)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_Fit, randomized_2000x76800, Solver::randomized, 2000, 76800)->Unit(benchmark::kMillisecond)->Iterations(5);
+
+Eigenspace fitted_small() {
+  EigenspaceOptions o;
+  o.components = 8;
+  o.solver = Solver::randomized;
+  return Eigenspace::fit(patterns(400, 27648), o);
+}
+
+void BM_ProjectFloat(benchmark::State& st) {
+  const Eigenspace e = fitted_small();
+  const Eigen::VectorXf x = patterns(400, 27648).row(7).transpose();
+  Eigen::VectorXf p(8);
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(e.project(x.data(), p.data()));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_ProjectFloat)->Unit(benchmark::kMicrosecond);
+
+void BM_Project8bitWithNormalisation(benchmark::State& st) {
+  const Eigenspace e = fitted_small();
+  Image8 img(192, 144, 1);
+  std::mt19937 rng(3);
+  for (auto& v : img.pixels) v = static_cast<std::uint8_t>(rng() % 200 + 20);
+  Preprocessor pre(PreprocessOptions{});
+  pre.fit(Frame{{img}, {}}, Eigen::MatrixXd(1, 0));
+  const Frame f{{img}, {}};
+  Eigen::VectorXf buf(pre.dim()), p(8);
+  for (auto _ : st) {
+    pre.apply(f, std::span<float>(buf.data(), static_cast<std::size_t>(buf.size())));
+    benchmark::DoNotOptimize(e.project(buf.data(), p.data()));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_Project8bitWithNormalisation)->Unit(benchmark::kMicrosecond);
+
+std::vector<KnotVector> grid(const std::vector<int>& counts) {
+  std::vector<KnotVector> k;
+  for (int c : counts) k.push_back(KnotVector::uniform(3, c, -1, 1));
+  return k;
+}
+const std::vector<std::vector<int>> kGrids = {{11, 7, 7}, {11, 7, 7, 5, 5}, {11, 5, 7, 7, 5, 5, 3, 3}};
+
+void BM_ControllerEvaluate(benchmark::State& st) {
+  const auto& counts = kGrids[static_cast<std::size_t>(st.range(0))];
+  BsplineController c(grid(counts), 3);
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (Eigen::Index i = 0; i < c.control_vertices().size(); ++i) c.control_vertices().data()[i] = u(rng);
+  std::vector<double> pts(1024 * counts.size());
+  for (double& v : pts) v = u(rng);
+  double y[3];
+  std::size_t i = 0;
+  for (auto _ : st) {
+    c.evaluate(&pts[(i++ % 1024) * counts.size()], y);
+    benchmark::DoNotOptimize(y);
+  }
+  st.SetLabel(std::to_string(c.rules()) + " rules");
+}
+BENCHMARK(BM_ControllerEvaluate)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond);
+
+void training_data(std::size_t inputs, Eigen::MatrixXd& P, Eigen::MatrixXd& Y) {
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(-1, 1);
+  P.resize(400, static_cast<Eigen::Index>(inputs));
+  Y.resize(400, 3);
+  for (Eigen::Index i = 0; i < P.size(); ++i) P.data()[i] = u(rng);
+  for (Eigen::Index i = 0; i < 400; ++i)
+    for (int o = 0; o < 3; ++o) Y(i, o) = std::sin(2 * P(i, 0) + o) * std::cos(P(i, 1)) + 0.3 * P(i, 2);
+}
+
+void BM_TrainLeastSquares(benchmark::State& st) {
+  const auto& counts = kGrids[static_cast<std::size_t>(st.range(0))];
+  Eigen::MatrixXd P, Y;
+  training_data(counts.size(), P, Y);
+  TrainingOptions o;
+  o.smoothness = 1e-2;
+  for (auto _ : st) {
+    BsplineController c(grid(counts), 3);
+    const auto s = train(c, P, Y, o);
+    benchmark::DoNotOptimize(s.final_rms.data());
+    st.SetLabel(std::to_string(c.rules()) + " rules, " + std::to_string(s.cg_iterations) + " CG iterations");
+  }
+}
+BENCHMARK(BM_TrainLeastSquares)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_TrainGradientDescent2000(benchmark::State& st) {
+  const auto& counts = kGrids[static_cast<std::size_t>(st.range(0))];
+  Eigen::MatrixXd P, Y;
+  training_data(counts.size(), P, Y);
+  TrainingOptions o;
+  o.method = FitMethod::gd;
+  o.epochs = 2000;
+  for (auto _ : st) {
+    BsplineController c(grid(counts), 3);
+    benchmark::DoNotOptimize(train(c, P, Y, o).final_rms.data());
+  }
+}
+BENCHMARK(BM_TrainGradientDescent2000)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The cascade on a 400-frame image dataset written to a temp folder.
+const std::string& skill_dataset() {
+  static const std::string dir = [] {
+    const std::string d = "/tmp/eigenskill_bench_dataset";
+    DatasetWriter w(d, {"image"}, {"dx", "dy", "dth"});
+    std::mt19937_64 rng(4);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int i = 0; i < 400; ++i) {
+      const double x = u(rng), y = u(rng), th = u(rng);
+      Image8 img(192, 144, 1);
+      for (int r = 0; r < 144; ++r)
+        for (int c = 0; c < 192; ++c) {
+          const double a = (c - 96 - 10 * x) * std::cos(0.3 * th) + (r - 72 - 10 * y) * std::sin(0.3 * th);
+          const double b = -(c - 96 - 10 * x) * std::sin(0.3 * th) + (r - 72 - 10 * y) * std::cos(0.3 * th);
+          img.at(c, r) = static_cast<std::uint8_t>(90 + 120 * std::exp(-(a * a / 800 + b * b / 200)) + 10 * std::sin(0.2 * c));
+        }
+      w.add(Frame{{img}, {}}, {-x, -y, -th});
+    }
+    w.finish();
+    return d;
+  }();
+  return dir;
+}
+
+SkillOptions skill_options() {
+  SkillOptions o;
+  o.eigenspace.components = 5;
+  o.basis = {11, 7, 7, 5, 5};
+  return o;
+}
+
+void BM_SkillTrain400Frames(benchmark::State& st) {
+  const Dataset d = Dataset::open(skill_dataset());
+  for (auto _ : st) benchmark::DoNotOptimize(SkillModel::fit(d, skill_options()).unfamiliar_threshold());
+}
+BENCHMARK(BM_SkillTrain400Frames)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_SkillPredict(benchmark::State& st) {
+  const Dataset d = Dataset::open(skill_dataset());
+  const SkillModel m = SkillModel::fit(d, skill_options());
+  const Frame f = m.load_frame(d, 17);
+  Prediction p = m.make_prediction();
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(m.predict(f, p));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_SkillPredict)->Unit(benchmark::kMicrosecond);
+}  // namespace
+
+BENCHMARK_MAIN();
