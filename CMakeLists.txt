@@ -52,6 +52,12 @@ target_include_directories(eigenskill PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(eigenskill PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE stb)
 target_compile_features(eigenskill PUBLIC cxx_std_20)
+if(EIGENSKILL_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
+  # Eigen's data layout depends on the SIMD level, so code linking the library must be compiled
+  # for the same CPU: consumers of the exported target inherit -march=native. Configure with
+  # -DEIGENSKILL_NATIVE=OFF for a portable package.
+  target_compile_options(eigenskill PUBLIC -march=native)
+endif()
 set_target_properties(eigenskill PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- the simulated robot cell (MuJoCo 2.2 offscreen through OSMesa)

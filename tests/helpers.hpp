@@ -61,7 +61,7 @@ inline Eigen::MatrixXd spectrum_data(int k, int m, std::uint64_t seed, double no
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> nd;
   const double s[] = {10, 8, 6.5, 5, 4, 3.2, 2.5, 2, 1.5, 1.2};
-  const int r = 10;
+  const int r = std::min(10, m);
   Eigen::MatrixXd V(m, r), Z(k, r), N(k, m);
   for (int i = 0; i < V.size(); ++i) V.data()[i] = nd(rng);
   for (int i = 0; i < Z.size(); ++i) Z.data()[i] = nd(rng);

@@ -82,14 +82,14 @@ int KnotVector::span(double x) const noexcept {
   return static_cast<int>(it - knots_.begin()) - 1;
 }
 
-int KnotVector::basis(double x, double* N) const noexcept {
-  const double xc = std::clamp(x, lower(), upper());
-  const int mu = span(xc), p = order_ - 1;
+namespace {
+// The non-zero B-splines of degree p on span μ at x (The NURBS Book, A2.2) into N[0..p].
+void cox_de_boor(const std::vector<double>& t, int mu, int p, double x, double* N) {
   double left[kMaxOrder], right[kMaxOrder];
   N[0] = 1.0;
   for (int j = 1; j <= p; ++j) {
-    left[j] = xc - knots_[static_cast<std::size_t>(mu + 1 - j)];
-    right[j] = knots_[static_cast<std::size_t>(mu + j)] - xc;
+    left[j] = x - t[static_cast<std::size_t>(mu + 1 - j)];
+    right[j] = t[static_cast<std::size_t>(mu + j)] - x;
     double saved = 0.0;
     for (int r = 0; r < j; ++r) {
       const double tmp = N[r] / (right[r + 1] + left[j - r]);
@@ -98,6 +98,13 @@ int KnotVector::basis(double x, double* N) const noexcept {
     }
     N[j] = saved;
   }
+}
+}  // namespace
+
+int KnotVector::basis(double x, double* N) const noexcept {
+  const double xc = std::clamp(x, lower(), upper());
+  const int mu = span(xc), p = order_ - 1;
+  cox_de_boor(knots_, mu, p, xc, N);
   return mu - p;
 }
 
@@ -110,23 +117,8 @@ int KnotVector::basis(double x, double* N, double* dN) const noexcept {
   }
   // N'_{j,p} = p [N_{j,p−1}/(t_{j+p}−t_j) − N_{j+1,p−1}/(t_{j+p+1}−t_{j+1})], lower degree on the same span.
   double low[kMaxOrder];
-  {
-    const double xc = std::clamp(x, lower(), upper());
-    const int mu = span(xc);
-    low[0] = 1.0;
-    double left[kMaxOrder], right[kMaxOrder];
-    for (int j = 1; j <= p - 1; ++j) {
-      left[j] = xc - knots_[static_cast<std::size_t>(mu + 1 - j)];
-      right[j] = knots_[static_cast<std::size_t>(mu + j)] - xc;
-      double saved = 0.0;
-      for (int r = 0; r < j; ++r) {
-        const double tmp = low[r] / (right[r + 1] + left[j - r]);
-        low[r] = saved + right[r + 1] * tmp;
-        saved = left[j - r] * tmp;
-      }
-      low[j] = saved;
-    }
-  }
+  const double xc = std::clamp(x, lower(), upper());
+  cox_de_boor(knots_, span(xc), p - 1, xc, low);
   for (int r = 0; r <= p; ++r) {
     const int j = first + r;
     double d = 0;

@@ -3,20 +3,8 @@
 usage: bspline_ref.py knots.bin order x.bin OUTDIR -> OUTDIR/basis.bin (len(x) × count)"""
 import sys
 import numpy as np
+from matrix_io import read, write
 from scipy.interpolate import BSpline
-
-
-def read(path):
-    with open(path, "rb") as f:
-        r, c = np.frombuffer(f.read(16), dtype=np.int64)
-        return np.frombuffer(f.read(), dtype=np.float64).reshape(r, c)
-
-
-def write(path, m):
-    m = np.atleast_2d(np.asarray(m, dtype=np.float64))
-    with open(path, "wb") as f:
-        f.write(np.array(m.shape, dtype=np.int64).tobytes())
-        f.write(np.ascontiguousarray(m).tobytes())
 
 
 t = read(sys.argv[1]).ravel()

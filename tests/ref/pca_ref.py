@@ -3,20 +3,8 @@
 usage: pca_ref.py X.bin n OUTDIR  -> OUTDIR/{sk_vecs,sk_vals,np_vecs,np_vals}.bin"""
 import sys
 import numpy as np
+from matrix_io import read, write
 from sklearn.decomposition import PCA
-
-
-def read(path):
-    with open(path, "rb") as f:
-        r, c = np.frombuffer(f.read(16), dtype=np.int64)
-        return np.frombuffer(f.read(), dtype=np.float64).reshape(r, c)
-
-
-def write(path, m):
-    m = np.atleast_2d(np.asarray(m, dtype=np.float64))
-    with open(path, "wb") as f:
-        f.write(np.array(m.shape, dtype=np.int64).tobytes())
-        f.write(np.ascontiguousarray(m).tobytes())
 
 
 X = read(sys.argv[1])
