@@ -18,7 +18,7 @@ option(EIGENSKILL_BENCH "Build the benchmarks" ON)
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenMP REQUIRED)  # Eigen's matrix products use both cores
+find_package(Threads REQUIRED)  # the eigenspace's large products run on several threads
 find_package(PkgConfig REQUIRED)
 
 add_compile_options(-Wall -Wextra)
@@ -50,7 +50,7 @@ add_library(eigenskill
 add_library(eigenskill::eigenskill ALIAS eigenskill)
 target_include_directories(eigenskill PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(eigenskill PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE stb)
+target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE stb)
 target_compile_features(eigenskill PUBLIC cxx_std_20)
 if(EIGENSKILL_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   # Eigen's data layout depends on the SIMD level, so code linking the library must be compiled

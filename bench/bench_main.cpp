@@ -14,7 +14,7 @@
 using namespace eigenskill;
 
 namespace {
-const RowMatrixF& patterns(int k, int m) {
+const RowMatrixF& patterns(int k, int /*m*/) {
   static RowMatrixF small = bench_patterns(400, 192 * 144);
   static RowMatrixF large;
   if (k == 400) return small;
@@ -22,28 +22,30 @@ const RowMatrixF& patterns(int k, int m) {
   return large;
 }
 
-void BM_Fit(benchmark::State& st, Solver solver, int k, int m) {
+void BM_Fit(benchmark::State& st, Solver solver, int k, int m, int q = 7) {
   const RowMatrixF& X = patterns(k, m);
   EigenspaceOptions o;
   o.components = 8;
   o.solver = solver;
+  o.power_iterations = q;
   Eigenspace e;
   for (auto _ : st) {
     e = Eigenspace::fit(X, o);
     benchmark::DoNotOptimize(e.eigenvalues().data());
   }
-  if (solver != Solver::exact) {  // accuracy: largest principal angle to the exact eigenspace
-    EigenspaceOptions x = o;
-    x.solver = Solver::exact;
-    const Eigenspace ref = Eigenspace::fit(X, x);
-    st.counters["angle_rad"] = largest_principal_angle(ref.eigenvectors().cast<double>(), e.eigenvectors().cast<double>());
-  }
+  // accuracy: largest principal angle to the exact eigenspace computed in double precision
+  EigenspaceOptions x = o;
+  x.solver = Solver::exact;
+  const EigenspaceD::RowMatrix Xd = X.cast<double>();
+  const EigenspaceD ref = EigenspaceD::fit(Xd, x);
+  st.counters["angle_rad"] = largest_principal_angle(ref.eigenvectors(), e.eigenvectors().cast<double>());
 }
 BENCHMARK_CAPTURE(BM_Fit, exact_400x27648, Solver::exact, 400, 27648)->Unit(benchmark::kMillisecond)->MinTime(2);
 BENCHMARK_CAPTURE(BM_Fit, randomized_400x27648, Solver::randomized, 400, 27648)->Unit(benchmark::kMillisecond)->MinTime(2);
 BENCHMARK_CAPTURE(BM_Fit, gha_400x27648, Solver::gha, 400, 27648)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Fit, exact_2000x76800, Solver::exact, 2000, 76800)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK_CAPTURE(BM_Fit, randomized_2000x76800, Solver::randomized, 2000, 76800)->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK_CAPTURE(BM_Fit, randomized_q10_2000x76800, Solver::randomized, 2000, 76800, 10)->Unit(benchmark::kMillisecond)->Iterations(5);
 
 Eigenspace fitted_small() {
   EigenspaceOptions o;

@@ -31,7 +31,7 @@ struct EigenspaceOptions {
   int components = 8;             // n
   Solver solver = Solver::automatic;  // automatic: exact when min(k, m) <= 1000, else randomized
   int oversampling = 10;          // randomized and streaming: extra basis vectors p
-  int power_iterations = 4;       // randomized and streaming: q
+  int power_iterations = 7;       // randomized and streaming: q (7, as scikit-learn's "auto")
   int gha_epochs = 150;           // gha: passes over the data
   int gha_batch = 32;             // gha: patterns per update (1 = the online rule)
   double gha_rate = 0.5;          // gha: η·λ1; below 1 keeps the update stable

@@ -25,7 +25,7 @@ es::ProgressFn progress_to(Progress& bar) {
 // ---- train
 struct TrainArgs {
   std::string data, out, controller = "bspline", solver = "auto", fit = "lsq", basis, inputs, outputs, roi, filter = "none";
-  int components = 5, order = 3, epochs = 2000, knot_passes = 3, neighbours = 4, power_iterations = 4, gha_epochs = 150;
+  int components = 5, order = 3, epochs = 2000, knot_passes = 3, neighbours = 4, power_iterations = 7, gha_epochs = 150;
   double rate = 0.5, rate_decay = 0.01, smoothness = 1e-2, c = 1.0, input_weight = 1.0, margin = 0.05, unfamiliar = 2.0;
   bool adapt_knots = false, quantile_knots = false, colour = false, balance = false, streaming = false, batch = false,
        json_out = false;

@@ -9,6 +9,7 @@
 #include <numeric>
 #include <random>
 #include <stdexcept>
+#include <thread>
 
 namespace eigenskill {
 
@@ -72,11 +73,105 @@ void orthonormalise(M& A) {
   A = D.cast<typename M::Scalar>();
 }
 
-template <typename RowMatrix>
-Eigen::VectorXd column_mean(const Eigen::Ref<const RowMatrix>& X) {
-  Eigen::VectorXd m = Eigen::VectorXd::Zero(X.cols());
-  for (Index i = 0; i < X.rows(); ++i) m += X.row(i).transpose().template cast<double>();
-  return m / static_cast<double>(X.rows());
+// The large products of the solvers, split over the m pattern values into a fixed number of
+// chunks that run on separate threads; partial sums are added in chunk order, so the result does
+// not depend on the number of cores. (Eigen's own OpenMP products were slower than one thread
+// for these skinny shapes on 2 cores.)
+constexpr int kChunks = 4;
+template <typename F>
+void for_chunks(Index m, F&& f) {
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const int workers = static_cast<int>(std::min<unsigned>(hw, kChunks));
+  auto run = [&](int w) {
+    for (int c = w; c < kChunks; c += workers) f(c, m * c / kChunks, m * (c + 1) / kChunks);
+  };
+  if (workers == 1 || m < 4096) {
+    run(0);
+    for (int w = 1; w < workers; ++w) run(w);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int w = 1; w < workers; ++w) pool.emplace_back(run, w);
+  run(0);
+  for (auto& t : pool) t.join();
+}
+
+// (X − 1 mᵀ)(X − 1 mᵀ)ᵀ for a row-major k×m X: each chunk of columns is centred panel by panel
+// into a small reused buffer and added by a symmetric rank update (half the flops of a product),
+// so the centred k×m copy — and its page faults — never exist.
+template <typename RowMat, typename Vec>
+Eigen::MatrixXd centred_gram(const RowMat& X, const Vec& mean) {
+  using T = typename RowMat::Scalar;
+  using M = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  constexpr Index kPanel = 256;
+  std::vector<M> part(kChunks);
+  for_chunks(X.cols(), [&](int c, Index b, Index e) {
+    M& G = part[static_cast<std::size_t>(c)];
+    G.setZero(X.rows(), X.rows());
+    Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(X.rows(), kPanel);
+    for (Index p = b; p < e; p += kPanel) {
+      const Index w = std::min(kPanel, e - p);
+      P.leftCols(w) = X.middleCols(p, w).rowwise() - mean.segment(p, w).transpose();
+      G.template selfadjointView<Eigen::Lower>().rankUpdate(P.leftCols(w));
+    }
+  });
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(X.rows(), X.rows());
+  for (const auto& p : part) G += p.template cast<double>();
+  return G.template selfadjointView<Eigen::Lower>();
+}
+
+// A B for A k×m (row-major), B m×l: Σ over chunks of m.
+template <typename RowMat, typename M>
+M times(const RowMat& A, const M& B) {
+  std::vector<M> part(kChunks);
+  for_chunks(A.cols(), [&](int c, Index b, Index e) {
+    part[static_cast<std::size_t>(c)].noalias() = A.middleCols(b, e - b) * B.middleRows(b, e - b);
+  });
+  M out = part[0];
+  for (int c = 1; c < kChunks; ++c) out += part[static_cast<std::size_t>(c)];
+  return out;
+}
+
+// Aᵀ Y for A k×m (row-major), Y k×l: chunks of the m result rows, each as (Yᵀ A_c)ᵀ — Eigen
+// runs Aᵀ Y on a row-major A about 5× slower than this (measured: 600 vs 130 ms at 2000×76800).
+template <typename RowMat, typename M>
+M times_t(const RowMat& A, const M& Y) {
+  M out(A.cols(), Y.cols());
+  for_chunks(A.cols(), [&](int, Index b, Index e) {
+    const M t = Y.transpose() * A.middleCols(b, e - b);
+    out.middleRows(b, e - b) = t.transpose();
+  });
+  return out;
+}
+
+// Mean, total variance (trace of the covariance) and finiteness of the rows of X in one
+// threaded pass over chunks of columns, accumulated in double.
+struct ColumnStats {
+  Eigen::VectorXd mean;
+  double total_variance = 0;
+  bool finite = true;
+};
+template <typename RowMat>
+ColumnStats column_stats(const RowMat& X) {
+  const Index k = X.rows();
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(X.cols());
+  std::vector<double> sq(kChunks, 0.0);
+  for_chunks(X.cols(), [&](int c, Index b, Index e) {
+    auto seg = sum.segment(b, e - b);
+    double q = 0;
+    for (Index i = 0; i < k; ++i) {
+      seg += X.row(i).segment(b, e - b).transpose().template cast<double>();
+      q += X.row(i).segment(b, e - b).template cast<double>().squaredNorm();
+    }
+    sq[static_cast<std::size_t>(c)] = q;
+  });
+  ColumnStats st;
+  st.mean = sum / static_cast<double>(k);
+  double q = 0;
+  for (double v : sq) q += v;
+  st.total_variance = (q - static_cast<double>(k) * st.mean.squaredNorm()) / static_cast<double>(k - 1);
+  st.finite = std::isfinite(q) && sum.allFinite();  // NaN and Inf propagate into the sums
+  return st;
 }
 
 void check_finite_rows(bool ok) {
@@ -94,13 +189,12 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
     throw std::invalid_argument("eigenspace: " + std::to_string(n) + " components need more than " +
                                 std::to_string(std::min(k - 1, m)) + " (k−1 = " + std::to_string(k - 1) +
                                 " patterns, m = " + std::to_string(m) + " values); use fewer components");
-  check_finite_rows(X.allFinite());
+  const ColumnStats stats = column_stats(X);
+  check_finite_rows(stats.finite);
 
   BasicEigenspace e;
-  e.mean_ = column_mean<RowMatrix>(X).template cast<T>();
-  double total = 0;
-  for (Index i = 0; i < k; ++i) total += (X.row(i).transpose() - e.mean_).template cast<double>().squaredNorm();
-  e.total_variance_ = total / static_cast<double>(k - 1);
+  e.mean_ = stats.mean.template cast<T>();
+  e.total_variance_ = stats.total_variance;
 
   Solver s = opt.solver;
   if (s == Solver::automatic) s = std::min(k, m) <= 1000 ? Solver::exact : Solver::randomized;
@@ -108,18 +202,20 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
   const Eigen::Matrix<T, 1, Eigen::Dynamic> mean_row = e.mean_.transpose();
 
   if (s == Solver::exact) {
-    RowMatrix Xc = X.rowwise() - mean_row;
     if (m <= k) {  // covariance m×m
+      const RowMatrix Xc = X.rowwise() - mean_row;
       Eigen::MatrixXd C = (Xc.transpose() * Xc).template cast<double>();
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(C);
       e.eigenvectors_ = es.eigenvectors().rightCols(n).rowwise().reverse().template cast<T>();
       e.eigenvalues_ = (es.eigenvalues().tail(n).reverse() / static_cast<double>(k - 1)).template cast<T>();
     } else {  // Gram / snapshot matrix k×k: a_i = Xcᵀ v_i / sqrt(μ_i)
-      Eigen::MatrixXd G = (Xc * Xc.transpose()).template cast<double>();
+      const Eigen::MatrixXd G = centred_gram(X, e.mean_);
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
       const Eigen::MatrixXd V = es.eigenvectors().rightCols(n).rowwise().reverse();
       const Eigen::VectorXd mu = es.eigenvalues().tail(n).reverse().cwiseMax(0.0);
-      Matrix A = Xc.transpose() * V.template cast<T>();
+      const Matrix Vt = V.template cast<T>();
+      Matrix A = times_t(X, Vt);  // Xcᵀ V = Xᵀ V − m (1ᵀ V)
+      A -= e.mean_ * Vt.colwise().sum();
       for (Index j = 0; j < n; ++j)
         if (mu[j] > 0) A.col(j) /= static_cast<T>(std::sqrt(mu[j]));
       orthonormalise(A);
@@ -132,12 +228,12 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
     std::mt19937_64 rng(opt.seed);
     const Matrix omega = gaussian<Matrix>(m, l, rng);
     auto Xc_times = [&](const Matrix& Q) -> Matrix {  // Xc Q, k×l
-      Matrix Y = X * Q;
+      Matrix Y = times(X, Q);
       Y.rowwise() -= mean_row * Q;
       return Y;
     };
     auto Xct_times = [&](const Matrix& Y) -> Matrix {  // Xcᵀ Y, m×l
-      Matrix Z = X.transpose() * Y;
+      Matrix Z = times_t(X, Y);
       Z -= e.mean_ * Y.colwise().sum();
       return Z;
     };
@@ -159,7 +255,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
     // Sanger's rule in mini-batches: W ← W + η/b (Yᵀ B − LT(Yᵀ Y) W), Y = B Wᵀ.
     std::mt19937_64 rng(opt.seed);
     Matrix W = orth(gaussian<Matrix>(m, n, rng)).transpose();  // n×m, rows are the estimates
-    // η = rate / λ1, λ1 estimated by a few power iterations on up to 256 patterns.
+    // λ1, estimated by a few power iterations on up to 256 patterns, scales the first steps.
     const Index ks = std::min<Index>(k, 256);
     const RowMatrix S = X.topRows(ks).rowwise() - mean_row;
     Vector v = gaussian<Matrix>(m, 1, rng).col(0);
@@ -175,15 +271,24 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
     std::iota(order.begin(), order.end(), 0);
     const Index b = std::min<Index>(opt.gha_batch, k);
     RowMatrix B(b, m);
+    // Each row i learns with its own step η_i = rate / v_i, v_i a running estimate of E[y_i²]
+    // (→ λ_i): row i sees the data deflated by the rows above it, whose largest variance is λ_i,
+    // so the step stays stable while the minor components converge as fast as the first.
+    Eigen::VectorXd v_run = Eigen::VectorXd::Constant(n, lambda1);
     for (int epoch = 0; epoch < opt.gha_epochs; ++epoch) {
       std::shuffle(order.begin(), order.end(), rng);
       // The step decays to a fifth over the epochs, so the stochastic jitter settles.
-      const T eta = static_cast<T>(opt.gha_rate / lambda1 / (1.0 + 4.0 * epoch / opt.gha_epochs));
+      const double decay = 1.0 / (1.0 + 4.0 * epoch / opt.gha_epochs);
       for (Index start = 0; start + b <= k; start += b) {
         for (Index r = 0; r < b; ++r) B.row(r) = X.row(order[static_cast<std::size_t>(start + r)]) - mean_row;
         const Matrix Y = B * W.transpose();                                         // b×n
         const Matrix YtY = (Y.transpose() * Y).template triangularView<Eigen::Lower>();  // LT(yyᵀ)
-        W.noalias() += (eta / static_cast<T>(b)) * (Y.transpose() * B - YtY * W);
+        const Matrix dW = Y.transpose() * B - YtY * W;
+        for (Index i = 0; i < n; ++i) {
+          const double y2 = static_cast<double>(Y.col(i).squaredNorm()) / static_cast<double>(b);
+          v_run[i] = std::max(0.9 * v_run[i] + 0.1 * y2, 1e-9 * lambda1);
+          W.row(i) += static_cast<T>(opt.gha_rate * decay / v_run[i] / static_cast<double>(b)) * dW.row(i);
+        }
       }
     }
     Matrix A = W.transpose();
@@ -233,7 +338,8 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_stream(PatternStream<T>& src, const E
     while ((rows = src.read(batch)) > 0) {
       check_finite_rows(batch.topRows(rows).allFinite());
       const auto Bk = batch.topRows(rows);
-      Z.noalias() += (Bk.transpose() * (Bk * Qt)).template cast<double>();
+      const Matrix BQ = times(Bk, Qt);
+      Z.noalias() += times_t(Bk, BQ).template cast<double>();
       if (first) {
         for (Index r = 0; r < rows; ++r) mean += Bk.row(r).transpose().template cast<double>();
         sumsq += Bk.template cast<double>().squaredNorm();
