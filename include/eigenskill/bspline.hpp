@@ -122,7 +122,7 @@ struct TrainingOptions {
   double smoothness = 1e-6;
   int dense_limit = 3000;
   int cg_max_iterations = 2000;
-  double cg_tolerance = 1e-10;
+  double cg_tolerance = 1e-6;   // relative residual of the normal equations
   // Knot adaptation (§3.2 step 7): passes of coordinate search over the interior knots.
   bool adapt_knots = false;
   int knot_passes = 6;

@@ -24,6 +24,7 @@
 namespace eigenskill {
 
 enum class Solver { automatic, exact, randomized, gha };
+inline constexpr int kMaxComponents = 256;  // project() keeps its result on the stack
 std::string to_string(Solver s);
 Solver solver_from_string(const std::string& s);  // throws std::invalid_argument
 
@@ -88,10 +89,12 @@ class BasicEigenspace {
 
  private:
   void finish(Eigen::Index k);
+  void finish_basis();
   Vector mean_;
   Matrix eigenvectors_;
   Vector eigenvalues_;
-  Vector atm_;  // Aᵀ m, so that project() reads x once
+  Matrix basis_;  // [A | m]: one matrix-vector product gives Aᵀx and mᵀx
+  Vector atm_;    // Aᵀ m
   double total_variance_ = 0, mean_norm2_ = 0;
   std::string solver_;
   Eigen::Index samples_ = 0;

@@ -65,30 +65,31 @@ Eigen::VectorXd apply_t(const Design& d, const Eigen::VectorXd& r) {
 struct Smoothness {
   std::vector<int> counts;
   std::vector<Index> strides;
+  // Visits every pair of neighbouring rules (r, r + stride_j) along input j, without divisions.
+  template <typename F>
+  void for_pairs(Index rules, F&& f) const {
+    for (std::size_t j = 0; j < counts.size(); ++j) {
+      const Index st = strides[j], n = counts[j];
+      for (Index outer = 0; outer < rules; outer += st * n)
+        for (Index i = 0; i + 1 < n; ++i)
+          for (Index r = outer + i * st, end = r + st; r < end; ++r) f(r, r + st);
+    }
+  }
   Eigen::VectorXd apply_dtd(const Eigen::VectorXd& c) const {
     Eigen::VectorXd out = Eigen::VectorXd::Zero(c.size());
-    for (std::size_t j = 0; j < counts.size(); ++j) {
-      const Index s = strides[j], n = counts[j];
-      for (Index r = 0; r < c.size(); ++r) {
-        const Index i = (r / s) % n;
-        if (i + 1 < n) {
-          const double diff = c[r + s] - c[r];
-          out[r] -= diff;
-          out[r + s] += diff;
-        }
-      }
-    }
+    for_pairs(c.size(), [&](Index a, Index b) {
+      const double diff = c[b] - c[a];
+      out[a] -= diff;
+      out[b] += diff;
+    });
     return out;
   }
   Eigen::VectorXd diag_dtd(Index rules) const {
     Eigen::VectorXd dg = Eigen::VectorXd::Zero(rules);
-    for (std::size_t j = 0; j < counts.size(); ++j) {
-      const Index s = strides[j], n = counts[j];
-      for (Index r = 0; r < rules; ++r) {
-        const Index i = (r / s) % n;
-        dg[r] += (i > 0) + (i + 1 < n);
-      }
-    }
+    for_pairs(rules, [&](Index a, Index b) {
+      dg[a] += 1;
+      dg[b] += 1;
+    });
     return dg;
   }
 };
@@ -121,6 +122,11 @@ int least_squares(const BsplineController& c, const Design& d, const Eigen::Matr
   Eigen::VectorXd bdiag = Eigen::VectorXd::Zero(R);
   for (std::size_t at = 0; at < d.idx.size(); ++at) bdiag[d.idx[at]] += d.val[at] * d.val[at];
   const double lambda = opt.smoothness * bdiag.sum() / std::max(ddiag.sum(), 1.0);
+  // A faint pull of every vertex towards the output's mean (10⁻³ of the smoothness weight) bounds
+  // the condition number, so conjugate gradients converge on large, mostly empty grids; rules with
+  // data are governed by the data, rules far from any data tend to the mean output.
+  const double ridge = 1e-3 * lambda * ddiag.maxCoeff();
+  const Eigen::RowVectorXd ybar = Y.colwise().mean();
   if (R <= opt.dense_limit) {
     Eigen::MatrixXd N = Eigen::MatrixXd::Zero(R, R);
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(R, Y.cols());
@@ -138,17 +144,22 @@ int least_squares(const BsplineController& c, const Design& d, const Eigen::Matr
         Eigen::VectorXd e = Eigen::VectorXd::Unit(R, r);
         N.col(r) += lambda * sm.apply_dtd(e);
       }
+    N.diagonal().array() += ridge;
+    rhs.rowwise() += ridge * ybar;
     Eigen::LDLT<Eigen::MatrixXd> ldlt(N);
     V = ldlt.solve(rhs);
     return 0;
   }
   // Matrix-free preconditioned conjugate gradients on the normal equations (CGNR) per output.
-  const Eigen::VectorXd precond = (bdiag + lambda * ddiag).cwiseMax(1e-300).cwiseInverse();
-  auto normal = [&](const Eigen::VectorXd& x) { return Eigen::VectorXd(apply_t(d, apply(d, x, K)) + lambda * sm.apply_dtd(x)); };
+  const Eigen::VectorXd precond = ((bdiag + lambda * ddiag).array() + ridge).cwiseMax(1e-300).inverse().matrix();
+  auto normal = [&](const Eigen::VectorXd& x) {
+    return Eigen::VectorXd(apply_t(d, apply(d, x, K)) + lambda * sm.apply_dtd(x) + ridge * x);
+  };
   int total = 0;
   for (Index o = 0; o < Y.cols(); ++o) {
     Eigen::VectorXd x = V.col(o);
-    const Eigen::VectorXd b = apply_t(d, Y.col(o));
+    if (x.isZero()) x.setConstant(ybar[o]);  // a fresh controller starts at the mean output
+    const Eigen::VectorXd b = apply_t(d, Y.col(o)) + Eigen::VectorXd::Constant(R, ridge * ybar[o]);
     Eigen::VectorXd r = b - normal(x);
     Eigen::VectorXd z = precond.cwiseProduct(r), p = z;
     double rz = r.dot(z);

@@ -32,7 +32,7 @@ Solver solver_from_string(const std::string& s) {
 }
 
 std::string EigenspaceOptions::check() const {
-  if (components < 1) return "components must be >= 1";
+  if (components < 1 || components > kMaxComponents) return "components must be in 1..256";
   if (oversampling < 0) return "oversampling must be >= 0";
   if (power_iterations < 0 || power_iterations > 100) return "power_iterations must be in 0..100";
   if (gha_epochs < 1) return "gha_epochs must be >= 1";
@@ -390,8 +390,8 @@ BasicEigenspace<T> BasicEigenspace<T>::from_parts(Vector mean, Matrix vecs, Vect
   e.total_variance_ = total_variance;
   e.solver_ = std::move(solver);
   e.samples_ = samples;
-  e.atm_ = e.eigenvectors_.transpose() * e.mean_;
-  e.mean_norm2_ = e.mean_.template cast<double>().squaredNorm();
+  if (e.components() > kMaxComponents) throw std::invalid_argument("eigenspace: more than " + std::to_string(kMaxComponents) + " components");
+  e.finish_basis();
   return e;
 }
 
@@ -403,6 +403,14 @@ void BasicEigenspace<T>::finish(Index k) {
     eigenvectors_.col(j).cwiseAbs().maxCoeff(&imax);
     if (eigenvectors_(imax, j) < 0) eigenvectors_.col(j) = -eigenvectors_.col(j);
   }
+  finish_basis();
+}
+
+template <typename T>
+void BasicEigenspace<T>::finish_basis() {
+  basis_.resize(mean_.size(), eigenvectors_.cols() + 1);
+  basis_.leftCols(eigenvectors_.cols()) = eigenvectors_;
+  basis_.col(eigenvectors_.cols()) = mean_;
   atm_ = eigenvectors_.transpose() * mean_;
   mean_norm2_ = mean_.template cast<double>().squaredNorm();
 }
@@ -416,16 +424,15 @@ template <typename T>
 T BasicEigenspace<T>::project(const T* x, T* p) const noexcept {
   const Index m = dim(), n = components();
   Eigen::Map<const Vector> xv(x, m);
+  // r = [A | m]ᵀ x in one pass over x: p = Aᵀx − Aᵀm, and mᵀx for the residual
+  // ‖x − m‖² − ‖p‖² = xᵀx − 2 mᵀx + mᵀm − ‖p‖² (A has orthonormal columns).
+  T r[kMaxComponents + 1];
+  Eigen::Map<Vector> rv(r, n + 1);
+  rv.noalias() = basis_.transpose() * xv;
   Eigen::Map<Vector> pv(p, n);
-  pv.noalias() = eigenvectors_.transpose() * xv;
-  pv -= atm_;
-  // ‖x − m‖² − ‖p‖², because A has orthonormal columns; accumulated in double.
-  double xx = 0, xm = 0;
-  for (Index i = 0; i < m; ++i) {
-    xx += static_cast<double>(x[i]) * x[i];
-    xm += static_cast<double>(x[i]) * mean_[i];
-  }
-  const double r2 = xx - 2 * xm + mean_norm2_ - pv.template cast<double>().squaredNorm();
+  pv = rv.head(n) - atm_;
+  const double r2 = static_cast<double>(xv.squaredNorm()) - 2.0 * static_cast<double>(r[n]) + mean_norm2_ -
+                    static_cast<double>(pv.squaredNorm());
   return static_cast<T>(std::sqrt(std::max(r2, 0.0)));
 }
 

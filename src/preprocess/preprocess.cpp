@@ -8,11 +8,12 @@ namespace eigenskill {
 
 bool normalise_energy(std::span<const float> f, float c, std::span<float> g) {
   if (f.empty() || g.size() != f.size()) return false;
-  double energy = 0;
-  for (float v : f) energy += static_cast<double>(v) * v;
+  // Eigen's vectorised float sum of squares (fixed order, so deterministic); ample for a scale.
+  const double energy = Eigen::Map<const Eigen::VectorXf>(f.data(), static_cast<Eigen::Index>(f.size())).squaredNorm();
   if (!(energy > 0) || !std::isfinite(energy)) return false;
   const float s = static_cast<float>(c * std::sqrt(static_cast<double>(f.size()) / energy));
-  for (std::size_t j = 0; j < f.size(); ++j) g[j] = s * f[j];
+  Eigen::Map<Eigen::VectorXf>(g.data(), static_cast<Eigen::Index>(g.size())) =
+      s * Eigen::Map<const Eigen::VectorXf>(f.data(), static_cast<Eigen::Index>(f.size()));
   return true;
 }
 
