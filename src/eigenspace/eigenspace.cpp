@@ -277,8 +277,8 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
     Eigen::VectorXd v_run = Eigen::VectorXd::Constant(n, lambda1);
     for (int epoch = 0; epoch < opt.gha_epochs; ++epoch) {
       std::shuffle(order.begin(), order.end(), rng);
-      // The step decays to a fifth over the epochs, so the stochastic jitter settles.
-      const double decay = 1.0 / (1.0 + 4.0 * epoch / opt.gha_epochs);
+      // The step decays to a twentieth over the epochs, so the stochastic jitter settles.
+      const double decay = 1.0 / (1.0 + 19.0 * epoch / opt.gha_epochs);
       for (Index start = 0; start + b <= k; start += b) {
         for (Index r = 0; r < b; ++r) B.row(r) = X.row(order[static_cast<std::size_t>(start + r)]) - mean_row;
         const Matrix Y = B * W.transpose();                                         // b×n
