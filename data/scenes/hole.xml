@@ -60,7 +60,8 @@
         <geom type="box" size="0.0036 0.0006 0.0002" pos="0 0 0.0014" material="slot" contype="0" conaffinity="0" mass="0"/>
         <geom type="cylinder" size="0.0022 0.012" pos="0 0 -0.0135" material="screw" contype="0" conaffinity="0" mass="0.006"/>
         <!-- the flat head's contact surface (invisible): a disc of small spheres whose rim centres lie
-             on the head's 4 mm radius, tops at the head's top face (sphere-box contacts are analytic) -->
+             0.1 mm inside the head's 4 mm radius (a flat head does not catch on the hole's edge within
+             the 0.3 mm tolerance), tops at the head's top face (sphere-box contacts are analytic) -->
         <geom type="sphere" size="0.0005" pos="0 0 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
         <geom type="sphere" size="0.0005" pos="0.00130 0.00000 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
         <geom type="sphere" size="0.0005" pos="0.00092 0.00092 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
@@ -78,30 +79,30 @@
         <geom type="sphere" size="0.0005" pos="-0.00191 -0.00191 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
         <geom type="sphere" size="0.0005" pos="-0.00000 -0.00270 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
         <geom type="sphere" size="0.0005" pos="0.00191 -0.00191 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00400 0.00000 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00386 0.00104 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00346 0.00200 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00283 0.00283 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00200 0.00346 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00104 0.00386 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00000 0.00400 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00104 0.00386 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00200 0.00346 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00283 0.00283 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00346 0.00200 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00386 0.00104 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00400 0.00000 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00386 -0.00104 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00346 -0.00200 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00283 -0.00283 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00200 -0.00346 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00104 -0.00386 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="-0.00000 -0.00400 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00104 -0.00386 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00200 -0.00346 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00283 -0.00283 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00346 -0.00200 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
-        <geom type="sphere" size="0.0005" pos="0.00386 -0.00104 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00390 0.00000 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00377 0.00101 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00338 0.00195 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00276 0.00276 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00195 0.00338 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00101 0.00377 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00000 0.00390 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00101 0.00377 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00195 0.00338 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00276 0.00276 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00338 0.00195 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00377 0.00101 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00390 0.00000 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00377 -0.00101 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00338 -0.00195 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00276 -0.00276 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00195 -0.00338 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00101 -0.00377 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="-0.00000 -0.00390 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00101 -0.00377 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00195 -0.00338 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00276 -0.00276 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00338 -0.00195 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
+        <geom type="sphere" size="0.0005" pos="0.00377 -0.00101 0.001" rgba="0 0 0 0" group="3" mass="0.0001"/>
       </body>
     </body>
   </worldbody>
