@@ -28,10 +28,12 @@ step "hole: closed loop from 8 random displacements (contact by force, insertion
 
 step "Table 1: correction steps for 3, 5 and 7 eigenvectors (and knn, linear, image + force/torque)"
 "$E" experiment table1 --trials 4 --out "$OUT/table1"
+step "Grasp experiment: B-spline vs knn vs linear, starts within and 1.5× beyond the training range"
+"$E" experiment grasp --trials 10 --out "$OUT/grasp"
 step "Fig. 3: sin(2πx²) with and without knot adaptation"
 "$E" experiment fig3 --out "$OUT/fig3"
 
 step "report"
 "$E" report --out "$OUT/report" --model "$OUT/hole.esk" --model "$OUT/grasp.esk" \
-  --experiments "$OUT/fig3" --experiments "$OUT/table1"
+  --experiments "$OUT/fig3" --experiments "$OUT/table1" --experiments "$OUT/grasp"
 printf '\ndemo finished in %s s\n' $(( $(date +%s) - t0 ))

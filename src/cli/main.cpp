@@ -399,7 +399,7 @@ int main(int argc, char** argv) {
   servo->add_option("--trials", sa.trials, "random start displacements")->capture_default_str();
   servo->add_option("--start", sa.start, "one start displacement instead, e.g. 3,-2 (mm)");
   servo->add_option("--range-scale", sa.range_scale, "random starts within this × the training range")->capture_default_str();
-  servo->add_option("--tolerance", sa.tolerance, "success tolerance per output (default grasp 1 mm,1 mm,1°; hole 0.3 mm,0.3 mm)");
+  servo->add_option("--tolerance", sa.tolerance, "success tolerance per output (default grasp 0.5 mm,0.5 mm,0.5°; hole 0.3 mm,0.3 mm)");
   servo->add_option("--max-steps", sa.max_steps, "step limit")->capture_default_str();
   servo->add_option("--trace", sa.trace, "folder for per-trial traces (CSV + image strips, Fig. 12)");
   servo->add_option("--seed", sa.seed, "seed of start poses and noise")->capture_default_str();

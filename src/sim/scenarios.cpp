@@ -17,7 +17,7 @@ ScenarioSpec spec(Scenario s) {
     p.outputs = {"dx", "dy", "dth"};
     p.units = {"mm", "mm", "deg"};
     p.range = (Eigen::VectorXd(3) << 15, 15, 20).finished();
-    p.tolerance = (Eigen::VectorXd(3) << 1.0, 1.0, 1.0).finished();
+    p.tolerance = (Eigen::VectorXd(3) << 0.5, 0.5, 0.5).finished();
     p.grid = {7, 7, 7};  // 343 frames, the paper's "about 300 training images"
   } else {
     p.outputs = {"dx", "dy"};
