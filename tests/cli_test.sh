@@ -51,7 +51,14 @@ bad_usage)
   expect_exit 2 "wrong magic" "$E" inspect --model "$T/f.csv"
   expect_exit 2 "cannot open" "$E" inspect --model "$T/none.esk"
   expect_exit 2 "use fig3, table1 or grasp\|not in" "$E" experiment table9
-  expect_exit 2 "not a number" "$E" predict --model "$T/m.esk" --values abc ;;
+  expect_exit 2 "not a number" "$E" predict --model "$T/m.esk" --values abc
+  # a user scene: the camera, moved body and sensors are named on the command line
+  expect_exit 2 "not found" "$E" sim view --scene "$T/none.xml" --out "$T/v.png"
+  expect_exit 2 "no force sensor named 'nope'" "$E" sim view --scene "$SRC/data/scenes/grasp.xml" --force-sensor nope --out "$T/v.png"
+  expect_exit 2 "no camera named 'eye'" "$E" sim view --scene "$SRC/data/scenes/grasp.xml" --camera eye --out "$T/v.png"
+  expect_exit 0 "192x144" "$E" sim view --scene "$SRC/data/scenes/grasp.xml" --body hand --camera handcam \
+    --force-sensor wrist_force --torque-sensor wrist_torque --displacement 3,0,5 --out "$T/v.png"
+  [ -s "$T/v.png" ] || fail "no image from the user scene" ;;
 numeric_csv)
   numeric_csv
   "$E" -q train --data "$T/f.csv" --inputs x --components 0 --basis 11 --adapt-knots --smoothness 1e-6 --out "$T/m.esk" || fail "train"

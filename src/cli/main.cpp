@@ -288,7 +288,7 @@ int main(int argc, char** argv) {
   auto* sim = app.add_subcommand("sim", "the simulated robot cell (MuJoCo, offscreen)");
   sim->require_subcommand(1);
   auto* collect = sim->add_subcommand("collect", "record a training dataset by systematic perturbation around the goal (§4.2)");
-  std::string scenario = "grasp", out, grid, scene, camera, body;
+  std::string scenario = "grasp", out, grid, scene, camera, body, force_sensor, torque_sensor;
   int samples = 0;
   double range_scale = 1, noise = 0, light = 0, turn = 20;
   bool no_ft = false, rgb = false;
@@ -298,6 +298,8 @@ int main(int argc, char** argv) {
     s->add_option("--scene", scene, "your own MJCF scene instead of the built-in one");
     s->add_option("--camera", camera, "camera name in the scene (default handcam)");
     s->add_option("--body", body, "mocap body the robot moves (default: the scenario's gripper)");
+    s->add_option("--force-sensor", force_sensor, "force sensor name in the scene (default wrist_force)");
+    s->add_option("--torque-sensor", torque_sensor, "torque sensor name in the scene (default wrist_torque)");
     s->add_option("--noise", noise, "camera noise: Gaussian σ in gray levels")->capture_default_str();
     s->add_option("--light-jitter", light, "relative random change of the lights per frame")->capture_default_str();
     s->add_option("--screw-turn", turn, "hole: the screw head turns at random within ±this many degrees")->capture_default_str();
@@ -316,6 +318,8 @@ int main(int argc, char** argv) {
     co.scene = scene;
     co.camera = camera;
     co.body = body;
+    co.force_sensor = force_sensor;
+    co.torque_sensor = torque_sensor;
     co.camera_noise = noise;
     co.light_jitter = light;
     co.screw_turn = turn;

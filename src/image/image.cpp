@@ -100,24 +100,26 @@ Image8 to_gray(const Image8& img) {
   return out;
 }
 
-ImageF to_float(const Image8& img) {
-  ImageF out;
-  out.width = img.width;
-  out.height = img.height;
-  out.channels = img.channels;
-  out.pixels.assign(img.pixels.begin(), img.pixels.end());
-  return out;
-}
-
-Image8 to_8bit(const ImageF& img) {
-  Image8 out;
+namespace {
+// The same shape, every pixel mapped by f.
+template <typename To, typename From, typename F>
+BasicImage<To> convert(const BasicImage<From>& img, F f) {
+  BasicImage<To> out;
   out.width = img.width;
   out.height = img.height;
   out.channels = img.channels;
   out.pixels.resize(img.size());
-  for (std::size_t i = 0; i < img.size(); ++i)
-    out.pixels[i] = static_cast<std::uint8_t>(std::clamp(std::lround(img.pixels[i]), 0L, 255L));
+  std::transform(img.pixels.begin(), img.pixels.end(), out.pixels.begin(), f);
   return out;
+}
+}  // namespace
+
+ImageF to_float(const Image8& img) {
+  return convert<float>(img, [](std::uint8_t v) { return static_cast<float>(v); });
+}
+
+Image8 to_8bit(const ImageF& img) {
+  return convert<std::uint8_t>(img, [](float v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); });
 }
 
 Image8 to_8bit_scaled(const ImageF& img) {
