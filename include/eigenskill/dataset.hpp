@@ -36,7 +36,6 @@ class Dataset {
   int numeric_index(const std::string& name) const;
   // rows × columns matrix of the named numeric columns (in the given order).
   Eigen::MatrixXd numeric(const std::vector<std::string>& names) const;
-  const std::string& image_file(std::size_t row, std::size_t image_column) const;
 
   // Loads one frame: its images (all the same size as frame 0's, else DatasetError) and the
   // named numeric sensor columns. Only this frame is held in memory.

@@ -79,9 +79,6 @@ class ScenarioCell : public Cell {
   // black desk top at grasp time; fixed afterwards because the slat stays in the gripper.
   Roi hole_roi(int width = 111, int height = 103);
 
-  // Seconds spent rendering and stepping physics so far (for progress and benchmarks).
-  double render_seconds() const;
-
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

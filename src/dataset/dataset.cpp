@@ -121,8 +121,6 @@ Eigen::MatrixXd Dataset::numeric(const std::vector<std::string>& names) const {
   return m;
 }
 
-const std::string& Dataset::image_file(std::size_t row, std::size_t col) const { return files_.at(row).at(col); }
-
 Frame Dataset::load_frame(std::size_t row, const std::vector<std::string>& sensor_columns) const {
   if (row >= rows_) throw DatasetError(csv_ + ": frame " + std::to_string(row) + " out of range");
   Frame f;

@@ -206,8 +206,6 @@ Roi ScenarioCell::hole_roi(int width, int height) {
   return I.roi;
 }
 
-double ScenarioCell::render_seconds() const { return impl_->world->seconds(); }
-
 std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::string& folder,
                     const std::function<void(std::size_t, std::size_t)>& progress) {
   const auto& sp = cell.spec();

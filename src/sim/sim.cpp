@@ -2,7 +2,6 @@
 #include <GL/osmesa.h>
 #include <mujoco/mujoco.h>
 
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -126,15 +125,12 @@ void World::set_mocap(int id, double x, double y, double z, double theta) {
 }
 
 void World::step(int n) {
-  const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < n; ++i) mj_step(m_, d_);
-  seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void World::forward() { mj_forward(m_, d_); }
 
 Image8 World::render(const std::string& camera, bool gray, double noise, double light_jitter) {
-  const auto t0 = std::chrono::steady_clock::now();
   cam_.fixedcamid = find(m_, mjOBJ_CAMERA, camera, "camera", scene_);
   if (light_jitter > 0) {
     std::normal_distribution<double> nd;
@@ -159,7 +155,6 @@ Image8 World::render(const std::string& camera, bool gray, double noise, double 
       }
     }
   }
-  seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return img;
 }
 

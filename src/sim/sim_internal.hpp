@@ -29,7 +29,6 @@ class World {
   void forward();
   Image8 render(const std::string& camera, bool gray, double noise, double light_jitter);
   Eigen::Matrix<double, 6, 1> force_torque(const std::string& force, const std::string& torque) const;
-  double seconds() const { return seconds_; }
   std::mt19937_64& rng() { return rng_; }
   mjModel* model() { return m_; }
   mjData* data() { return d_; }
@@ -46,7 +45,6 @@ class World {
   int width_ = 0, height_ = 0;
   std::vector<float> light_diffuse_;
   std::mt19937_64 rng_;
-  double seconds_ = 0;
 };
 
 }  // namespace eigenskill::sim
