@@ -9,7 +9,8 @@
 //              iterations, then Rayleigh–Ritz; O(k·m·(n+p)) time, no covariance matrix.
 //  gha         the paper's "perceptron" approach (§2.2, ref. 7): Sanger's generalised Hebbian
 //              algorithm (1989), ΔW = η (y xᵀ − LT(y yᵀ) W). Needs no covariance matrix and finds
-//              the eigenvectors already in descending order; iterative, so less accurate.
+//              the eigenvectors already in descending order; iterative, so less accurate. Each
+//              component has its own step η_i = rate / E[y_i²], annealed to a twentieth.
 //  streaming   fit_stream(): block power iteration over data read batch by batch from disk;
 //              memory O(m·(n+p) + batch·m), one pass per iteration.
 //
@@ -35,7 +36,7 @@ struct EigenspaceOptions {
   int power_iterations = 7;       // randomized and streaming: q (7, as scikit-learn's "auto")
   int gha_epochs = 150;           // gha: passes over the data
   int gha_batch = 32;             // gha: patterns per update (1 = the online rule)
-  double gha_rate = 0.5;          // gha: η·λ1; below 1 keeps the update stable
+  double gha_rate = 0.5;          // gha: η_i·λ_i of each component (per-component adaptive step); < 1 is stable
   std::uint64_t seed = 1;         // randomized and gha
   std::string check() const;      // empty when valid, else the reason
 };
