@@ -221,3 +221,16 @@ TEST_F(Fixture, ServoLoopReturnsToTheGoal) {
   TextureCell cell(Eigen::Vector3d::Zero());
   EXPECT_THROW(run_servo(m, cell, bad), std::invalid_argument);
 }
+
+TEST_F(Fixture, StreamingFitMatchesTheInMemoryFit) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  SkillOptions o = options(ControllerKind::linear);
+  const SkillModel a = SkillModel::fit(train, o);
+  o.streaming = true;  // frames are read from disk batch by batch, pass after pass
+  const SkillModel b = SkillModel::fit(train, o);
+  EXPECT_EQ(b.eigenspace().solver(), "streaming");
+  EXPECT_LE(largest_principal_angle(a.eigenspace().eigenvectors().cast<double>(), b.eigenspace().eigenvectors().cast<double>()), 1e-3);
+  EXPECT_NEAR(a.eigenspace().total_variance(), b.eigenspace().total_variance(), 1e-4 * a.eigenspace().total_variance());
+  const Dataset test = Dataset::open((*dir / "test").string());
+  EXPECT_NEAR(a.evaluate(test).rms.norm(), b.evaluate(test).rms.norm(), 1e-3);
+}
