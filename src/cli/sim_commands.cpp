@@ -169,21 +169,30 @@ SkillOptions hole_options(int n, std::vector<int> basis, ControllerKind kind = C
 }
 }  // namespace
 
-json experiment_table1(const Table1Options& o) {
-  const std::string out = o.out.empty() ? (fs::temp_directory_path() / "eigenskill_table1").string() : o.out;
+namespace {
+// An experiment's output folder (a temp folder when none is given) and its training data,
+// recorded in `cell` on `grid` (empty: the scenario's grid) with a progress bar.
+std::string experiment_data(sim::ScenarioCell& cell, std::string& out, const std::string& name,
+                            std::vector<int> grid) {
+  if (out.empty()) out = (fs::temp_directory_path() / ("eigenskill_" + name)).string();
   fs::create_directories(out);
+  const std::string data_dir = (fs::path(out) / (to_string(cell.scenario()) + "_data")).string();
+  Progress bar(name + ": collect");
+  sim::CollectOptions c;
+  c.grid = std::move(grid);
+  sim::collect(cell, c, data_dir, [&](std::size_t d, std::size_t t) { bar.update(d, t); });
+  return data_dir;
+}
+}  // namespace
+
+json experiment_table1(const Table1Options& o) {
   sim::CellOptions co;
   co.seed = o.seed;
   sim::ScenarioCell cell(sim::Scenario::hole, co);
   const int g = o.quick ? 12 : o.train_grid;
   const int trials = o.quick ? std::min(o.trials, 2) : o.trials;
-  const std::string data_dir = (fs::path(out) / "hole_data").string();
-  {
-    Progress bar("table1: collect");
-    sim::CollectOptions c;
-    c.grid = {g, g};
-    sim::collect(cell, c, data_dir, [&](std::size_t d, std::size_t t) { bar.update(d, t); });
-  }
+  std::string out = o.out;
+  const std::string data_dir = experiment_data(cell, out, "table1", {g, g});
   info("table1: {} training images ({}x{} grid over ±4 mm) in {}\n", g * g, g, g, data_dir);
   const Dataset data = Dataset::open(data_dir);
   // The paper lists eight factors for seven eigenvectors (11×5×7×7×5×5×3×3); seven are used:
@@ -283,18 +292,11 @@ void print_table1(const json& j) {
 
 // ---- grasp (§4)
 json experiment_grasp(const GraspOptions& o) {
-  const std::string out = o.out.empty() ? (fs::temp_directory_path() / "eigenskill_grasp").string() : o.out;
-  fs::create_directories(out);
   sim::CellOptions co;
   co.seed = o.seed;
   sim::ScenarioCell cell(sim::Scenario::grasp, co);
-  const std::string data_dir = (fs::path(out) / "grasp_data").string();
-  {
-    Progress bar("grasp: collect");
-    sim::CollectOptions c;
-    if (o.quick) c.grid = {5, 5, 5};
-    sim::collect(cell, c, data_dir, [&](std::size_t d, std::size_t t) { bar.update(d, t); });
-  }
+  std::string out = o.out;
+  const std::string data_dir = experiment_data(cell, out, "grasp", o.quick ? std::vector<int>{5, 5, 5} : std::vector<int>{});
   const Dataset data = Dataset::open(data_dir);
   const int trials = o.quick ? std::min(o.trials, 3) : o.trials;
   ServoOptions so;
