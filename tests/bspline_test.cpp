@@ -257,8 +257,11 @@ TEST(Controller, KnotAdaptationNeverRaisesTrainingRms) {
     const double vb = (b.final_rms.array().square() / (Y.rowwise() - Y.colwise().mean()).colwise().squaredNorm().array().transpose()).sum();
     EXPECT_LE(vb, va * (1 + 1e-9));
     EXPECT_GT(b.knots_moved, 0);
+    // the variance-normalised training error never rises from one adaptation pass to the next
+    const Eigen::ArrayXd var = (Y.rowwise() - Y.colwise().mean()).colwise().squaredNorm().transpose().array();
     for (std::size_t i = 1; i < b.rms_per_pass.size(); ++i)
-      EXPECT_LE((b.rms_per_pass[i].array().square() / Y.col(0).size()).sum(), 1e9);  // finite per-pass record
+      EXPECT_LE((b.rms_per_pass[i].array().square() / var).sum(),
+                (b.rms_per_pass[i - 1].array().square() / var).sum() * (1 + 1e-9)) << "pass " << i;
   }
 }
 
