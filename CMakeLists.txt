@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(eigenskill VERSION 0.1.0 LANGUAGES C CXX
+project(eigenskill VERSION 0.2.0 LANGUAGES C CXX
         DESCRIPTION "Learning manipulation skills by combining PCA and adaptive B-spline interpolation")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -10,9 +10,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-option(EIGENSKILL_NATIVE "Optimise for this machine's CPU (-march=native)" ON)
+option(EIGENSKILL_NATIVE "Optimise the library for this machine's CPU (-march=native)" ON)
 option(EIGENSKILL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
-option(EIGENSKILL_SIM "Build the MuJoCo robot cell" ON)
 option(EIGENSKILL_TESTS "Build the tests" ON)
 option(EIGENSKILL_BENCH "Build the benchmarks" ON)
 
@@ -20,6 +19,9 @@ include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)  # the eigenspace's large products run on several threads
 find_package(PkgConfig REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
@@ -37,68 +39,90 @@ if(EIGENSKILL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# Shared libraries find each other next to the executable, in the build and the installed tree.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
-# ---- the library: image → preprocess → eigenspace → skill, bspline, dataset, servo
-add_library(eigenskill
+# ---- the core library: image → dataset → preprocess → eigenspace → bspline → skill → servo.
+# Eigen and the standard library only (stb decodes images, privately).
+find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
+find_library(STB_LIBRARY stb REQUIRED)
+add_library(eigenskill SHARED
+  src/util/files.cpp
   src/image/image.cpp src/image/image_io.cpp
   src/dataset/dataset.cpp
   src/preprocess/preprocess.cpp
-  src/eigenspace/eigenspace.cpp
-  src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/training.cpp
+  src/eigenspace/eigenspace.cpp src/eigenspace/exact.cpp src/eigenspace/randomized.cpp src/eigenspace/gha.cpp
+  src/eigenspace/streaming.cpp
+  src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/knot_adaptation.cpp
+  src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp
   src/servo/servo.cpp)
 add_library(eigenskill::eigenskill ALIAS eigenskill)
 target_include_directories(eigenskill PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE stb)
+target_include_directories(eigenskill PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE ${STB_LIBRARY})
 target_compile_features(eigenskill PUBLIC cxx_std_20)
-if(EIGENSKILL_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
-  # Eigen's data layout depends on the SIMD level, so code linking the library must be compiled
-  # for the same CPU: consumers of the exported target inherit -march=native. Configure with
-  # -DEIGENSKILL_NATIVE=OFF for a portable package.
-  target_compile_options(eigenskill PUBLIC -march=native)
-endif()
-set_target_properties(eigenskill PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Eigen's memory layout must not depend on the SIMD level, or a consumer compiled with other
+# flags than the library frees Eigen's buffers the wrong way (a double free) or reads vectors at
+# the wrong alignment. So every user of the library gets the same layout, whatever its -march:
+# heap buffers aligned to 64 bytes by Eigen's own allocator, fixed-size objects to 16.
+target_compile_definitions(eigenskill PUBLIC EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+set_target_properties(eigenskill PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # ---- the simulated robot cell (MuJoCo 2.2 offscreen through OSMesa)
-if(EIGENSKILL_SIM)
-  # Debian's mujocoConfig.cmake names a qhull include folder that the package does not ship,
-  # so the library and header are found directly.
-  find_library(MUJOCO_LIBRARY mujoco REQUIRED)
-  find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
-  pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
-  add_library(eigenskill_sim src/sim/sim.cpp src/sim/scenarios.cpp)
-  add_library(eigenskill::sim ALIAS eigenskill_sim)
-  target_link_libraries(eigenskill_sim PUBLIC eigenskill PRIVATE ${MUJOCO_LIBRARY} PkgConfig::OSMESA)
-  target_include_directories(eigenskill_sim PRIVATE ${MUJOCO_INCLUDE_DIR})
-  target_compile_definitions(eigenskill_sim PRIVATE
-    EIGENSKILL_SCENE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/scenes"
-    EIGENSKILL_INSTALLED_SCENE_DIR="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/scenes")
-endif()
+# Debian's mujocoConfig.cmake names a qhull include folder that the package does not ship,
+# so the library and header are found directly.
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+add_library(eigenskill_sim SHARED src/sim/sim.cpp src/sim/scenarios.cpp)
+add_library(eigenskill::sim ALIAS eigenskill_sim)
+set_target_properties(eigenskill_sim PROPERTIES EXPORT_NAME sim VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(eigenskill_sim PUBLIC eigenskill PRIVATE ${MUJOCO_LIBRARY} PkgConfig::OSMESA)
+target_include_directories(eigenskill_sim PRIVATE ${MUJOCO_INCLUDE_DIR})
+target_compile_definitions(eigenskill_sim PRIVATE
+  EIGENSKILL_SCENE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/scenes"
+  EIGENSKILL_INSTALLED_SCENE_DIR="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/scenes")
 
-# ---- the command
-find_package(CLI11 REQUIRED)
-find_package(fmt REQUIRED)
-find_package(nlohmann_json REQUIRED)
-if(NOT EIGENSKILL_SIM)
-  message(FATAL_ERROR "the eigenskill command needs the simulated cell (EIGENSKILL_SIM=ON)")
-endif()
-add_executable(eigenskill_cli src/cli/main.cpp src/cli/experiments.cpp src/cli/sim_commands.cpp src/report/report.cpp)
-set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill)
-target_link_libraries(eigenskill_cli PRIVATE eigenskill CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
-target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}"
+# ---- the paper's experiments (Table 1, grasp, Fig. 3) and the report
+add_library(eigenskill_experiments SHARED
+  src/experiments/workspace.cpp src/experiments/trial.cpp src/experiments/fig3.cpp src/experiments/table1.cpp
+  src/experiments/grasp.cpp src/experiments/json.cpp)
+add_library(eigenskill::experiments ALIAS eigenskill_experiments)
+set_target_properties(eigenskill_experiments PROPERTIES EXPORT_NAME experiments VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(eigenskill_experiments PUBLIC eigenskill_sim PRIVATE nlohmann_json::nlohmann_json)
+
+add_library(eigenskill_report SHARED src/report/report.cpp)
+add_library(eigenskill::report ALIAS eigenskill_report)
+set_target_properties(eigenskill_report PROPERTIES EXPORT_NAME report VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(eigenskill_report PUBLIC eigenskill PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(eigenskill_report PRIVATE
   EIGENSKILL_REPORT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/scripts/report.py"
   EIGENSKILL_INSTALLED_REPORT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/report.py")
-target_link_libraries(eigenskill_cli PRIVATE eigenskill_sim)
-target_include_directories(eigenskill_cli PRIVATE src/cli src/report)
 
-# ---- install + export: find_package(eigenskill) gives eigenskill::eigenskill
-install(TARGETS eigenskill EXPORT eigenskillTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# ---- the command
+add_executable(eigenskill_cli
+  src/cli/main.cpp src/cli/common.cpp src/cli/sim.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
+  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp)
+set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill)
+target_link_libraries(eigenskill_cli PRIVATE eigenskill eigenskill_sim eigenskill_experiments eigenskill_report
+                      CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
+
+# ---- install + export: find_package(eigenskill) gives eigenskill::eigenskill, ::sim, ::experiments, ::report
+install(TARGETS eigenskill eigenskill_sim eigenskill_experiments eigenskill_report EXPORT eigenskillTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS eigenskill_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/eigenskill DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY data/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/eigenskill)
 install(FILES scripts/report.py DESTINATION ${CMAKE_INSTALL_DATADIR}/eigenskill)
 install(EXPORT eigenskillTargets NAMESPACE eigenskill:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/eigenskill)
+# The same targets from the build tree: CMAKE_PREFIX_PATH=build finds them without installing.
+export(EXPORT eigenskillTargets NAMESPACE eigenskill:: FILE ${CMAKE_CURRENT_BINARY_DIR}/eigenskillTargets.cmake)
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/eigenskillConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/eigenskillConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/eigenskill)

@@ -39,16 +39,14 @@ int main(int argc, char** argv) {
   for (int i = 0; i < K; ++i) worst = std::max<double>(worst, e.residual(X.row(i).transpose()) / X.row(i).norm());
   std::printf("  largest relative reconstruction error with 6 eigenvectors: %.3f\n", worst);
   // mean | a1 … a6 side by side
-  Image8 sheet(7 * (W + 2), H, 1, 255);
+  std::vector<Image8> tiles;
   for (int k = 0; k < 7; ++k) {
     ImageF f(W, H, 1);
     const Eigen::VectorXf v = k == 0 ? e.mean() : Eigen::VectorXf(e.eigenvectors().col(k - 1));
     for (int p = 0; p < W * H; ++p) f.pixels[static_cast<std::size_t>(p)] = v[p];
-    const Image8 g = to_8bit_scaled(f);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) sheet.at(k * (W + 2) + x, y) = g.at(x, y);
+    tiles.push_back(to_8bit_scaled(f));
   }
-  write_image(out, sheet);
+  write_image(out, hstack(tiles));
   std::printf("wrote %s (mean, a1 … a6)\n", out.c_str());
   return 0;
 }

@@ -1,6 +1,7 @@
 // 03 — grasp fine-positioning in the simulated cell (§4): record images around the goal, learn
-// the skill, and let the loop correct a displaced gripper; the hand camera's view at each
-// correction step goes to one picture (Fig. 12 for the grasp).   usage: 03_grasp_servo [OUT.png]
+// the skill, and let the loop correct a displaced gripper until the predicted correction is
+// inside the tolerance; the hand camera's view at each correction step goes to one picture
+// (Fig. 12 for the grasp).   usage: 03_grasp_servo [OUT.png]
 #include <cstdio>
 #include <eigenskill/servo.hpp>
 #include <eigenskill/sim.hpp>
@@ -26,19 +27,13 @@ int main(int argc, char** argv) {
   ServoOptions so;
   so.tolerance = cell.spec().tolerance;
   so.keep_frames = true;
-  const ServoResult r = run_servo(model, cell, so);
-  std::printf("%s after %d correction steps, final error %.2f mm, %.2f mm, %.2f deg\n", to_string(r.outcome).c_str(),
-              r.steps, r.final_error[0], r.final_error[1], r.final_error[2]);
-  const Image8& f0 = r.trace.front().frame.images[0];
-  Image8 strip(static_cast<int>(r.trace.size() + 1) * (f0.width + 2), f0.height, 1, 255);
-  auto paste = [&](const Image8& img, std::size_t k) {
-    for (int y = 0; y < img.height; ++y)
-      for (int x = 0; x < img.width; ++x) strip.at(static_cast<int>(k) * (f0.width + 2) + x, y) = img.at(x, y);
-  };
-  for (std::size_t k = 0; k < r.trace.size(); ++k) paste(r.trace[k].frame.images[0], k);
-  paste(cell.sense().images[0], r.trace.size());
-  write_image(out, strip);
+  const ServoSummary r = run_servo(model, cell, so, &cell);  // the cell's true error only scores the stop
+  std::printf("%s after %d correction steps, true error at the stop %.2f mm, %.2f mm, %.2f deg\n",
+              to_string(r.reason).c_str(), r.steps, r.true_error[0], r.true_error[1], r.true_error[2]);
+  std::vector<Image8> frames;
+  for (const auto& s : r.trace) frames.push_back(s.frame.images[0]);
+  write_image(out, hstack(frames));
   std::printf("wrote %s\n", out.c_str());
   std::filesystem::remove_all(data);
-  return r.success() ? 0 : 1;
+  return r.converged() && r.truly_within(so.tolerance) ? 0 : 1;
 }

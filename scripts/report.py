@@ -6,7 +6,6 @@ import csv
 import html
 import json
 import os
-import shutil
 import sys
 
 import matplotlib
@@ -26,193 +25,310 @@ def read_csv(path):
     with open(path) as f:
         rows = list(csv.reader(f))
     header, body = rows[0], rows[1:]
-    cols = {h: [] for h in header}
-    for r in body:
-        for h, v in zip(header, r):
-            try:
-                cols[h].append(float(v))
-            except ValueError:
-                cols[h].append(v)
-    return header, {h: (np.array(v) if all(isinstance(x, float) for x in v) else v) for h, v in cols.items()}
+    cols = {}
+    for i, h in enumerate(header):
+        vals = [r[i] for r in body]
+        try:
+            cols[h] = np.array([float(v) for v in vals])
+        except ValueError:
+            cols[h] = vals
+    return header, cols
 
 
 def save(fig, name):
     path = os.path.join(FIG, name)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.25)
     plt.close(fig)
     return "figures/" + name
 
 
-def img(src, caption, width=None):
+def figure(src, caption, width=None):
     w = f' style="max-width:{width}px"' if width else ""
-    return f'<figure><img src="{html.escape(src)}" alt="{html.escape(caption)}"{w}><figcaption>{html.escape(caption)}</figcaption></figure>'
+    return (f'<figure><img src="{html.escape(src)}" alt="{html.escape(caption)}"{w}>'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
-# ---- models: spectrum, eigenimages, projections, control vertices and surface
+def table(headers, rows, caption=None):
+    h = "".join(f"<th>{html.escape(str(x))}</th>" for x in headers)
+    b = "".join("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>" for r in rows)
+    cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
+    return f"<table>{cap}<thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
+
+
+def unit_label(name, unit):
+    return f"{name} [{unit}]" if unit else name
+
+
+def fmt(v, digits=4):
+    return f"{v:.{digits}g}" if isinstance(v, (int, float)) else "–"
+
+
+# ---- models: summary, spectrum, eigenimages, projections, control vertices and surfaces
 for m in manifest["models"]:
     d = os.path.join(OUT, m["folder"])
-    name = m["name"]
+    label, name = m["label"], m["name"]
+    units = dict(zip(m["outputs"], m["units"] or [""] * len(m["outputs"])))
     parts = []
-    ev = os.path.join(d, "eigenvalues.csv")
-    if os.path.exists(ev):
-        _, c = read_csv(ev)
-        fig, ax = plt.subplots(1, 2, figsize=(9, 3.2))
-        ax[0].bar(c["index"], c["eigenvalue"], color="#3b6ea5")
-        ax[0].set_xlabel("eigenvector i")
-        ax[0].set_ylabel("eigenvalue")
-        ax[0].set_title("eigenvalues")
-        ax[1].plot(c["index"], 100 * c["cumulative"], "o-", color="#c0392b")
+    rows = [["model file", m["file"]], ["controller", m["controller"]], ["training frames", m["frames"]]]
+    if m["components"]:
+        rows += [["pattern values m", m["dim"]], ["eigenvectors n", m["components"]],
+                 ["explained variance", f"{100 * m['explained_variance']:.1f}%"], ["eigenspace", m["solver"]],
+                 ["unfamiliar when the residual exceeds", fmt(m["unfamiliar_threshold"])]]
+    if m.get("grid"):
+        rows.append(["B-spline grid", f"{m['grid']} = {m['rules']} rules"])
+    rows.append(["controller fit", m["fit"]])
+    for i, o in enumerate(m["outputs"]):
+        u = f" {units[o]}" if units[o] else ""
+        rows.append([f"training RMS {o}", fmt(m["training_rms"][i]) + u if m["training_rms"] else "–"])
+        if m["validation_rms"]:
+            rows.append([f"expected error {o} ({m['validation_folds']}-fold validation)", fmt(m["validation_rms"][i]) + u])
+        if m.get("holdout"):
+            rows.append([f"held-out RMS {o}", fmt(m["holdout"]["rms"][i]) + u])
+    if m.get("holdout"):
+        h = m["holdout"]
+        rows.append(["held-out frames", f"{h['frames']} of {h['data']}"])
+        rows.append(["held-out unfamiliar / outside the trained region",
+                     f"{100 * h['unfamiliar_fraction']:.1f}% / {100 * h['outside_fraction']:.1f}%"])
+    parts.append(table(["", ""], rows, f"{name}: summary"))
+
+    sp = os.path.join(d, "spectrum.csv")
+    if os.path.exists(sp):
+        _, c = read_csv(sp)
+        n = int(m["components"])
+        kept = c["kept"] > 0
+        fig, ax = plt.subplots(1, 2, figsize=(10, 3.4))
+        ax[0].bar(c["index"][kept], c["eigenvalue"][kept], color="#3b6ea5", label=f"kept (n = {n})")
+        ax[0].bar(c["index"][~kept], c["eigenvalue"][~kept], color="#bbbbbb", label="not used")
+        ax[0].axvline(n + 0.5, color="#c0392b", ls="--", lw=1, label="cut")
+        ax[0].set_yscale("log")
+        ax[0].set_xlabel("eigenvector index i")
+        ax[0].set_ylabel("eigenvalue (variance of p_i)")
+        ax[0].set_title("eigenvalue spectrum")
+        ax[0].legend(fontsize=8)
+        ax[1].plot(c["index"], 100 * c["cumulative"], "-", color="#c0392b", label="cumulative")
+        ax[1].axvline(n + 0.5, color="#c0392b", ls="--", lw=1, label=f"cut at n = {n}: {100 * c['cumulative'][n - 1]:.1f}%")
         ax[1].set_xlabel("number of eigenvectors n")
         ax[1].set_ylabel("explained variance [%]")
         ax[1].set_ylim(0, 100)
         ax[1].set_title("cumulative explained variance")
-        parts.append(img(save(fig, f"{name}_spectrum.png"), f"{name}: eigenvalue spectrum and explained variance (Fig. 1b, 10a/c)"))
+        ax[1].legend(fontsize=8, loc="lower right")
+        parts.append(figure(save(fig, f"{label}_spectrum.png"),
+                            f"{name}: the whole eigenvalue spectrum the solver found ({len(c['index'])} values) with the "
+                            f"cut after n = {n} marked, and the cumulative explained variance (Fig. 1b, 10a/c)"))
     if m.get("eigenimages"):
         files = ["mean.png"] + m["eigenimages"]
-        fig, axes = plt.subplots(1, len(files), figsize=(1.9 * len(files), 2.0))
+        fig, axes = plt.subplots(1, len(files), figsize=(1.9 * len(files), 2.1))
         for ax, f in zip(np.atleast_1d(axes), files):
-            im = plt.imread(os.path.join(d, f))
-            ax.imshow(im, cmap="gray", interpolation="nearest")
-            ax.set_title("mean" if f == "mean.png" else "a" + f.split("_")[1].split(".")[0], fontsize=9)
+            ax.imshow(plt.imread(os.path.join(d, f)), cmap="gray", interpolation="nearest")
+            ax.set_title("mean m" if f == "mean.png" else "a" + f.split("_")[1].split(".")[0], fontsize=9)
             ax.axis("off")
-        parts.append(img(save(fig, f"{name}_eigenimages.png"), f"{name}: mean pattern and the first eigenvectors as images (Fig. 1c)"))
+        parts.append(figure(save(fig, f"{label}_eigenimages.png"),
+                            f"{name}: the mean pattern and the eigenvectors a_1 … a_{len(files) - 1} as images, each "
+                            "scaled to its own range (Fig. 1c)"))
     pj = os.path.join(d, "projections.csv")
     if os.path.exists(pj):
         header, c = read_csv(pj)
         comps = [h for h in header if h.startswith("p") and h[1:].isdigit()]
         outs = [h for h in header if h not in comps]
+        xs = comps if m["components"] else m["inputs"]
         if len(comps) >= 2 and outs:
-            fig, axes = plt.subplots(1, len(outs), figsize=(4 * len(outs), 3.4))
+            fig, axes = plt.subplots(1, len(outs), figsize=(4.2 * len(outs), 3.5))
             for ax, o in zip(np.atleast_1d(axes), outs):
                 s = ax.scatter(c["p1"], c["p2"], c=c[o], s=9, cmap="viridis")
-                ax.set_xlabel("p1")
+                ax.set_xlabel("p1 (" + xs[0] + ")" if not m["components"] else "p1")
                 ax.set_ylabel("p2")
                 ax.set_title(f"coloured by {o}")
-                fig.colorbar(s, ax=ax)
-            parts.append(img(save(fig, f"{name}_projections.png"),
-                             f"{name}: training patterns projected on the first two eigenvectors (Fig. 10b/d)"))
+                fig.colorbar(s, ax=ax, label=unit_label(o, units[o]))
+            parts.append(figure(save(fig, f"{label}_projections.png"),
+                                f"{name}: the training patterns projected on the first two eigenvectors, coloured by "
+                                "each motion value (Fig. 10b/d)"))
         if len(comps) >= 3 and outs:
-            fig = plt.figure(figsize=(5, 4))
+            fig = plt.figure(figsize=(5.6, 4.6))
             ax = fig.add_subplot(projection="3d")
-            ax.scatter(c["p1"], c["p2"], c["p3"], c=c[outs[0]], s=6, cmap="viridis")
+            s = ax.scatter(c["p1"], c["p2"], c["p3"], c=c[outs[0]], s=6, cmap="viridis")
             ax.set_xlabel("p1")
             ax.set_ylabel("p2")
-            ax.set_zlabel("p3")
-            ax.set_title(f"manifold in the eigenspace, coloured by {outs[0]}")
-            parts.append(img(save(fig, f"{name}_manifold3d.png"), f"{name}: projections on the first three eigenvectors (Fig. 10b/d)", 520))
-    cv = os.path.join(d, "control_vertices.csv")
-    cs = os.path.join(d, "control_surface.csv")
+            ax.set_zlabel("p3", labelpad=8)
+            ax.set_box_aspect(None, zoom=0.85)
+            fig.colorbar(s, ax=ax, shrink=0.6, pad=0.12, label=unit_label(outs[0], units[outs[0]]))
+            parts.append(figure(save(fig, f"{label}_manifold3d.png"),
+                                f"{name}: the manifold of the training projections on p1, p2, p3, coloured by "
+                                f"{outs[0]} (Fig. 10b/d)", 560))
+    cv, cs = os.path.join(d, "control_vertices.csv"), os.path.join(d, "control_surface.csv")
     if os.path.exists(cv) and os.path.exists(cs):
-        hv, v = read_csv(cv)
+        _, v = read_csv(cv)
         hs, srf = read_csv(cs)
-        o = [h for h in hs if h not in ("p1", "p2")][0]
-        fig = plt.figure(figsize=(10, 4))
-        ax = fig.add_subplot(1, 2, 1, projection="3d")
-        ax.scatter(v["p1"], v["p2"], v[o], c=v[o], cmap="coolwarm", s=14)
-        ax.set_title(f"control vertices ({o}) over p1, p2")
-        ax.set_xlabel("p1")
-        ax.set_ylabel("p2")
-        ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+        held = m.get("held", {})
+        held_text = ("; " + ", ".join(f"{k} held at {val:.3g}" for k, val in held.items())
+                     + " (the term nearest its training mean)") if held else ""
         n = int(round(len(srf["p1"]) ** 0.5))
-        X, Y, Z = (np.array(srf[k]).reshape(n, n) for k in ("p1", "p2", o))
-        ax2.plot_surface(X, Y, Z, cmap="coolwarm", linewidth=0)
-        ax2.set_title(f"control surface {o}(p1, p2)")
-        ax2.set_xlabel("p1")
-        ax2.set_ylabel("p2")
-        parts.append(img(save(fig, f"{name}_control.png"),
-                         f"{name}: learned control vertices over the first two eigenvectors and the control surface (Fig. 11)"))
-    sections.append((f"Model {name} ({m['controller']})", "\n".join(parts)))
+        for o in [h for h in hs if h not in ("p1", "p2")]:
+            fig = plt.figure(figsize=(10.5, 4.2))
+            ax = fig.add_subplot(1, 2, 1, projection="3d")
+            ax.scatter(v["p1"], v["p2"], v[o], c=v[o], cmap="coolwarm", s=14)
+            ax.set_title(f"control vertices of {o}")
+            ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+            X, Y, Z = (np.array(srf[k]).reshape(n, n) for k in ("p1", "p2", o))
+            ax2.plot_surface(X, Y, Z, cmap="coolwarm", linewidth=0)
+            ax2.set_title(f"control surface {o}(p1, p2)")
+            for a in (ax, ax2):
+                a.set_xlabel("p1")
+                a.set_ylabel("p2")
+                a.set_zlabel(unit_label(o, units[o]), labelpad=8)
+                a.set_box_aspect(None, zoom=0.85)
+            parts.append(figure(save(fig, f"{label}_control_{o}.png"),
+                                f"{name}: the learned control vertices of {o} at their Greville abscissae over the first two "
+                                f"eigenvectors, and the control surface (Fig. 11){held_text}"))
+    sections.append((f"Model {name} ({m['controller']}) — {label}", "\n".join(parts)))
 
 
 # ---- experiments
-def table(headers, rows):
-    h = "".join(f"<th>{html.escape(str(x))}</th>" for x in headers)
-    b = "".join("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
+def strip_figure(prefix, outputs, units, title, name):
+    """The frames a servo run saw (PREFIX_strip.png, 2 px apart), each labelled with its step,
+    the true error before it (where the simulator knew it) and the predicted correction."""
+    csvp, png = prefix + ".csv", prefix + "_strip.png"
+    if not (os.path.exists(csvp) and os.path.exists(png)):
+        return ""
+    header, c = read_csv(csvp)
+    strip = plt.imread(png)
+    k = len(c["step"])
+    w = (strip.shape[1] - 2 * (k - 1)) // k
+    show = min(k, 8)
+    fig, axes = plt.subplots(1, show, figsize=(2.5 * show, 2.8))
+    u = "/".join(units) if units else ""
+    for i, ax in enumerate(np.atleast_1d(axes)):
+        ax.imshow(strip[:, i * (w + 2):i * (w + 2) + w], cmap="gray", interpolation="nearest")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        err = [c["error_" + o][i] for o in outputs if "error_" + o in c]
+        act = [c["action_" + o][i] for o in outputs]
+        ax.set_title(f"step {int(c['step'][i])}" + (" (stop)" if not c["moved"][i] else ""), fontsize=9)
+        lines = []
+        if err:
+            lines.append("error " + ", ".join(f"{e:.2f}" for e in err))
+        lines.append("move " + ", ".join(f"{a:.2f}" for a in act))
+        ax.set_xlabel("\n".join(lines), fontsize=7)
+    if u:
+        fig.suptitle(f"true error before each step and the predicted move [{u}]", fontsize=9, y=1.02)
+    body = figure(save(fig, name), title + (f" (first {show} of {k} frames)" if show < k else ""))
+    errs = [h for h in header if h.startswith("error_")]
+    if errs:
+        fig, ax = plt.subplots(figsize=(5.4, 3.1))
+        for h in errs:
+            o = h[6:]
+            ax.plot(c["step"], c[h], "o-", label=unit_label(o, dict(zip(outputs, units)).get(o, "")))
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_xlabel("correction step")
+        ax.set_ylabel("true error before the step")
+        ax.legend(fontsize=8)
+        body += figure(save(fig, name.replace(".png", "_errors.png")),
+                       "The true pose error before each correction step (known in simulation only; the loop stopped on "
+                       "its prediction)", 540)
+    return body
+
+
+def exp_label(folder):
+    return os.path.basename(os.path.normpath(folder)).replace(" ", "_")
 
 
 for e in manifest["experiments"]:
-    f3 = os.path.join(e, "fig3.json")
-    if os.path.exists(f3):
-        j = json.load(open(f3))
-        _, c = read_csv(os.path.join(e, "fig3.csv"))
-        fig, axes = plt.subplots(1, 4, figsize=(15, 3.2), sharey=True)
+    folder, results = e["folder"], e["results"]
+    tag = exp_label(folder)
+    if "fig3.json" in results:
+        j = json.load(open(os.path.join(folder, "fig3.json")))
+        _, c = read_csv(os.path.join(folder, "fig3.csv"))
+        fig, axes = plt.subplots(1, 4, figsize=(15, 3.5), sharey=True)
         for ax, key, title in zip(axes, ["true", "b_zero", "c_gd", "d_gd_adapt"],
                                   ["(a) sin(2πx²)", "(b) initial output 0", f"(c) {j['epochs']} epochs, fixed knots",
                                    f"(d) {j['epochs']} epochs, knot adaptation"]):
-            ax.plot(c["x"], c["true"], color="#bbb", lw=3, label="sin(2πx²)")
+            ax.plot(c["x"], c["true"], color="#bbb", lw=3, label="y = sin(2πx²)")
             if key != "true":
-                ax.plot(c["x"], c[key], color="#c0392b", lw=1.3, label="controller")
+                ax.plot(c["x"], c[key], color="#c0392b", lw=1.3, label="controller output")
             knots = j["knots_adapted"] if key == "d_gd_adapt" else j["knots_uniform"]
-            ax.vlines(knots, -1.15, -1.0, color="k", lw=1)
+            ax.vlines(knots, -1.15, -1.0, color="k", lw=1, label="interior knots")
             ax.set_title(title, fontsize=10)
             ax.set_xlabel("x")
+            ax.legend(fontsize=7, loc="upper left")
         axes[0].set_ylabel("y")
-        caption = (f"Fig. 3: order-3 B-splines, {j['basis']} basis functions (ticks: interior knots). Test RMS: "
-                   f"(c) {j['c_gd']['rms']:.3e}, (d) {j['d_gd_adapt']['rms']:.3e}; scipy free-knot optimum 1.188e-03")
+        caption = (f"Fig. 3: order-3 B-splines, {j['basis']} basis functions. Test RMS: (c) {j['c_gd']['rms']:.3e}, "
+                   f"(d) {j['d_gd_adapt']['rms']:.3e}; scipy free-knot optimum "
+                   f"{j['reference_scipy_n11']['lsq_free_knots_rms']:.3e}")
         rows = [[s["basis"], f"{s['lsq_uniform_rms']:.3e}", f"{s['lsq_adapted_rms']:.3e}", f"{s['gain']:.1f}×"] for s in j["sweep"]]
-        sections.append(("Fig. 3 — adaptive interpolation", img(save(fig, "fig3.png"), caption) +
-                         table(["basis functions", "RMS uniform knots", "RMS adapted knots", "gain"], rows)))
-    t1 = os.path.join(e, "table1.json")
-    if os.path.exists(t1):
-        j = json.load(open(t1))
+        sections.append(("Fig. 3 — adaptive interpolation", figure(save(fig, f"{tag}_fig3.png"), caption) +
+                         table(["basis functions", "RMS uniform knots", "RMS adapted knots", "gain"], rows,
+                               "the gain of knot adaptation (least squares on uniform vs adapted knots)")))
+    if "table1.json" in results:
+        j = json.load(open(os.path.join(folder, "table1.json")))
         headers = ["displacement"] + [v["name"] for v in j["variants"]]
         rows = []
+
+        def cell_text(c):
+            return "×" if c["success_rate"] < 0.5 else f"{c['mean_steps']:.2f} ({100 * c['success_rate']:.0f}%)"
         for i, dname in enumerate(j["directions"]):
-            r = [dname]
-            for v in j["variants"]:
-                cell = v["cells"][i]
-                r.append("×" if cell["success_rate"] < 0.5 else f"{cell['mean_steps']:.2f} ({100 * cell['success_rate']:.0f}%)")
-            rows.append(r)
+            rows.append([dname] + [cell_text(v["cells"][i]) for v in j["variants"]])
+        rows.append(["all"] + [cell_text(v["all"]) for v in j["variants"]])
+        rows.append(["false stops"] + [f"{v['all']['false_stops']}/{v['all']['trials']}" for v in j["variants"]])
+        paper = "; ".join(p["direction"] + " " + "/".join("×" if s is None else f"{s:g}" for s in p["steps"])
+                          for p in j["paper"])
         note = (f"<p>Average correction steps to bring the screw under the hole from {j['start_displacement_mm']} mm away "
-                f"(tolerance {j['tolerance_mm'][0]} mm, insertion verified by force), {j['trials_per_direction']} trials per "
-                f"direction, {j['training_images']} training images. × = fewer than half succeeded. Paper: above 5.0/1.4/1.09, "
-                "above right 6.86/2.29/1.18, below ×/0.2/0, to the left ×/×/3.64, above left 4.86/2.2/2.7 (3/5/7 EV).</p>")
-        body = note + table(headers, rows)
-        tr = os.path.join(e, "fig12_trace.csv")
-        if os.path.exists(tr):
-            header, c = read_csv(tr)
-            fig, ax = plt.subplots(figsize=(5, 3))
-            steps = np.arange(len(c["step"]))
-            for h in header:
-                if h.startswith("error_"):
-                    ax.plot(steps, c[h], "o-", label=h[6:])
-            ax.axhline(0, color="k", lw=0.5)
-            ax.set_xlabel("correction step")
-            ax.set_ylabel("displacement [mm]")
-            ax.legend()
-            ax.set_title("correction sequence")
-            body += img(save(fig, "fig12_errors.png"), "Fig. 12: the displacement after each correction step", 520)
-            strip = tr.replace(".csv", "_strip.png")
-            if os.path.exists(strip):
-                shutil.copy(strip, os.path.join(FIG, "fig12_strip.png"))
-                body += img("figures/fig12_strip.png", "Fig. 12: what the hand camera saw at each step (region of interest)")
-        roi = os.path.join(e, "hole_data", "image_00000.png")
+                f"(tolerance {j['tolerance_mm'][0]} mm), {j['trials_per_direction']} trials per direction, "
+                f"{j['training_images']} training images. The loop stops when the predicted correction is inside the "
+                "tolerance and the force check finds the head in the hole; success = that stop with the true error "
+                "inside the tolerance; a false stop = that stop with the true error outside it. "
+                f"× = fewer than half succeeded. Paper (3/5/7 EV): {html.escape(paper)}.</p>")
+        body = note + table(headers, rows, "Table 1: required correction steps (success rate)")
+        if j.get("fig12_trace"):
+            body += strip_figure(j["fig12_trace"], ["dx", "dy"], ["mm", "mm"],
+                                 "Fig. 12: the correction sequence — the region of interest the hand camera saw at each step",
+                                 f"{tag}_fig12.png")
+        roi = os.path.join(folder, "hole_data", "image_00000.png")
         if os.path.exists(roi):
-            shutil.copy(roi, os.path.join(FIG, "hole_roi_example.png"))
-            body += img("figures/hole_roi_example.png", "Fig. 8/9: a region-of-interest training image (111×103) through the hole", 222)
+            fig, ax = plt.subplots(figsize=(2.6, 2.6))
+            ax.imshow(plt.imread(roi), cmap="gray", interpolation="nearest")
+            ax.set_xlabel("x [pixels]")
+            ax.set_ylabel("y [pixels]")
+            body += figure(save(fig, f"{tag}_roi_example.png"),
+                           "Fig. 8/9: a region-of-interest training image (111×103) through the hole", 300)
         sections.append(("Table 1 — visually guided hole search", body))
-    gr = os.path.join(e, "grasp.json")
-    if os.path.exists(gr):
-        j = json.load(open(gr))
+    if "grasp.json" in results:
+        j = json.load(open(os.path.join(folder, "grasp.json")))
         rows = []
         for v in j["variants"]:
             r = [v["name"]]
             for k in ("within_range", "beyond_range_1_5x"):
                 c = v[k]
-                r.append(f"{100 * c['success_rate']:.0f}% ok, {c['mean_steps']:.2f} steps, final error {c['mean_final_error']:.2f}")
+                r.append(f"{100 * c['success_rate']:.0f}% ok, {c['mean_steps']:.2f} steps, {c['false_stops']} false stops")
             rows.append(r)
-        body = table(["controller", "starts within the training range", "starts up to 1.5× beyond"], rows)
-        tr = os.path.join(e, "grasp_trace.csv")
-        if os.path.exists(tr.replace(".csv", "_strip.png")):
-            shutil.copy(tr.replace(".csv", "_strip.png"), os.path.join(FIG, "grasp_strip.png"))
-            body += img("figures/grasp_strip.png", "Grasp fine-positioning: the self-viewing hand camera at each correction step (Fig. 5, 6)")
+        body = table(["controller", "starts within the training range", "starts up to 1.5× beyond"], rows,
+                     f"Grasp fine-positioning: {j['training_images']} training images, tolerance "
+                     + "/".join(f"{t:g}" for t in j["tolerance"]) + " " + "/".join(j["units"]))
+        if j.get("trace"):
+            body += strip_figure(j["trace"], ["dx", "dy", "dth"], j["units"],
+                                 "Grasp fine-positioning: the self-viewing hand camera at each correction step (Fig. 5, 6)",
+                                 f"{tag}_grasp_strip.png")
         sections.append(("Grasping with a self-viewing hand camera (§4)", body))
+    if "servo.json" in results:
+        j = json.load(open(os.path.join(folder, "servo.json")))
+        rows = [[i, ", ".join(f"{s:.2f}" for s in t["start"]), t["steps"],
+                 ", ".join(f"{s:.2f}" for s in t["true_error"]) if t.get("true_error") else "–",
+                 "success" if t["success"] else t["outcome"]] for i, t in enumerate(j["trials"])]
+        u = "/".join(j.get("units", []))
+        body = (f"<p>{j['scenario']} with {html.escape(j['model'])}: success {100 * j['success_rate']:.0f}% of "
+                f"{len(j['trials'])} trials, {j['mean_steps_successful']:.2f} correction steps on average, "
+                f"{j['false_stops']} false stops; stop rule: {html.escape(j['stop_rule'])}.</p>")
+        body += table(["trial", f"start [{u}]", "steps", f"true error at the stop [{u}]", "outcome"], rows, "servo trials")
+        for t in j["trials"][:2]:
+            if t.get("trace"):
+                body += strip_figure(os.path.join(folder, t["trace"]), j["outputs"], j.get("units", []),
+                                     f"servo trial {t['trace']}: the frames and the corrections",
+                                     f"{tag}_{t['trace']}_strip.png")
+        sections.append((f"Servo runs — {tag}", body))
 
 page = ["<!doctype html><html lang=en><head><meta charset=utf-8><title>eigenskill report</title>",
-        "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+        "<style>body{font-family:sans-serif;max-width:1150px;margin:2em auto;color:#222}"
         "img{max-width:100%;border:1px solid #ddd}figure{margin:1em 0}figcaption{font-size:90%;color:#555}"
-        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
+        "table{border-collapse:collapse;margin:1em 0}caption{text-align:left;font-weight:bold;margin:.3em 0}"
+        "td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
         "th{background:#f3f3f3}td:first-child{text-align:left}</style></head><body>",
         "<h1>eigenskill report</h1><p>PCA of raw sensor patterns + an adaptive B-spline fuzzy controller "
         "(Learning Manipulation Skills by Combining PCA Technique and Adaptive Interpolation).</p>"]

@@ -101,13 +101,13 @@ TEST(Basis, DerivativesMatchFiniteDifferences) {
 }
 
 TEST(Knots, InvalidKnotVectorsAreRefused) {
-  EXPECT_THROW(KnotVector(0, {0, 1}), std::invalid_argument);
-  EXPECT_THROW(KnotVector(3, {0, 0, 0, 0.5, 0.4, 1, 1, 1}), std::invalid_argument);        // decreasing
-  EXPECT_THROW(KnotVector(3, {0, 0, 0.1, 0.5, 1, 1, 1}), std::invalid_argument);           // not clamped
-  EXPECT_THROW(KnotVector(3, {0, 0, 0, 0.5, 0.5, 0.5, 0.5, 1, 1, 1}), std::invalid_argument);  // multiplicity > order
-  EXPECT_THROW(KnotVector(3, {0, 0, 0, NAN, 1, 1, 1}), std::invalid_argument);
-  EXPECT_THROW(KnotVector(2, {1, 1, 1, 1}), std::invalid_argument);                          // empty range
-  EXPECT_THROW(KnotVector::uniform(3, 2, 0, 1), std::invalid_argument);
+  EXPECT_THROW(KnotVector(0, {0, 1}), OptionError);
+  EXPECT_THROW(KnotVector(3, {0, 0, 0, 0.5, 0.4, 1, 1, 1}), OptionError);        // decreasing
+  EXPECT_THROW(KnotVector(3, {0, 0, 0.1, 0.5, 1, 1, 1}), OptionError);           // not clamped
+  EXPECT_THROW(KnotVector(3, {0, 0, 0, 0.5, 0.5, 0.5, 0.5, 1, 1, 1}), OptionError);  // multiplicity > order
+  EXPECT_THROW(KnotVector(3, {0, 0, 0, NAN, 1, 1, 1}), OptionError);
+  EXPECT_THROW(KnotVector(2, {1, 1, 1, 1}), OptionError);                          // empty range
+  EXPECT_THROW(KnotVector::uniform(3, 2, 0, 1), OptionError);
   EXPECT_NO_THROW(KnotVector(3, {0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1}));                          // multiplicity = order
 }
 
@@ -270,14 +270,13 @@ TEST(Controller, InputsOutsideTheKnotRangeAreClampedAndReported) {
   for (Eigen::Index i = 0; i < c.rules(); ++i) c.control_vertices()(i, 0) = static_cast<double>(i);
   double y_in[1], y_out[1];
   const double in[2] = {1.0, 0.2}, out[2] = {7.5, 0.2};
-  EXPECT_FALSE(c.evaluate(in, y_in).clamped());
-  const auto ev = c.evaluate(out, y_out);
-  EXPECT_EQ(ev.clamped_mask, 1u);
+  EXPECT_EQ(c.evaluate(in, y_in), 0u);
+  EXPECT_EQ(c.evaluate(out, y_out), 1u);  // bit 0: input 0 was outside the trained region
   EXPECT_DOUBLE_EQ(y_out[0], y_in[0]);  // clamped to the boundary, not extrapolated
   const double nan_in[2] = {NAN, 0};
   c.evaluate(nan_in, y_out);
   EXPECT_TRUE(std::isnan(y_out[0]));
-  EXPECT_THROW(c.evaluate(Eigen::VectorXd::Zero(3)), std::invalid_argument);
+  EXPECT_THROW(c.evaluate(Eigen::VectorXd::Zero(3)), Error);
 }
 
 TEST(Controller, OverCapGridsAndBadTrainingDataAreRefused) {
@@ -285,7 +284,7 @@ TEST(Controller, OverCapGridsAndBadTrainingDataAreRefused) {
   try {
     BsplineController c(big, 3);
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const OptionError& e) {
     EXPECT_NE(std::string(e.what()).find("cap"), std::string::npos) << e.what();
   }
   // the paper's largest grid, 11×5×7×7×5×5×3×3 = 606,375 rules, fits in the default cap
@@ -293,20 +292,20 @@ TEST(Controller, OverCapGridsAndBadTrainingDataAreRefused) {
   for (int n : {11, 5, 7, 7, 5, 5, 3, 3}) paper.push_back(KnotVector::uniform(3, n, 0, 1));
   BsplineController c(paper, 3);
   EXPECT_EQ(c.rules(), 606375);
-  EXPECT_THROW(BsplineController(paper, 3, 1 << 20), std::invalid_argument);
-  EXPECT_THROW(BsplineController({}, 1), std::invalid_argument);
+  EXPECT_THROW(BsplineController(paper, 3, 1 << 20), OptionError);
+  EXPECT_THROW(BsplineController({}, 1), OptionError);
   BsplineController small({KnotVector::uniform(3, 4, 0, 1)}, 1);
   Eigen::MatrixXd P(3, 1), Y(2, 1);
   P.setZero();
   Y.setZero();
-  EXPECT_THROW(train(small, P, Y, {}), std::invalid_argument);
+  EXPECT_THROW(train(small, P, Y, {}), Error);
   Eigen::MatrixXd Yn(3, 1);
   Yn << 0, NAN, 1;
-  EXPECT_THROW(train(small, P, Yn, {}), std::invalid_argument);
+  EXPECT_THROW(train(small, P, Yn, {}), Error);
   TrainingOptions bad;
   bad.method = FitMethod::gd;
   bad.rate = 2.5;
-  EXPECT_THROW(train(small, P, Eigen::MatrixXd::Zero(3, 1), bad), std::invalid_argument);
+  EXPECT_THROW(train(small, P, Eigen::MatrixXd::Zero(3, 1), bad), OptionError);
 }
 
 TEST(Controller, RuleExportInThePapersForm) {

@@ -41,7 +41,7 @@ bad_usage)
   numeric_csv
   expect_exit 2 "basis" "$E" train --data "$T/f.csv" --inputs x --components 0 --basis 2 --out "$T/m.esk"
   expect_exit 2 "no numeric column 'z'" "$E" train --data "$T/f.csv" --inputs z --components 0 --out "$T/m.esk"
-  expect_exit 2 "use bspline, knn or linear" "$E" train --data "$T/f.csv" --inputs x --components 0 --controller svm --out "$T/m.esk"
+  expect_exit 2 "is not one of bspline, knn, linear" "$E" train --data "$T/f.csv" --inputs x --components 0 --controller svm --out "$T/m.esk"
   expect_exit 0 "" "$E" train --data "$T/f.csv" --inputs x --components 0 --basis 11 --out "$T/m.esk"
   head -c 300 "$T/m.esk" >"$T/trunc.esk"
   expect_exit 2 "truncated\|checksum" "$E" inspect --model "$T/trunc.esk"
@@ -51,7 +51,7 @@ bad_usage)
   expect_exit 2 "wrong magic" "$E" inspect --model "$T/f.csv"
   expect_exit 2 "cannot open" "$E" inspect --model "$T/none.esk"
   expect_exit 2 "use fig3, table1 or grasp\|not in" "$E" experiment table9
-  expect_exit 2 "not a number" "$E" predict --model "$T/m.esk" --values abc
+  expect_exit 2 "is not a finite number" "$E" predict --model "$T/m.esk" --values abc
   # a user scene: the camera, moved body and sensors are named on the command line
   expect_exit 2 "not found" "$E" sim view --scene "$T/none.xml" --out "$T/v.png"
   expect_exit 2 "no force sensor named 'nope'" "$E" sim view --scene "$SRC/data/scenes/grasp.xml" --force-sensor nope --out "$T/v.png"

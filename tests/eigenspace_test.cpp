@@ -160,20 +160,20 @@ TEST(Eigenspace, SameSeedIsBitIdentical) {
 
 TEST(Eigenspace, BadInputIsRefusedWithAReason) {
   RowMatrixD one = spectrum_data(1, 10, 1);
-  EXPECT_THROW(EigenspaceD::fit(one, with(Solver::exact, 1)), std::invalid_argument);
+  EXPECT_THROW(EigenspaceD::fit(one, with(Solver::exact, 1)), Error);
   RowMatrixD X = spectrum_data(10, 5, 1);
   try {
     EigenspaceD::fit(X, with(Solver::exact, 6));
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const OptionError& e) {
     EXPECT_NE(std::string(e.what()).find("fewer components"), std::string::npos) << e.what();
   }
   X(3, 2) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_THROW(EigenspaceD::fit(X, with(Solver::exact, 2)), std::invalid_argument);
+  EXPECT_THROW(EigenspaceD::fit(X, with(Solver::exact, 2)), Error);
   EigenspaceOptions bad = with(Solver::gha, 2);
   bad.gha_rate = 3;
-  EXPECT_THROW(EigenspaceD::fit(spectrum_data(10, 5, 1), bad), std::invalid_argument);
-  EXPECT_THROW(solver_from_string("jacobian-ish"), std::invalid_argument);
+  EXPECT_THROW(EigenspaceD::fit(spectrum_data(10, 5, 1), bad), OptionError);
+  EXPECT_THROW(solver_from_string("jacobian-ish"), OptionError);
   const auto e = EigenspaceD::fit(spectrum_data(10, 5, 1), with(Solver::exact, 2));
-  EXPECT_THROW(e.project(Eigen::VectorXd::Zero(4)), std::invalid_argument);
+  EXPECT_THROW(e.project(Eigen::VectorXd::Zero(4)), Error);
 }

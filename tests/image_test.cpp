@@ -52,7 +52,7 @@ TEST(Image, CropTakesTheRegion) {
     for (int x = 0; x < 10; ++x) EXPECT_EQ(c.at(x, y), g.at(x + 5, y + 7));
   EXPECT_THROW(crop(g, Roi{35, 0, 10, 5}), ImageError);
   EXPECT_EQ(Roi::parse("1,2,3,4").str(), "1,2,3,4");
-  EXPECT_THROW(Roi::parse("1,2,3"), std::invalid_argument);
+  EXPECT_THROW(Roi::parse("1,2,3"), OptionError);
   const Roi r = Roi::centred(2, 2, 10, 8, 40, 30);  // shifted inside
   EXPECT_EQ(r.x, 0);
   EXPECT_EQ(r.y, 0);

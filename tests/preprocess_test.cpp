@@ -35,10 +35,11 @@ TEST(Preprocess, AllZeroAndNonFiniteAreErrorsNotNaN) {
   Frame zero{{Image8(8, 6, 1, 0)}, {}};
   std::vector<float> out(static_cast<std::size_t>(p.dim()));
   EXPECT_EQ(p.apply(zero, out), PatternStatus::no_energy);
-  EXPECT_THROW(p.apply(zero), std::invalid_argument);
+  EXPECT_THROW(p.apply(zero), Error);
   Frame wrong{{Image8(9, 6, 1, 10)}, {}};
-  EXPECT_EQ(p.apply(wrong, out), PatternStatus::bad_shape);
-  EXPECT_EQ(p.apply(Frame{}, out), PatternStatus::bad_shape);
+  EXPECT_EQ(p.apply(wrong, out), PatternStatus::wrong_size);
+  EXPECT_EQ(p.apply(Frame{{Image8(8, 6, 3, 10)}, {}}, out), PatternStatus::wrong_channels);  // same size, RGB
+  EXPECT_EQ(p.apply(Frame{}, out), PatternStatus::missing_input);
 }
 
 TEST(Preprocess, FusionLaysOutModalitiesWithWeights) {
@@ -100,10 +101,10 @@ TEST(Preprocess, GradientOfARampIsConstantInside) {
 TEST(Preprocess, BadOptionsAreRefused) {
   PreprocessOptions o;
   o.c = 0;
-  EXPECT_THROW(Preprocessor{o}, std::invalid_argument);
+  EXPECT_THROW(Preprocessor{o}, OptionError);
   PreprocessOptions r;
   r.images[0].roi = Roi{5, 5, 10, 10};
   Preprocessor p(r);
-  EXPECT_THROW(p.fit(Frame{{Image8(8, 8, 1, 3)}, {}}, Eigen::MatrixXd(1, 0)), std::invalid_argument);
-  EXPECT_THROW(image_filter_from_string("sharpen"), std::invalid_argument);
+  EXPECT_THROW(p.fit(Frame{{Image8(8, 8, 1, 3)}, {}}, Eigen::MatrixXd(1, 0)), OptionError);
+  EXPECT_THROW(image_filter_from_string("sharpen"), OptionError);
 }

@@ -1,6 +1,7 @@
 // The simulated cell: determinism, labels, force/torque, and a trained controller that servos home.
 #include "eigenskill/sim.hpp"
 
+#include "eigenskill/servo.hpp"
 #include "eigenskill/skill.hpp"
 #include "helpers.hpp"
 
@@ -88,20 +89,22 @@ TEST(Sim, LabelsAgreeWithTheCommandedPoses) {
 TEST(Sim, BadScenesAndOptionsAreRefused) {
   CellOptions o;
   o.scene = "/nonexistent.xml";
-  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), std::runtime_error);
+  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), SimError);
   o = {};
   o.camera = "nocam";
   ScenarioCell cell(Scenario::grasp, o);
-  EXPECT_THROW(cell.sense(), std::runtime_error);
+  EXPECT_THROW(cell.sense(), SimError);
   o = {};
   o.body = "cube";  // not a mocap body
-  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), std::runtime_error);
-  EXPECT_THROW(scenario_from_string("weld"), std::invalid_argument);
+  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), SimError);
+  EXPECT_THROW(scenario_from_string("weld"), OptionError);
   ScenarioCell g(Scenario::grasp, {});
-  EXPECT_THROW(g.set_displacement(Eigen::VectorXd::Zero(2)), std::invalid_argument);
+  EXPECT_THROW(g.set_displacement(Eigen::VectorXd::Zero(2)), OptionError);
 }
 
-TEST(Sim, TrainedControllerServosBackFromHeldOutStarts) {
+// The loop stops on what the robot observes — the predicted correction inside the tolerance,
+// confirmed by the force check — and the simulator's true error scores every stop.
+TEST(Sim, ObservableStopOnTheHoleCellAgreesWithTheTruth) {
   const auto dir = temp_dir("sim_servo");
   ScenarioCell cell(Scenario::hole, {});
   CollectOptions c;
@@ -115,15 +118,23 @@ TEST(Sim, TrainedControllerServosBackFromHeldOutStarts) {
   sv.tolerance = cell.spec().tolerance;
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-3.5, 3.5);
-  int ok = 0;
+  int ok = 0, false_stops = 0;
   for (int t = 0; t < 6; ++t) {
     Eigen::VectorXd start(2);
     start << u(rng), u(rng);
     cell.set_displacement(start);
     cell.establish_contact();
-    const auto r = run_servo(m, cell, sv);
-    ok += r.success() && cell.screw_in_hole();
+    const ServoSummary r = run_servo(m, cell, sv, &cell);
+    ASSERT_EQ(r.true_error.size(), 2);
+    if (r.converged()) {
+      EXPECT_EQ(r.trace.back().confirmed, std::optional<bool>(true));  // the force check confirmed the stop
+      EXPECT_FALSE(r.trace.back().moved);
+      EXPECT_TRUE(cell.screw_in_hole());
+    }
+    false_stops += r.false_stop(sv.tolerance);
+    ok += r.converged() && r.truly_within(sv.tolerance);
   }
   EXPECT_GE(ok, 5);
+  EXPECT_EQ(false_stops, 0);
   std::filesystem::remove_all(dir);
 }

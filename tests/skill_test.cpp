@@ -105,12 +105,12 @@ TEST_F(Fixture, UnfamiliarAndBadPatternsAreFlagged) {
   EXPECT_GT(p.residual, m.unfamiliar_threshold());
   EXPECT_EQ(m.predict(Frame{{texture(W, H, 1, 1, 0.1)}, {}}, p), PredictStatus::ok);
   EXPECT_EQ(m.predict(Frame{{Image8(W + 1, H, 1, 100)}, {}}, p), PredictStatus::bad_input);
-  EXPECT_EQ(p.pattern, PatternStatus::bad_shape);
+  EXPECT_EQ(p.pattern, PatternStatus::wrong_size);
   EXPECT_EQ(m.predict(Frame{{Image8(W, H, 1, 0)}, {}}, p), PredictStatus::bad_input);
   EXPECT_EQ(p.pattern, PatternStatus::no_energy);
-  // far outside the training displacements: outside the knot range, or unfamiliar
-  const auto s = m.predict(Frame{{texture(W, H, 14, -14, 0.9)}, {}}, p);
-  EXPECT_NE(s, PredictStatus::ok);
+  // far outside the training displacements: the components leave the trained region and the
+  // pattern leaves the eigenspace — refused as unfamiliar
+  EXPECT_EQ(m.predict(Frame{{texture(W, H, 14, -14, 0.9)}, {}}, p), PredictStatus::unfamiliar_pattern);
 }
 
 TEST_F(Fixture, CorruptModelFilesAreRefusedWithAReason) {
@@ -119,7 +119,7 @@ TEST_F(Fixture, CorruptModelFilesAreRefusedWithAReason) {
   auto message = [&](std::vector<std::uint8_t> b) {
     try {
       deserialise(b, "m.esk");
-    } catch (const std::runtime_error& e) {
+    } catch (const ModelFileError& e) {
       return std::string(e.what());
     }
     return std::string();
@@ -140,7 +140,7 @@ TEST_F(Fixture, CorruptModelFilesAreRefusedWithAReason) {
     flipped[at] ^= 0x10;
     EXPECT_NE(message(flipped).find("checksum"), std::string::npos) << at;
   }
-  EXPECT_THROW(SkillModel::load((*dir / "absent.esk").string()), std::runtime_error);
+  EXPECT_THROW(SkillModel::load((*dir / "absent.esk").string()), ModelFileError);
 }
 
 TEST_F(Fixture, BadTrainingRequestsAreRefused) {
@@ -150,15 +150,15 @@ TEST_F(Fixture, BadTrainingRequestsAreRefused) {
   EXPECT_THROW(SkillModel::fit(train, o), DatasetError);
   o = options(ControllerKind::bspline);
   o.basis = {7, 7};
-  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);
+  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
   o = options(ControllerKind::bspline, 0);
-  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);  // images need PCA
+  EXPECT_THROW(SkillModel::fit(train, o), OptionError);  // images need PCA
   o = options(ControllerKind::bspline, 9);
-  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);
+  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
   o = options(ControllerKind::bspline);
   o.inputs = {"dx"};
   o.outputs = {"dx"};
-  EXPECT_THROW(SkillModel::fit(train, o), std::invalid_argument);
+  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
 }
 
 TEST(SkillNumeric, PlainCsvWithoutPca) {
@@ -186,19 +186,26 @@ TEST(SkillNumeric, PlainCsvWithoutPca) {
 
 namespace {
 // A cell whose sensor is the texture camera of the fixture: the pose is (x, y, th) in label units.
-class TextureCell final : public Cell {
+class TextureCell final : public Cell, public GroundTruth {
  public:
   explicit TextureCell(Eigen::Vector3d pose) : pose_(std::move(pose)) {}
-  Frame sense() override { return Frame{{texture(W, H, 4 * pose_[0], 4 * pose_[1], 0.3 * pose_[2])}, {}}; }
-  void move(const Eigen::VectorXd& c) override { pose_ += c; }
+  Frame sense() override {
+    ++senses;
+    return Frame{{texture(W, H, 4 * pose_[0], 4 * pose_[1], 0.3 * pose_[2])}, {}};
+  }
+  void move(const Eigen::VectorXd& c) override {
+    ++moves;
+    pose_ += c;
+  }
   Eigen::VectorXd pose_error() const override { return pose_; }
+  int senses = 0, moves = 0;
 
  private:
   Eigen::Vector3d pose_;
 };
 }  // namespace
 
-TEST_F(Fixture, ServoLoopReturnsToTheGoal) {
+TEST_F(Fixture, ServoLoopStopsOnThePredictedCorrection) {
   const Dataset train = Dataset::open((*dir / "train").string());
   const SkillModel m = SkillModel::fit(train, options(ControllerKind::bspline));
   ServoOptions so;
@@ -208,18 +215,37 @@ TEST_F(Fixture, ServoLoopReturnsToTheGoal) {
   int ok = 0;
   for (int t = 0; t < 10; ++t) {
     TextureCell cell(Eigen::Vector3d(u(rng), u(rng), u(rng)));
-    const auto r = run_servo(m, cell, so);
-    ok += r.success();
-    if (r.success()) {
-      EXPECT_LE(r.final_error.cwiseAbs().maxCoeff(), 0.05);
-      EXPECT_EQ(static_cast<int>(r.trace.size()), r.steps);
+    const ServoSummary r = run_servo(m, cell, so, &cell);
+    EXPECT_EQ(cell.moves, r.steps);  // the loop's count of correction steps is what the robot did
+    EXPECT_EQ(cell.senses, static_cast<int>(r.trace.size()));
+    if (r.converged()) {  // the stop rule: the last prediction inside the tolerance, and no move on it
+      EXPECT_LE((r.trace.back().action.array().abs() - so.tolerance.array()).maxCoeff(), 0.0);
+      EXPECT_FALSE(r.trace.back().moved);
+      EXPECT_EQ(r.true_error, cell.pose_error());
     }
+    ok += r.converged() && r.truly_within(so.tolerance);
   }
   EXPECT_GE(ok, 9);
+  // a frame unlike the training data stops the loop before any move
+  class Covered final : public Cell {
+   public:
+    Frame sense() override {
+      Image8 checker(W, H, 1);
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) checker.at(x, y) = ((x / 6 + y / 6) % 2) ? 230 : 20;
+      return Frame{{checker}, {}};
+    }
+    void move(const Eigen::VectorXd&) override { ++moves; }
+    int moves = 0;
+  } covered;
+  const ServoSummary r = run_servo(m, covered, so);
+  EXPECT_EQ(r.reason, StopReason::unfamiliar);
+  EXPECT_EQ(covered.moves, 0);
+  EXPECT_EQ(r.true_error.size(), 0);  // no ground truth given: nothing to score
   ServoOptions bad = so;
   bad.tolerance = Eigen::VectorXd::Constant(2, 0.1);
   TextureCell cell(Eigen::Vector3d::Zero());
-  EXPECT_THROW(run_servo(m, cell, bad), std::invalid_argument);
+  EXPECT_THROW(run_servo(m, cell, bad), OptionError);
 }
 
 TEST_F(Fixture, StreamingFitMatchesTheInMemoryFit) {

@@ -12,9 +12,12 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
+
+#include "eigenskill/error.hpp"
 
 namespace eigenskill {
 
@@ -23,7 +26,7 @@ namespace eigenskill {
 class KnotVector {
  public:
   KnotVector() = default;
-  // From all knots; throws std::invalid_argument unless finite, non-decreasing, clamped
+  // From all knots; throws OptionError unless finite, non-decreasing, clamped
   // (multiplicity `order` at both ends), interior multiplicity <= order, and a < b.
   KnotVector(int order, std::vector<double> knots);
   static KnotVector uniform(int order, int count, double a, double b);
@@ -48,6 +51,9 @@ class KnotVector {
   int basis(double x, double* values, double* derivatives) const noexcept;
   // All `count` basis values at x (tests, plots).
   std::vector<double> basis_all(double x) const;
+  // The Greville abscissa of basis function i, (t_{i+1} + … + t_{i+k−1}) / (k−1): where its
+  // control vertex sits when the controller is drawn (Fig. 11).
+  double greville(int i) const;
 
  private:
   int order_ = 0;
@@ -56,12 +62,6 @@ class KnotVector {
 
 inline constexpr int kMaxInputs = 8;
 inline constexpr int kMaxOrder = 6;
-
-// Status of one evaluation: which inputs fell outside their knot range (and were clamped).
-struct Evaluation {
-  std::uint32_t clamped_mask = 0;  // bit j set: input j was outside [a_j, b_j]
-  bool clamped() const { return clamped_mask != 0; }
-};
 
 class BsplineController {
  public:
@@ -78,13 +78,16 @@ class BsplineController {
   // with input 0 varying slowest.
   const Eigen::MatrixXd& control_vertices() const { return vertices_; }
   Eigen::MatrixXd& control_vertices() { return vertices_; }
+  Eigen::Index stride(int input) const { return strides_[static_cast<std::size_t>(input)]; }
   std::vector<int> term_indices(Eigen::Index rule) const;
+  Eigen::Index rule_index(const std::vector<int>& term_indices) const;
   // Replaces the knots (same counts), keeping the control vertices.
   void set_knots(std::vector<KnotVector> knots);
 
-  // The online call: visits only the order^n firing rules, never allocates or throws.
-  // Non-finite inputs give NaN outputs.
-  Evaluation evaluate(const double* p, double* y) const noexcept;
+  // The online call: visits only the order^n firing rules, never allocates or throws. Inputs
+  // outside [a_j, b_j] are clamped to it; returns the outside mask (bit j: input j was outside the
+  // trained region). Non-finite inputs give NaN outputs and a full mask.
+  std::uint32_t evaluate(const double* p, double* y) const noexcept;
   Eigen::VectorXd evaluate(const Eigen::VectorXd& p) const;  // throws on wrong size
   Eigen::MatrixXd evaluate_all(const Eigen::MatrixXd& P) const;  // rows are inputs
 
@@ -105,6 +108,8 @@ class BsplineController {
 
 // ---- training (§3.2 steps 4–7)
 enum class FitMethod { gd, lsq };
+std::string to_string(FitMethod m);
+FitMethod fit_method_from_string(const std::string& s);  // throws OptionError
 
 struct TrainingOptions {
   FitMethod method = FitMethod::lsq;
@@ -117,7 +122,7 @@ struct TrainingOptions {
   double tolerance = 0.0;   // stop when the training RMS changes less than this over an epoch
   std::uint64_t seed = 1;   // order of samples in online LMS
   // Least squares: min ‖B c − y‖² + λ ‖D c‖², D = first differences of neighbouring control
-  // vertices along each input, λ = smoothness · trace(BᵀB)/trace(DᵀD). Dense Cholesky up to
+  // vertices along each input, λ = smoothness · trace(BᵀB)/trace(DᵀD). Dense LDLᵀ up to
   // `dense_limit` rules, else conjugate gradients on the sparse normal equations.
   double smoothness = 1e-6;
   int dense_limit = 3000;
@@ -127,22 +132,27 @@ struct TrainingOptions {
   bool adapt_knots = false;
   int knot_passes = 6;
   double min_knot_gap = 1e-3;  // as a fraction of the input range
+  std::optional<OptionError> check() const;  // the first invalid field, if any
 };
 
+// What training did and why it stopped (Ceres' Solver::Summary).
 struct TrainingSummary {
-  std::vector<Eigen::VectorXd> rms_per_pass;  // training RMS per output after each pass
+  std::string method;             // "lsq", "gd-online", "gd-batch"
+  Termination termination = Termination::completed;
+  std::string message;            // e.g. "CG converged: relative residual 8.1e-07 <= 1e-06"
+  std::vector<Eigen::VectorXd> rms_per_pass;  // training RMS per output after each knot pass
   Eigen::VectorXd initial_rms, final_rms;
   int epochs = 0;                 // gradient-descent epochs run
   int knots_moved = 0;            // accepted knot moves
   int cg_iterations = 0;
   double seconds = 0;
-  std::string method;
   std::string brief() const;
   std::string full() const;  // without the time, so equal runs give equal text
 };
 
 // Fits the control vertices (and, with adapt_knots, the interior knots) to P (samples × inputs)
-// → Y (samples × outputs). Throws std::invalid_argument for size mismatches or non-finite data.
+// → Y (samples × outputs). Throws OptionError for bad options or sizes, Error for non-finite
+// data, NumericalError when the fit produces NaN/Inf.
 TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                       const TrainingOptions& options);
 

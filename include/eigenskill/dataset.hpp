@@ -5,17 +5,14 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdio>
-#include <stdexcept>
+#include <map>
 #include <string>
 #include <vector>
 
+#include "eigenskill/error.hpp"
 #include "eigenskill/frame.hpp"
 
 namespace eigenskill {
-
-struct DatasetError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 // Reads and writes the CSV dialect of labels.csv: comma separated, first row is the header,
 // no quoting, '#' starts a comment line, blank lines are skipped.
@@ -26,12 +23,18 @@ class Dataset {
   static Dataset open(const std::string& path);
 
   const std::string& root() const { return root_; }  // folder the image names are relative to
+  const std::string& csv() const { return csv_; }    // the labels file
+  // The path of frame `row`'s image in image column `column` (for checks that a file is not data).
+  std::string image_path(std::size_t row, std::size_t column) const;
   std::size_t size() const { return rows_; }
   // Columns whose header starts with "image" hold file names, one image per frame each.
   const std::vector<std::string>& image_columns() const { return image_columns_; }
   const std::vector<std::string>& numeric_columns() const { return numeric_columns_; }
   // The motion columns the dataset declares with a "# outputs: dx,dy" line (may be empty).
   const std::vector<std::string>& default_outputs() const { return default_outputs_; }
+  // Units declared by a "# units: dx=mm,dth=deg" line; "" for a column without one.
+  std::string unit(const std::string& column) const;
+  const std::map<std::string, std::string>& units() const { return units_; }
   // Index of a numeric column; throws DatasetError listing the columns when absent.
   int numeric_index(const std::string& name) const;
   // rows × columns matrix of the named numeric columns (in the given order).
@@ -46,6 +49,7 @@ class Dataset {
   std::string csv_;
   std::size_t rows_ = 0;
   std::vector<std::string> image_columns_, numeric_columns_, default_outputs_;
+  std::map<std::string, std::string> units_;
   std::vector<std::vector<std::string>> files_;  // [row][image column]
   Eigen::MatrixXd values_;                       // rows × numeric columns
   mutable std::vector<std::array<int, 3>> shapes_;  // per image column: w, h, c of frame 0
@@ -57,8 +61,11 @@ class Dataset {
 class DatasetWriter {
  public:
   DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
-                std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs = {});
+                std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs = {},
+                const std::map<std::string, std::string>& units = {});
   ~DatasetWriter();
+  DatasetWriter(const DatasetWriter&) = delete;  // owns the open labels.csv.tmp
+  DatasetWriter& operator=(const DatasetWriter&) = delete;
   void add(const Frame& frame, const std::vector<double>& numeric);  // numeric in column order
   void finish();
   std::size_t size() const { return rows_; }

@@ -1,10 +1,13 @@
 // eigenskill/eigenspace.hpp — the first component of the paper (§2.2): the eigenspace of the
 // (normed, mean-free) sensor patterns, spanned by the n eigenvectors a_1..a_n of their
-// covariance with the largest eigenvalues. p_i = a_i^T (x - m) is the i-th principal component.
+// covariance with the largest eigenvalues. p_i = a_iᵀ (x − m) is the i-th principal component.
 //
 // Solvers:
-//  exact       eigendecomposition of the covariance (m×m) or of the Gram/snapshot matrix (k×k),
-//              whichever is smaller — the paper's Jacobi route (§3.1 step 4).
+//  exact       eigendecomposition (Eigen's SelfAdjointEigenSolver: Householder tridiagonalisation
+//              and implicit QL) of the covariance (m×m) or of the Gram/snapshot matrix (k×k),
+//              whichever is smaller. The same eigenpairs as the paper's Jacobi method, faster.
+//  jacobi      the paper's route (§2.2, §3.1 step 4, ref. 2): the cyclic Jacobi eigenvalue method on
+//              the same small symmetric matrix; all eigenpairs, converged to machine precision.
 //  randomized  Halko, Martinsson & Tropp (2011), Alg. 4.4: randomized range finder with power
 //              iterations, then Rayleigh–Ritz; O(k·m·(n+p)) time, no covariance matrix.
 //  gha         the paper's "perceptron" approach (§2.2, ref. 7): Sanger's generalised Hebbian
@@ -20,14 +23,17 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
+
+#include "eigenskill/error.hpp"
 
 namespace eigenskill {
 
-enum class Solver { automatic, exact, randomized, gha };
+enum class Solver { automatic, exact, jacobi, randomized, gha };
 inline constexpr int kMaxComponents = 256;  // project() keeps its result on the stack
 std::string to_string(Solver s);
-Solver solver_from_string(const std::string& s);  // throws std::invalid_argument
+Solver solver_from_string(const std::string& s);  // throws OptionError
 
 struct EigenspaceOptions {
   int components = 8;             // n
@@ -37,8 +43,18 @@ struct EigenspaceOptions {
   int gha_epochs = 150;           // gha: passes over the data
   int gha_batch = 32;             // gha: patterns per update (1 = the online rule)
   double gha_rate = 0.5;          // gha: η_i·λ_i of each component (per-component adaptive step); < 1 is stable
+  int jacobi_sweeps = 30;         // jacobi: at most this many cyclic sweeps
   std::uint64_t seed = 1;         // randomized and gha
-  std::string check() const;      // empty when valid, else the reason
+  std::optional<OptionError> check() const;  // the first invalid field, if any
+};
+
+// How a fit went (Ceres' Solver::Summary): what ran, why it stopped, passes over the patterns.
+struct EigenspaceSummary {
+  std::string solver;
+  Termination termination = Termination::completed;
+  std::string message;
+  int passes = 0;  // passes over the k × m pattern matrix (or the stream)
+  std::string brief() const;
 };
 
 // Source of patterns for fit_stream: rows of `batch` are patterns.
@@ -62,13 +78,15 @@ class BasicEigenspace {
 
   BasicEigenspace() = default;
 
-  // Rows of X are the k patterns (already normed by the preprocessor). Throws
-  // std::invalid_argument for k < 2, n > min(k-1, m), non-finite data or bad options.
+  // Rows of X are the k patterns (already normed by the preprocessor). Throws OptionError for
+  // bad options or n > min(k−1, m), Error for k < 2 or non-finite data, NumericalError when the
+  // eigen solver fails.
   static BasicEigenspace fit(const Eigen::Ref<const RowMatrix>& X, const EigenspaceOptions& options);
   static BasicEigenspace fit_stream(PatternStream<T>& source, const EigenspaceOptions& options,
                                     Eigen::Index batch_rows = 64);
+  // Rebuilds a fitted eigenspace (model loading); spectrum may be empty (then = eigenvalues).
   static BasicEigenspace from_parts(Vector mean, Matrix eigenvectors, Vector eigenvalues, double total_variance,
-                                    std::string solver, Eigen::Index samples);
+                                    EigenspaceSummary summary, Eigen::Index samples, Eigen::VectorXd spectrum = {});
 
   Eigen::Index dim() const { return mean_.size(); }                  // m
   Eigen::Index components() const { return eigenvectors_.cols(); }  // n
@@ -77,8 +95,13 @@ class BasicEigenspace {
   const Matrix& eigenvectors() const { return eigenvectors_; }      // m×n, columns a_i, orthonormal
   const Vector& eigenvalues() const { return eigenvalues_; }        // covariance eigenvalues (÷ k−1), descending
   double total_variance() const { return total_variance_; }         // trace of the covariance
-  Eigen::VectorXd explained_variance_ratio() const;
-  const std::string& solver() const { return solver_; }             // the solver that ran
+  // Every covariance eigenvalue the solver found, descending (>= n of them; the exact and Jacobi
+  // solvers find all), so a user can see where to cut.
+  const Eigen::VectorXd& spectrum() const { return spectrum_; }
+  Eigen::VectorXd explained_variance_ratio() const;             // eigenvalues / total variance
+  Eigen::VectorXd cumulative_explained_variance() const;        // of the whole spectrum
+  const std::string& solver() const { return summary_.solver; }  // the solver that ran
+  const EigenspaceSummary& summary() const { return summary_; }
 
   // p = Aᵀ (x − m); returns ‖(x − m) − A p‖, the distance of x from the eigenspace. No allocation.
   T project(const T* x, T* p) const noexcept;
@@ -94,10 +117,11 @@ class BasicEigenspace {
   Vector mean_;
   Matrix eigenvectors_;
   Vector eigenvalues_;
+  Eigen::VectorXd spectrum_;
   Matrix basis_;  // [A | m]: one matrix-vector product gives Aᵀx and mᵀx
   Vector atm_;    // Aᵀ m
   double total_variance_ = 0, mean_norm2_ = 0;
-  std::string solver_;
+  EigenspaceSummary summary_;
   Eigen::Index samples_ = 0;
 };
 

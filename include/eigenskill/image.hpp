@@ -3,9 +3,10 @@
 #pragma once
 
 #include <cstdint>
-#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "eigenskill/error.hpp"
 
 namespace eigenskill {
 
@@ -38,19 +39,15 @@ using ImageF = BasicImage<float>;
 struct Roi {
   int x = 0, y = 0, width = 0, height = 0;
   bool empty() const { return width <= 0 || height <= 0; }
-  bool inside(int image_width, int image_height) const {
-    return x >= 0 && y >= 0 && width > 0 && height > 0 && x + width <= image_width && y + height <= image_height;
+  bool inside(int image_width, int image_height) const {  // in 64 bits: x + width cannot overflow
+    return x >= 0 && y >= 0 && width > 0 && height > 0 && static_cast<long long>(x) + width <= image_width &&
+           static_cast<long long>(y) + height <= image_height;
   }
   // A width×height rectangle centred on (cx, cy), shifted to lie inside the image.
   static Roi centred(double cx, double cy, int width, int height, int image_width, int image_height);
-  // Parses "X,Y,W,H"; throws std::invalid_argument naming the text.
+  // Parses "X,Y,W,H"; throws OptionError naming the text.
   static Roi parse(const std::string& text);
   std::string str() const;
-};
-
-// Errors of image I/O and geometry; the message names the file or argument.
-struct ImageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
 };
 
 // Reads PGM, PPM, PNG, JPEG (and what else stb_image reads) as 8-bit gray or RGB.
@@ -64,12 +61,17 @@ ImageF crop(const ImageF& image, const Roi& roi);
 // Bilinear resize (pixel centres aligned), any channel count.
 Image8 resize(const Image8& image, int width, int height);
 ImageF resize(const ImageF& image, int width, int height);
-// ITU-R BT.601 luma; a gray image is returned unchanged.
+// ITU-R BT.601 luma of one RGB pixel — the one gray conversion of the library.
+constexpr float luma(float r, float g, float b) { return 0.299f * r + 0.587f * g + 0.114f * b; }
+// Luma of every pixel; a gray image is returned unchanged.
 Image8 to_gray(const Image8& image);
 ImageF to_float(const Image8& image);
 // Clamps to [0, 255] and rounds.
 Image8 to_8bit(const ImageF& image);
 // Linear map of [min, max] to [0, 255] (for showing eigenvectors as pictures, Fig. 1c).
 Image8 to_8bit_scaled(const ImageF& image);
+// Images side by side, top-aligned, `gap` white columns between them (Fig. 12's strips); gray
+// images are drawn as RGB when any image is RGB.
+Image8 hstack(const std::vector<Image8>& images, int gap = 2);
 
 }  // namespace eigenskill

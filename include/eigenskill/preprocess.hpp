@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "eigenskill/error.hpp"
 #include "eigenskill/frame.hpp"
 
 namespace eigenskill {
@@ -26,7 +27,7 @@ enum class ImageFilter {
   gradient,  // Sobel gradient magnitude: robust to slow lighting changes
 };
 std::string to_string(ImageFilter f);
-ImageFilter image_filter_from_string(const std::string& s);  // throws std::invalid_argument
+ImageFilter image_filter_from_string(const std::string& s);  // throws OptionError
 
 // One image modality: which image of the frame, which part of it, how it is represented.
 struct ImageModality {
@@ -51,10 +52,18 @@ struct PreprocessOptions {
   // Scale each modality by 1/sqrt(its size) so each contributes energy weight²·c² in total,
   // whatever its size; without it a 27,648-pixel image outweighs six F/T values by count alone.
   bool balance = false;
+  std::optional<OptionError> check() const;  // the first invalid field, if any
 };
 
-enum class PatternStatus { ok, bad_shape, no_energy, not_finite };
-std::string to_string(PatternStatus s);
+enum class PatternStatus {
+  ok,
+  wrong_size,      // an image's width or height differs from the training images'
+  wrong_channels,  // gray where the training images were colour, or the reverse
+  missing_input,   // fewer images or sensor values than the model takes
+  no_energy,       // an all-zero image: §3.1's normalisation is undefined
+  not_finite,      // a NaN or Inf sensor value
+};
+std::string to_string(PatternStatus s);  // a sentence for messages
 
 class Preprocessor {
  public:
@@ -62,7 +71,7 @@ class Preprocessor {
   explicit Preprocessor(PreprocessOptions options);
 
   // Learns the input shapes from a first frame and the numeric scaling from training values
-  // (rows = frames, columns = Frame::values). Throws std::invalid_argument naming the problem.
+  // (rows = frames, columns = Frame::values). Throws OptionError naming the problem.
   void fit(const Frame& first, const Eigen::MatrixXd& training_values);
 
   // Pattern length; valid after fit.
@@ -78,7 +87,7 @@ class Preprocessor {
 
   // The online call: never throws, never allocates. `out` must have dim() elements.
   PatternStatus apply(const Frame& frame, std::span<float> out) const noexcept;
-  // Offline convenience: throws std::invalid_argument with the status in the message.
+  // Offline convenience: throws Error with the status in the message.
   Eigen::VectorXf apply(const Frame& frame) const;
 
   // Rebuilds a fitted preprocessor (model loading).

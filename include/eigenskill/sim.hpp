@@ -9,17 +9,20 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "eigenskill/cell.hpp"
+#include "eigenskill/error.hpp"
 #include "eigenskill/frame.hpp"
-#include "eigenskill/servo.hpp"
+#include "eigenskill/image.hpp"
 
 namespace eigenskill::sim {
 
 enum class Scenario { grasp, hole };
 std::string to_string(Scenario s);
-Scenario scenario_from_string(const std::string& s);  // throws std::invalid_argument
+Scenario scenario_from_string(const std::string& s);  // throws OptionError
 
 struct CellOptions {
   std::string scene;          // MJCF file; empty: the scenario's built-in scene
@@ -35,6 +38,7 @@ struct CellOptions {
   double screw_turn = 20;     // hole: the screw head turns at random within ±this [deg] per frame
   bool shadows = true;
   std::uint64_t seed = 1;
+  std::optional<OptionError> check() const;
 };
 
 // The displacement space of a scenario: names, units, training ranges, default tolerances.
@@ -48,8 +52,9 @@ struct ScenarioSpec {
 ScenarioSpec spec(Scenario s);
 
 // A robot cell of one scenario. Displacements and moves are in the spec's units (mm, deg)
-// in the world frame; the move that returns to the goal is −displacement.
-class ScenarioCell : public Cell {
+// in the world frame; the move that returns to the goal is −displacement. Throws SimError for a
+// scene it cannot load or render, OptionError for bad options.
+class ScenarioCell : public Cell, public GroundTruth {
  public:
   ScenarioCell(Scenario s, const CellOptions& options);
   ~ScenarioCell() override;
@@ -64,6 +69,8 @@ class ScenarioCell : public Cell {
 
   Frame sense() override;  // image (+ the 6 wrist F/T values fx fy fz [N], tx ty tz [N m])
   void move(const Eigen::VectorXd& correction) override;
+  // hole: the force check of §5.4 (screw_in_hole); grasp: no check of its own.
+  std::optional<bool> confirm() override;
   Eigen::VectorXd pose_error() const override { return displacement_; }
 
   // Wrist force/torque after the physics settled at the current pose.
@@ -93,6 +100,7 @@ struct CollectOptions {
   double range_scale = 1.0;
   bool with_ft = true;    // write the wrist F/T columns fx..tz
   std::uint64_t seed = 1;
+  std::optional<OptionError> check(std::size_t axes) const;
 };
 
 // §4.2: from the goal pose the gripper is moved systematically; each pose gives one frame and

@@ -7,12 +7,14 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "eigenskill/bspline.hpp"
 #include "eigenskill/dataset.hpp"
 #include "eigenskill/eigenspace.hpp"
+#include "eigenskill/error.hpp"
 #include "eigenskill/preprocess.hpp"
 
 namespace eigenskill {
@@ -23,7 +25,7 @@ enum class ControllerKind {
   linear,   // least squares on the components: the baseline a B-spline must beat
 };
 std::string to_string(ControllerKind k);
-ControllerKind controller_from_string(const std::string& s);
+ControllerKind controller_from_string(const std::string& s);  // throws OptionError
 
 struct SkillOptions {
   PreprocessOptions preprocess;
@@ -42,29 +44,37 @@ struct SkillOptions {
   double knot_margin = 0.05;     // knot range = training range widened by this fraction each side
   int knn_neighbours = 4;
   double unfamiliar_factor = 2.0;  // unfamiliar when residual > factor × 99th percentile of training residuals
+  int validation_folds = 5;      // k-fold cross-validation of the controller (0: none)
   std::vector<std::string> inputs;   // numeric sensor columns fed in beside the images (e.g. fx..tz)
   std::vector<std::string> outputs;  // motion columns to learn; empty: the dataset's '# outputs:', else every numeric column not in inputs
-  std::string check() const;
+  std::optional<OptionError> check() const;  // the first invalid field, if any
 };
 
 enum class PredictStatus {
   ok,
   outside_trained_region,  // a component fell outside the knot range: the output is clamped
   unfamiliar_pattern,      // far from the eigenspace: unlike anything seen in training; do not move
-  bad_input,               // wrong image size, all-zero image, NaN/Inf
+  bad_input,               // wrong image size or channels, missing input, all-zero image, NaN/Inf
 };
 std::string to_string(PredictStatus s);
 
-// Result of one online prediction; buffers are sized once by SkillModel::make_prediction().
-struct Prediction {
+class SkillModel;
+
+// The result of one online prediction (ruckig's OutputParameter): sized once by
+// SkillModel::make_prediction(), then filled by predict() without allocating.
+class Prediction {
+ public:
   PredictStatus status = PredictStatus::bad_input;
-  PatternStatus pattern = PatternStatus::ok;
-  Eigen::VectorXd action;      // motion correction per output
-  Eigen::VectorXd components;  // principal components p_1..p_n
-  double residual = 0;         // distance from the eigenspace
-  std::uint32_t outside_mask = 0;
-  Eigen::VectorXf pattern_buffer;
-  Eigen::VectorXf projection_buffer;
+  PatternStatus pattern = PatternStatus::ok;  // why, when status is bad_input
+  Eigen::VectorXd action;                     // motion correction per output
+  Eigen::VectorXd components;                 // principal components p_1..p_n
+  double residual = 0;                        // distance from the eigenspace
+  std::uint32_t outside_mask = 0;             // bit j: component j outside the trained region (clamped)
+
+ private:
+  friend class SkillModel;
+  Eigen::VectorXf pattern_;     // the preprocessed frame
+  Eigen::VectorXf projection_;  // the components in the eigenspace's precision
 };
 
 // The controller half of the cascade (a B-spline, knn or linear map from components to actions).
@@ -74,7 +84,8 @@ class Controller {
   virtual ControllerKind kind() const = 0;
   virtual int inputs() const = 0;
   virtual int outputs() const = 0;
-  virtual std::uint32_t evaluate(const double* p, double* y) const noexcept = 0;  // returns outside mask
+  // The online call: returns the outside mask (bit j: input j outside the trained region).
+  virtual std::uint32_t evaluate(const double* p, double* y) const noexcept = 0;
   virtual std::unique_ptr<Controller> clone() const = 0;
 };
 
@@ -83,15 +94,27 @@ std::unique_ptr<Controller> make_knn(const Eigen::MatrixXd& P, const Eigen::Matr
 std::unique_ptr<Controller> make_linear(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
 
 struct FitProgress {
-  std::string stage;  // "load", "eigenspace", "controller"
+  std::string stage;  // "load", "eigenspace", "controller", "validation"
   std::size_t done = 0, total = 0;
 };
 using ProgressFn = std::function<void(const FitProgress&)>;
 
-struct EvaluationReport {
+// Offline evaluation of a model on a dataset (held-out RMS and max error per output).
+struct EvaluationSummary {
   std::vector<std::string> outputs;
   Eigen::VectorXd rms, max_error;
   std::size_t frames = 0, unfamiliar = 0, outside = 0, bad = 0;
+};
+
+// How the cascade was fitted: the stages' summaries, the cross-validated error, the data.
+struct FitSummary {
+  std::size_t frames = 0;
+  EigenspaceSummary eigenspace;  // empty solver when there is no eigenspace
+  TrainingSummary controller;    // method "knn"/"linear" for the other controllers
+  Eigen::VectorXd training_rms;  // per output, on the training frames
+  Eigen::VectorXd validation_rms;  // per output, k-fold cross-validation of the controller (empty: none)
+  int validation_folds = 0;
+  std::string full() const;  // text, without times: equal fits give equal text
 };
 
 class SkillModel {
@@ -103,8 +126,8 @@ class SkillModel {
   SkillModel& operator=(SkillModel&&) noexcept;
   ~SkillModel();
 
-  // Offline: trains the cascade from a dataset. Throws std::invalid_argument / DatasetError with
-  // a message naming the input and the fix.
+  // Offline: trains the cascade from a dataset. Throws OptionError / DatasetError / Error with a
+  // message naming the input and the fix.
   static SkillModel fit(const Dataset& data, const SkillOptions& options, const ProgressFn& progress = {});
 
   // Online: never throws, never allocates (after make_prediction()).
@@ -112,11 +135,11 @@ class SkillModel {
   PredictStatus predict(const Frame& frame, Prediction& out) const noexcept;
   // Frame loading helper matching the model's columns.
   Frame load_frame(const Dataset& data, std::size_t row) const;
-  EvaluationReport evaluate(const Dataset& data, const ProgressFn& progress = {}) const;
+  EvaluationSummary evaluate(const Dataset& data, const ProgressFn& progress = {}) const;
 
   // Model file (docs/model-format.md): written to a temporary name and renamed.
   void save(const std::string& path) const;
-  static SkillModel load(const std::string& path);  // throws std::runtime_error naming the file and the fault
+  static SkillModel load(const std::string& path);  // throws ModelFileError naming the file and the fault
 
   const SkillOptions& options() const { return options_; }
   const Preprocessor& preprocessor() const { return pre_; }
@@ -127,23 +150,26 @@ class SkillModel {
   const std::vector<std::string>& image_columns() const { return image_columns_; }
   const std::vector<std::string>& input_columns() const { return options_.inputs; }
   const std::vector<std::string>& output_columns() const { return options_.outputs; }
+  const std::vector<std::string>& output_units() const { return output_units_; }  // "" where unknown
   double unfamiliar_threshold() const { return unfamiliar_threshold_; }
   const Eigen::MatrixXd& training_projections() const { return train_P_; }  // k × n (for figures)
   const Eigen::MatrixXd& training_outputs() const { return train_Y_; }
   const Eigen::VectorXd& training_residuals() const { return train_residuals_; }
-  const std::string& training_report() const { return training_report_; }
+  const FitSummary& fit_summary() const { return summary_; }
+  const std::string& training_report() const { return training_report_; }  // fit_summary().full() when fitted
   std::uint64_t data_fingerprint() const { return fingerprint_; }
 
  private:
   friend class ModelFile;
   SkillOptions options_;
-  std::vector<std::string> image_columns_;
+  std::vector<std::string> image_columns_, output_units_;
   Preprocessor pre_;
   Eigenspace eigenspace_;
   std::unique_ptr<Controller> controller_;
   double unfamiliar_threshold_ = 0;
   Eigen::MatrixXd train_P_, train_Y_;
   Eigen::VectorXd train_residuals_;
+  FitSummary summary_;
   std::string training_report_;
   std::uint64_t fingerprint_ = 0;
 };
@@ -155,7 +181,7 @@ class BsplineSkillController final : public Controller {
   ControllerKind kind() const override { return ControllerKind::bspline; }
   int inputs() const override { return c_.inputs(); }
   int outputs() const override { return c_.outputs(); }
-  std::uint32_t evaluate(const double* p, double* y) const noexcept override { return c_.evaluate(p, y).clamped_mask; }
+  std::uint32_t evaluate(const double* p, double* y) const noexcept override { return c_.evaluate(p, y); }
   std::unique_ptr<Controller> clone() const override { return std::make_unique<BsplineSkillController>(*this); }
   const BsplineController& bspline() const { return c_; }
 

@@ -2,7 +2,6 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
-#include <stdexcept>
 
 #include "eigenskill/bspline.hpp"
 
@@ -21,20 +20,20 @@ BsplineController::BsplineController(std::vector<KnotVector> knots, int outputs,
     : knots_(std::move(knots)) {
   const int n = static_cast<int>(knots_.size());
   if (n < 1 || n > kMaxInputs)
-    throw std::invalid_argument("controller: " + std::to_string(n) + " inputs; need 1.." + std::to_string(kMaxInputs));
-  if (outputs < 1) throw std::invalid_argument("controller: need at least one output");
+    throw OptionError("BsplineController.knots", std::to_string(n) + " inputs; need 1.." + std::to_string(kMaxInputs));
+  if (outputs < 1) throw OptionError("BsplineController.outputs", "need at least one output");
   std::vector<int> counts;
   std::string grid;
   for (const auto& k : knots_) {
-    if (k.order() < 1) throw std::invalid_argument("controller: an input has no knot vector");
+    if (k.order() < 1) throw OptionError("BsplineController.knots", "an input has no knot vector");
     counts.push_back(k.count());
     grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
   }
   const std::size_t need = bytes_needed(counts, outputs);
   if (need > cap)
-    throw std::invalid_argument("controller: the grid " + grid + " with " + std::to_string(outputs) + " outputs needs " +
-                                std::to_string(need >> 20) + " MiB of control vertices, over the cap of " +
-                                std::to_string(cap >> 20) + " MiB; use fewer basis functions or components");
+    throw OptionError("SkillOptions.basis", "the grid " + grid + " with " + std::to_string(outputs) + " outputs needs " +
+                                                std::to_string(need >> 20) + " MiB of control vertices, over the cap of " +
+                                                std::to_string(cap >> 20) + " MiB; use fewer basis functions or components");
   Eigen::Index stride = 1;
   for (int j = n - 1; j >= 0; --j) {
     strides_[static_cast<std::size_t>(j)] = stride;
@@ -44,10 +43,10 @@ BsplineController::BsplineController(std::vector<KnotVector> knots, int outputs,
 }
 
 void BsplineController::set_knots(std::vector<KnotVector> knots) {
-  if (knots.size() != knots_.size()) throw std::invalid_argument("controller: wrong number of knot vectors");
+  if (knots.size() != knots_.size()) throw Error("controller: wrong number of knot vectors");
   for (std::size_t j = 0; j < knots.size(); ++j)
     if (knots[j].count() != knots_[j].count() || knots[j].order() != knots_[j].order())
-      throw std::invalid_argument("controller: new knots must keep count and order");
+      throw Error("controller: new knots must keep the count and order of the old");
   knots_ = std::move(knots);
 }
 
@@ -60,6 +59,16 @@ std::vector<int> BsplineController::term_indices(Eigen::Index rule) const {
   return idx;
 }
 
+Eigen::Index BsplineController::rule_index(const std::vector<int>& idx) const {
+  if (idx.size() != knots_.size()) throw Error("controller: a rule needs one term index per input");
+  Eigen::Index r = 0;
+  for (std::size_t j = 0; j < idx.size(); ++j) {
+    if (idx[j] < 0 || idx[j] >= knots_[j].count()) throw Error("controller: term index out of range");
+    r += idx[j] * strides_[j];
+  }
+  return r;
+}
+
 namespace {
 // Odometer over the firing rules: calls visit(rule, strength) for each of the Π k_j rules.
 template <typename Visit>
@@ -69,10 +78,10 @@ std::uint32_t for_each_firing(const std::vector<KnotVector>& knots, const std::a
   double B[kMaxInputs][kMaxOrder];
   int order[kMaxInputs];
   Eigen::Index base = 0;
-  std::uint32_t clamped = 0;
+  std::uint32_t outside = 0;
   for (int j = 0; j < n; ++j) {
     const auto& kv = knots[static_cast<std::size_t>(j)];
-    if (!(p[j] >= kv.lower() && p[j] <= kv.upper())) clamped |= 1u << j;
+    if (!(p[j] >= kv.lower() && p[j] <= kv.upper())) outside |= 1u << j;
     base += kv.basis(p[j], B[j]) * strides[static_cast<std::size_t>(j)];
     order[j] = kv.order();
   }
@@ -96,22 +105,21 @@ std::uint32_t for_each_firing(const std::vector<KnotVector>& knots, const std::a
       offs[jj + 1] = offs[jj] + digit[jj] * strides[static_cast<std::size_t>(jj)];
     }
   }
-  return clamped;
+  return outside;
 }
 }  // namespace
 
-Evaluation BsplineController::evaluate(const double* p, double* y) const noexcept {
+std::uint32_t BsplineController::evaluate(const double* p, double* y) const noexcept {
   const int q = outputs();
   for (int o = 0; o < q; ++o) y[o] = 0.0;
   for (int j = 0; j < inputs(); ++j)
     if (!std::isfinite(p[j])) {
       for (int o = 0; o < q; ++o) y[o] = std::numeric_limits<double>::quiet_NaN();
-      return {~0u >> (32 - inputs())};
+      return ~0u >> (32 - inputs());
     }
   const double* V = vertices_.data();
   const Eigen::Index R = vertices_.rows();
-  Evaluation ev;
-  ev.clamped_mask = for_each_firing(knots_, strides_, p, [&](Eigen::Index off, double w, const double* b, int k) {
+  return for_each_firing(knots_, strides_, p, [&](Eigen::Index off, double w, const double* b, int k) {
     for (int o = 0; o < q; ++o) {
       const double* v = V + o * R + off;
       double acc = 0;
@@ -119,7 +127,6 @@ Evaluation BsplineController::evaluate(const double* p, double* y) const noexcep
       y[o] += w * acc;
     }
   });
-  return ev;
 }
 
 int BsplineController::firing(const double* p, Eigen::Index* rules, double* strengths) const noexcept {
@@ -135,15 +142,17 @@ int BsplineController::firing(const double* p, Eigen::Index* rules, double* stre
 
 Eigen::VectorXd BsplineController::evaluate(const Eigen::VectorXd& p) const {
   if (p.size() != inputs())
-    throw std::invalid_argument("controller: input has " + std::to_string(p.size()) + " values, the controller " +
-                                std::to_string(inputs()));
+    throw Error("controller: an input of " + std::to_string(p.size()) + " values, the controller takes " +
+                std::to_string(inputs()));
   Eigen::VectorXd y(outputs());
   evaluate(p.data(), y.data());
   return y;
 }
 
 Eigen::MatrixXd BsplineController::evaluate_all(const Eigen::MatrixXd& P) const {
-  if (P.cols() != inputs()) throw std::invalid_argument("controller: inputs have the wrong number of columns");
+  if (P.cols() != inputs())
+    throw Error("controller: inputs of " + std::to_string(P.cols()) + " columns, the controller takes " +
+                std::to_string(inputs()));
   Eigen::MatrixXd Y(P.rows(), outputs());
   Eigen::VectorXd p(inputs()), y(outputs());
   for (Eigen::Index i = 0; i < P.rows(); ++i) {

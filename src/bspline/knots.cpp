@@ -1,7 +1,6 @@
 // Knot vectors and the Cox–de Boor recursion (de Boor 1972; Piegl & Tiller, The NURBS Book, A2.2/A2.3).
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 #include "eigenskill/bspline.hpp"
 
@@ -9,27 +8,27 @@ namespace eigenskill {
 
 KnotVector::KnotVector(int order, std::vector<double> knots) : order_(order), knots_(std::move(knots)) {
   if (order < 1 || order > kMaxOrder)
-    throw std::invalid_argument("knots: order " + std::to_string(order) + " must be in 1.." + std::to_string(kMaxOrder));
+    throw OptionError("KnotVector", "order " + std::to_string(order) + " must be in 1.." + std::to_string(kMaxOrder));
   const int n = static_cast<int>(knots_.size());
   if (n < 2 * order)
-    throw std::invalid_argument("knots: order " + std::to_string(order) + " needs at least " +
+    throw OptionError("KnotVector", "order " + std::to_string(order) + " needs at least " +
                                 std::to_string(2 * order) + " knots, got " + std::to_string(n));
   for (double t : knots_)
-    if (!std::isfinite(t)) throw std::invalid_argument("knots: a knot is NaN or Inf");
+    if (!std::isfinite(t)) throw OptionError("KnotVector", "a knot is NaN or Inf");
   for (int i = 1; i < n; ++i)
     if (knots_[static_cast<std::size_t>(i)] < knots_[static_cast<std::size_t>(i - 1)])
-      throw std::invalid_argument("knots: knot " + std::to_string(i) + " (" + std::to_string(knots_[i]) +
+      throw OptionError("KnotVector", "knot " + std::to_string(i) + " (" + std::to_string(knots_[i]) +
                                   ") is smaller than the one before; knots must not decrease");
-  if (!(knots_.front() < knots_.back())) throw std::invalid_argument("knots: the range [a, b] is empty");
+  if (!(knots_.front() < knots_.back())) throw OptionError("KnotVector", "the range [a, b] is empty");
   for (int i = 0; i < order; ++i)
     if (knots_[static_cast<std::size_t>(i)] != knots_.front() || knots_[static_cast<std::size_t>(n - 1 - i)] != knots_.back())
-      throw std::invalid_argument("knots: not clamped (the first and last " + std::to_string(order) +
+      throw OptionError("KnotVector", "not clamped (the first and last " + std::to_string(order) +
                                   " knots must equal a and b)");
   for (int i = order; i < n - order; ++i) {
     int mult = 1;
     while (i + mult < n - order && knots_[static_cast<std::size_t>(i + mult)] == knots_[static_cast<std::size_t>(i)]) ++mult;
     if (mult > order || knots_[static_cast<std::size_t>(i)] <= knots_.front() || knots_[static_cast<std::size_t>(i)] >= knots_.back())
-      throw std::invalid_argument("knots: interior knot " + std::to_string(knots_[static_cast<std::size_t>(i)]) +
+      throw OptionError("KnotVector", "interior knot " + std::to_string(knots_[static_cast<std::size_t>(i)]) +
                                   " must lie strictly inside (a, b) with multiplicity <= order");
   }
 }
@@ -43,7 +42,7 @@ KnotVector KnotVector::with_interior(int order, double a, double b, std::vector<
 
 KnotVector KnotVector::uniform(int order, int count, double a, double b) {
   if (count < order)
-    throw std::invalid_argument("knots: " + std::to_string(count) + " basis functions of order " +
+    throw OptionError("KnotVector", "" + std::to_string(count) + " basis functions of order " +
                                 std::to_string(order) + " are too few (need >= order)");
   const int nint = count - order;
   std::vector<double> in;
@@ -67,6 +66,13 @@ KnotVector KnotVector::quantiles(int order, int count, std::span<const double> d
   }
   if (static_cast<int>(in.size()) != nint) return uniform(order, count, a, b);
   return with_interior(order, a, b, std::move(in));
+}
+
+double KnotVector::greville(int i) const {
+  if (order_ == 1) return 0.5 * (knots_[static_cast<std::size_t>(i)] + knots_[static_cast<std::size_t>(i + 1)]);
+  double s = 0;
+  for (int t = 1; t < order_; ++t) s += knots_[static_cast<std::size_t>(i + t)];
+  return s / (order_ - 1);
 }
 
 std::vector<double> KnotVector::interior() const {

@@ -1,53 +1,41 @@
-// Internal to the command: progress bar, list parsing, JSON helpers shared by the subcommands.
+// Internal to the command: what the subcommands share — usage errors, the progress bar, list
+// parsing, the JSON form of a prediction, and one registration function per subcommand.
 #pragma once
 
-#include <fmt/core.h>
-#include <fmt/ranges.h>
-#include <unistd.h>
-
+#include <CLI/CLI.hpp>
 #include <Eigen/Core>
 #include <chrono>
-#include <cstdio>
+#include <fmt/core.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
-#include <sstream>
-#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "eigenskill/skill.hpp"
 
 namespace eigenskill::cli {
 
 // Usage errors and bad input: exit code 2 with a one-line reason.
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+class UsageError : public Error {
+ public:
+  using Error::Error;
 };
 
-inline bool& quiet() {
-  static bool q = false;
-  return q;
-}
+// Exit codes (docs/cli.md): 0 success; 2 bad usage or bad input; 3 the command ran, but some frame
+// was refused (unfamiliar or bad input) or could not be read.
+inline constexpr int kExitOk = 0, kExitUsage = 2, kExitRefused = 3;
+
+bool& quiet();
 
 // A progress bar on stderr: only on a terminal, only for work that takes more than a second.
 class Progress {
  public:
-  explicit Progress(std::string label) : label_(std::move(label)), start_(std::chrono::steady_clock::now()) {
-    enabled_ = !quiet() && isatty(STDERR_FILENO);
-  }
+  explicit Progress(std::string label);
   ~Progress() { done(); }
-  void update(std::size_t done, std::size_t total, const std::string& stage = "") {
-    if (!enabled_ || total == 0) return;
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    if (t < 1.0 || (done != total && t - last_ < 0.1)) return;
-    last_ = t;
-    const int width = 30, fill = static_cast<int>(width * static_cast<double>(done) / total);
-    const double eta = done ? t * (static_cast<double>(total) / done - 1) : 0;
-    std::fprintf(stderr, "\r%s %s [%s%s] %zu/%zu %.0fs left   ", label_.c_str(), stage.c_str(),
-                 std::string(static_cast<std::size_t>(fill), '#').c_str(),
-                 std::string(static_cast<std::size_t>(width - fill), '.').c_str(), done, total, eta);
-    shown_ = true;
-  }
-  void done() {
-    if (shown_) std::fprintf(stderr, "\r%*s\r", 100, "");
-    shown_ = false;
+  void update(std::size_t done, std::size_t total, const std::string& stage = "");
+  void done();
+  ProgressFn fn() {
+    return [this](const FitProgress& p) { update(p.done, p.total, p.stage); };
   }
 
  private:
@@ -63,38 +51,32 @@ void info(fmt::format_string<Args...> f, Args&&... args) {
   if (!quiet()) fmt::print(stderr, f, std::forward<Args>(args)...);
 }
 
-inline std::vector<std::string> split_names(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  std::istringstream in(s);
-  while (std::getline(in, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
-inline std::vector<double> split_numbers(const std::string& s, const std::string& what) {
-  std::vector<double> out;
-  for (const auto& item : split_names(s)) {
-    try {
-      std::size_t used = 0;
-      out.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw UsageError(what + ": '" + item + "' is not a number (expected a comma-separated list)");
-    }
-  }
-  return out;
-}
-
-inline std::vector<int> split_ints(const std::string& s, const std::string& what) {
-  std::vector<int> out;
-  for (double v : split_numbers(s, what)) {
-    if (v != static_cast<int>(v)) throw UsageError(what + ": " + std::to_string(v) + " is not a whole number");
-    out.push_back(static_cast<int>(v));
-  }
-  return out;
-}
-
+std::vector<std::string> split_names(const std::string& s);                   // "a,b" → {a, b}; empty → {}
+std::vector<double> split_numbers(const std::string& s, const std::string& flag);  // finite numbers, else UsageError
+std::vector<int> split_ints(const std::string& s, const std::string& flag);
+Eigen::VectorXd parse_vector(const std::string& s, Eigen::Index n, const std::string& flag);
 inline nlohmann::json to_json(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+// One frame's prediction as `predict --json` and `serve` print it.
+nlohmann::json prediction_json(const SkillModel& m, const Prediction& p);
+// The process exit code for a set of statuses: refusals give kExitRefused.
+bool refused(PredictStatus s);
+
+// The flag a library option field is set by ("EigenspaceOptions.components" → "--components"),
+// so a library message can name what the user typed.
+std::string flag_for(const std::string& field);
+
+// One registration function per subcommand (each in its own file).
+void register_sim(CLI::App& app);
+void register_train(CLI::App& app);
+void register_predict(CLI::App& app);
+void register_evaluate(CLI::App& app);
+void register_inspect(CLI::App& app);
+void register_servo(CLI::App& app);
+void register_experiment(CLI::App& app);
+void register_report(CLI::App& app);
+
+// The exit code a subcommand asks for (set by its callback; 0 by default).
+int& exit_code();
 
 }  // namespace eigenskill::cli

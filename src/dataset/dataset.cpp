@@ -2,35 +2,18 @@
 #include "eigenskill/dataset.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
+
+#include "../util/text.hpp"
 
 namespace eigenskill {
 namespace fs = std::filesystem;
+using util::parse_double;
+using util::split;
 
 namespace {
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) {
-    const auto b = cell.find_first_not_of(" \t\r"), e = cell.find_last_not_of(" \t\r");
-    cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
-  }
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  return cells;
-}
-
-bool parse_double(const std::string& s, double& v) {
-  if (s.empty()) return false;
-  const char* end = s.data() + s.size();
-  auto [p, ec] = std::from_chars(s.data(), end, v);
-  return ec == std::errc() && p == end;
-}
-
 bool is_image_column(const std::string& name) { return name.rfind("image", 0) == 0; }
 }  // namespace
 
@@ -54,7 +37,18 @@ Dataset Dataset::open(const std::string& path) {
   while (std::getline(in, line)) {
     ++lineno;
     if (line.rfind("# outputs:", 0) == 0) {
-      for (auto& c : split(line.substr(10))) d.default_outputs_.push_back(c);
+      for (auto& c : split(line.substr(10)))
+        if (!c.empty()) d.default_outputs_.push_back(c);
+      continue;
+    }
+    if (line.rfind("# units:", 0) == 0) {
+      for (auto& c : split(line.substr(8))) {
+        const auto eq = c.find('=');
+        if (eq == std::string::npos || eq == 0)
+          throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": '# units:' entry '" + c +
+                             "' is not COLUMN=UNIT (e.g. dx=mm)");
+        d.units_[c.substr(0, eq)] = c.substr(eq + 1);
+      }
       continue;
     }
     if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
@@ -107,12 +101,19 @@ Dataset Dataset::open(const std::string& path) {
   return d;
 }
 
+std::string Dataset::image_path(std::size_t row, std::size_t column) const {
+  return (fs::path(root_) / files_.at(row).at(column)).string();
+}
+
+std::string Dataset::unit(const std::string& column) const {
+  const auto it = units_.find(column);
+  return it == units_.end() ? std::string() : it->second;
+}
+
 int Dataset::numeric_index(const std::string& name) const {
   for (std::size_t j = 0; j < numeric_columns_.size(); ++j)
     if (numeric_columns_[j] == name) return static_cast<int>(j);
-  std::string have;
-  for (const auto& c : numeric_columns_) have += (have.empty() ? "" : ",") + c;
-  throw DatasetError(csv_ + ": no numeric column '" + name + "' (numeric columns: " + have + ")");
+  throw DatasetError(csv_ + ": no numeric column '" + name + "' (numeric columns: " + util::join(numeric_columns_) + ")");
 }
 
 Eigen::MatrixXd Dataset::numeric(const std::vector<std::string>& names) const {
@@ -148,7 +149,8 @@ Frame Dataset::load_frame(std::size_t row, const std::vector<std::string>& senso
 }
 
 DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
-                             std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs)
+                             std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs,
+                             const std::map<std::string, std::string>& units)
     : folder_(folder), image_columns_(std::move(image_columns)), numeric_columns_(std::move(numeric_columns)) {
   std::error_code ec;
   fs::create_directories(folder_, ec);
@@ -157,13 +159,13 @@ DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string>
     if (!is_image_column(c)) throw DatasetError("dataset writer: image column '" + c + "' must start with 'image'");
   csv_ = std::fopen((fs::path(folder_) / "labels.csv.tmp").c_str(), "w");
   if (!csv_) throw DatasetError("dataset '" + folder_ + "': cannot write labels.csv.tmp");
-  std::string outs;
-  for (const auto& c : default_outputs) outs += (outs.empty() ? "" : ",") + c;
-  if (!outs.empty()) std::fprintf(csv_, "# outputs: %s\n", outs.c_str());
-  std::string header;
-  for (const auto& c : image_columns_) header += (header.empty() ? "" : ",") + c;
-  for (const auto& c : numeric_columns_) header += (header.empty() ? "" : ",") + c;
-  std::fprintf(csv_, "%s\n", header.c_str());
+  if (!default_outputs.empty()) std::fprintf(csv_, "# outputs: %s\n", util::join(default_outputs).c_str());
+  std::vector<std::string> unit_items;
+  for (const auto& [column, unit] : units) unit_items.push_back(column + "=" + unit);
+  if (!unit_items.empty()) std::fprintf(csv_, "# units: %s\n", util::join(unit_items).c_str());
+  std::vector<std::string> header = image_columns_;
+  header.insert(header.end(), numeric_columns_.begin(), numeric_columns_.end());
+  std::fprintf(csv_, "%s\n", util::join(header).c_str());
 }
 
 DatasetWriter::~DatasetWriter() {

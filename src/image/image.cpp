@@ -36,7 +36,7 @@ Roi Roi::parse(const std::string& text) {
   std::istringstream in(text);
   if (!(in >> r.x >> c1 >> r.y >> c2 >> r.width >> c3 >> r.height) || c1 != ',' || c2 != ',' || c3 != ',' ||
       !in.eof() || r.empty() || r.x < 0 || r.y < 0)
-    throw std::invalid_argument("roi '" + text + "': expected X,Y,W,H with X,Y >= 0 and W,H > 0");
+    throw OptionError("roi", "'" + text + "': expected X,Y,W,H with X,Y >= 0 and W,H > 0");
   return r;
 }
 
@@ -95,7 +95,7 @@ Image8 to_gray(const Image8& img) {
   Image8 out(img.width, img.height, 1);
   for (std::size_t i = 0, n = out.size(); i < n; ++i) {
     const auto* p = &img.pixels[3 * i];
-    out.pixels[i] = static_cast<std::uint8_t>(std::lround(0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2]));
+    out.pixels[i] = static_cast<std::uint8_t>(std::lround(luma(p[0], p[1], p[2])));
   }
   return out;
 }
@@ -129,6 +129,27 @@ Image8 to_8bit_scaled(const ImageF& img) {
   ImageF scaled = img;
   for (float& v : scaled.pixels) v = span > 0 ? 255.f * (v - *lo) / span : 128.f;
   return to_8bit(scaled);
+}
+
+Image8 hstack(const std::vector<Image8>& images, int gap) {
+  if (images.empty()) throw ImageError("hstack: no images");
+  int w = 0, h = 0, c = 1;
+  for (const auto& im : images) {
+    if (im.empty()) throw ImageError("hstack: an image is empty");
+    w += im.width;
+    h = std::max(h, im.height);
+    c = std::max(c, im.channels);
+  }
+  w += gap * static_cast<int>(images.size() - 1);
+  Image8 out(w, h, c, 255);
+  int x0 = 0;
+  for (const auto& im : images) {
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x)
+        for (int k = 0; k < c; ++k) out.at(x0 + x, y, k) = im.at(x, y, im.channels == 1 ? 0 : k);
+    x0 += im.width + gap;
+  }
+  return out;
 }
 
 }  // namespace eigenskill

@@ -2,7 +2,8 @@
 #include "eigenskill/preprocess.hpp"
 
 #include <cmath>
-#include <stdexcept>
+
+#include "../util/names.hpp"
 
 namespace eigenskill {
 
@@ -17,32 +18,43 @@ bool normalise_energy(std::span<const float> f, float c, std::span<float> g) {
   return true;
 }
 
-std::string to_string(ImageFilter f) { return f == ImageFilter::gradient ? "gradient" : "none"; }
+namespace {
+constexpr std::pair<ImageFilter, std::string_view> kFilterNames[] = {{ImageFilter::none, "none"},
+                                                                     {ImageFilter::gradient, "gradient"}};
+}
+std::string to_string(ImageFilter f) { return util::name_of(kFilterNames, f); }
 ImageFilter image_filter_from_string(const std::string& s) {
-  if (s == "none") return ImageFilter::none;
-  if (s == "gradient") return ImageFilter::gradient;
-  throw std::invalid_argument("filter '" + s + "': use none or gradient");
+  return util::parse_name(kFilterNames, s, "ImageModality.filter");
 }
 
 std::string to_string(PatternStatus s) {
   switch (s) {
     case PatternStatus::ok: return "ok";
-    case PatternStatus::bad_shape: return "image size differs from the training images";
+    case PatternStatus::wrong_size: return "the image size differs from the training images'";
+    case PatternStatus::wrong_channels: return "the image's channels (gray/colour) differ from the training images'";
+    case PatternStatus::missing_input: return "the frame has fewer images or sensor values than the model takes";
     case PatternStatus::no_energy: return "pattern has no energy (all-zero image)";
     case PatternStatus::not_finite: return "pattern has NaN or Inf values";
   }
   return "?";
 }
 
+std::optional<OptionError> PreprocessOptions::check() const {
+  if (!(c > 0) || !std::isfinite(c)) return OptionError("PreprocessOptions.c", "must be a positive finite number");
+  if (images.empty() && numeric.indices.empty())
+    return OptionError("PreprocessOptions.images", "no modality (need at least one image or numeric input)");
+  for (const auto& m : images) {
+    if (!(m.weight > 0) || !std::isfinite(m.weight))
+      return OptionError("ImageModality.weight", "must be a positive finite number");
+    if (m.source < 0) return OptionError("ImageModality.source", "must be >= 0");
+  }
+  if (!numeric.indices.empty() && (!(numeric.weight > 0) || !std::isfinite(numeric.weight)))
+    return OptionError("NumericModality.weight", "must be a positive finite number");
+  return std::nullopt;
+}
+
 Preprocessor::Preprocessor(PreprocessOptions options) : options_(std::move(options)) {
-  if (!(options_.c > 0) || !std::isfinite(options_.c))
-    throw std::invalid_argument("preprocess: c must be a positive number");
-  if (options_.images.empty() && options_.numeric.indices.empty())
-    throw std::invalid_argument("preprocess: no modality (need at least one image or numeric input)");
-  for (const auto& m : options_.images)
-    if (!(m.weight > 0) || m.source < 0) throw std::invalid_argument("preprocess: image weight must be > 0");
-  if (!options_.numeric.indices.empty() && !(options_.numeric.weight > 0))
-    throw std::invalid_argument("preprocess: numeric weight must be > 0");
+  if (auto bad = options_.check()) throw *bad;
 }
 
 void Preprocessor::fit(const Frame& first, const Eigen::MatrixXd& values) {
@@ -50,11 +62,11 @@ void Preprocessor::fit(const Frame& first, const Eigen::MatrixXd& values) {
   for (const auto& img : first.images) shapes_.push_back({img.width, img.height, img.channels});
   for (const auto& m : options_.images) {
     if (m.source >= static_cast<int>(first.images.size()))
-      throw std::invalid_argument("preprocess: image modality " + std::to_string(m.source) + " but the frame has " +
+      throw OptionError("ImageModality.source", std::to_string(m.source) + " but the frame has " +
                                   std::to_string(first.images.size()) + " images");
     const auto& s = shapes_[static_cast<std::size_t>(m.source)];
     if (m.roi && !m.roi->inside(s[0], s[1]))
-      throw std::invalid_argument("preprocess: region of interest " + m.roi->str() + " is not inside the " +
+      throw OptionError("ImageModality.roi", m.roi->str() + " is not inside the " +
                                   std::to_string(s[0]) + "x" + std::to_string(s[1]) + " image");
   }
   const auto& idx = options_.numeric.indices;
@@ -62,7 +74,7 @@ void Preprocessor::fit(const Frame& first, const Eigen::MatrixXd& values) {
   num_scale_.setOnes(static_cast<Eigen::Index>(idx.size()));
   for (std::size_t j = 0; j < idx.size(); ++j) {
     if (idx[j] < 0 || idx[j] >= values.cols())
-      throw std::invalid_argument("preprocess: numeric input " + std::to_string(idx[j]) + " out of range");
+      throw OptionError("NumericModality.indices", std::to_string(idx[j]) + " is out of range");
     const auto col = values.col(idx[j]);
     const double mean = col.mean();
     const double sd = values.rows() > 1 ? std::sqrt((col.array() - mean).square().sum() / (values.rows() - 1)) : 0.0;
@@ -80,9 +92,10 @@ Preprocessor Preprocessor::from_parts(PreprocessOptions options, std::vector<std
   p.num_scale_ = std::move(scale);
   if (p.num_mean_.size() != static_cast<Eigen::Index>(p.options_.numeric.indices.size()) ||
       p.num_scale_.size() != p.num_mean_.size())
-    throw std::invalid_argument("preprocess: numeric scaling does not match the numeric inputs");
+    throw Error("preprocess: the numeric scaling does not match the numeric inputs");
   for (const auto& m : p.options_.images)
-    if (m.source >= static_cast<int>(p.shapes_.size())) throw std::invalid_argument("preprocess: image source missing");
+    if (m.source >= static_cast<int>(p.shapes_.size()))
+      throw Error("preprocess: image modality " + std::to_string(m.source) + " has no input shape");
   p.layout();
   return p;
 }
@@ -113,8 +126,8 @@ void extract(const Image8& img, int x0, int y0, int w, int h, bool colour, float
     const std::uint8_t* row = &img.pixels[(static_cast<std::size_t>(y0 + y) * img.width + x0) * c];
     if (colour || c == 1) {
       for (int i = 0; i < w * (colour ? c : 1); ++i) *out++ = row[i];
-    } else {  // BT.601 luma, as to_gray
-      for (int x = 0; x < w; ++x, row += 3) *out++ = 0.299f * row[0] + 0.587f * row[1] + 0.114f * row[2];
+    } else {
+      for (int x = 0; x < w; ++x, row += 3) *out++ = luma(row[0], row[1], row[2]);
     }
   }
 }
@@ -123,7 +136,7 @@ float gray_at(const Image8& img, int x, int y) {
   x = x < 0 ? 0 : (x >= img.width ? img.width - 1 : x);
   y = y < 0 ? 0 : (y >= img.height ? img.height - 1 : y);
   const std::uint8_t* p = &img.pixels[(static_cast<std::size_t>(y) * img.width + x) * img.channels];
-  return img.channels == 1 ? p[0] : 0.299f * p[0] + 0.587f * p[1] + 0.114f * p[2];
+  return img.channels == 1 ? p[0] : luma(p[0], p[1], p[2]);
 }
 
 // Sobel gradient magnitude of the gray image over the region (borders replicated).
@@ -141,12 +154,13 @@ void gradient(const Image8& img, int x0, int y0, int w, int h, float* out) {
 
 PatternStatus Preprocessor::apply(const Frame& frame, std::span<float> out) const noexcept {
   if (static_cast<Eigen::Index>(out.size()) != dim_ || frame.images.size() < shapes_.size())
-    return PatternStatus::bad_shape;
+    return PatternStatus::missing_input;
   for (std::size_t i = 0; i < shapes_.size(); ++i) {
     const auto& img = frame.images[i];
-    if (img.width != shapes_[i][0] || img.height != shapes_[i][1] || img.channels != shapes_[i][2] ||
-        img.pixels.size() != static_cast<std::size_t>(img.width) * img.height * img.channels)
-      return PatternStatus::bad_shape;
+    if (img.width != shapes_[i][0] || img.height != shapes_[i][1]) return PatternStatus::wrong_size;
+    if (img.channels != shapes_[i][2]) return PatternStatus::wrong_channels;
+    if (img.pixels.size() != static_cast<std::size_t>(img.width) * img.height * img.channels)
+      return PatternStatus::wrong_size;
   }
   const float c = options_.c;
   for (std::size_t k = 0; k < options_.images.size(); ++k) {
@@ -166,7 +180,7 @@ PatternStatus Preprocessor::apply(const Frame& frame, std::span<float> out) cons
   const auto& idx = options_.numeric.indices;
   if (!idx.empty()) {
     const auto& b = blocks_.back();
-    if (frame.values.size() < idx.size()) return PatternStatus::bad_shape;
+    if (frame.values.size() < idx.size()) return PatternStatus::missing_input;
     const float scale = c * options_.numeric.weight *
                         (options_.balance ? 1.0f / std::sqrt(static_cast<float>(b.size)) : 1.0f);
     for (std::size_t j = 0; j < idx.size(); ++j) {
@@ -182,7 +196,7 @@ PatternStatus Preprocessor::apply(const Frame& frame, std::span<float> out) cons
 Eigen::VectorXf Preprocessor::apply(const Frame& frame) const {
   Eigen::VectorXf out(dim_);
   const auto s = apply(frame, std::span<float>(out.data(), static_cast<std::size_t>(out.size())));
-  if (s != PatternStatus::ok) throw std::invalid_argument("preprocess: " + to_string(s));
+  if (s != PatternStatus::ok) throw Error("preprocess: " + to_string(s));
   return out;
 }
 

@@ -1,56 +1,151 @@
-// `eigenskill report`: the C++ side writes data (eigenvalues, eigenimages, projections, control
-// surfaces) and scripts/report.py (matplotlib) draws the figures and writes index.html.
-#include "report.hpp"
+// The report (eigenskill/report.hpp): the C++ side writes what the figures need (CSV, JSON, PNG
+// eigenimages) and scripts/report.py (matplotlib) draws them and writes index.html.
+#include "eigenskill/report.hpp"
+
+#include <spawn.h>
+#include <sys/wait.h>
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
-#include "common.hpp"
 #include "eigenskill/skill.hpp"
 
-namespace eigenskill::cli {
+extern char** environ;
+
+namespace eigenskill::report {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-std::string report_script() {
+json vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+std::string report_script(const std::string& given) {
+  if (!given.empty()) {
+    if (!fs::exists(given)) throw OptionError("ReportOptions.script", "'" + given + "' not found");
+    return given;
+  }
   for (const std::string& p : {std::string(EIGENSKILL_REPORT_SCRIPT), std::string(EIGENSKILL_INSTALLED_REPORT_SCRIPT)})
     if (fs::exists(p)) return p;
-  throw std::runtime_error("report: scripts/report.py not found (looked in " + std::string(EIGENSKILL_REPORT_SCRIPT) + ")");
+  throw Error("report: scripts/report.py not found (looked in " + std::string(EIGENSKILL_REPORT_SCRIPT) + " and " +
+              EIGENSKILL_INSTALLED_REPORT_SCRIPT + ")");
 }
 
-// Eigenvector a_i (or the mean) of an image block as a picture (Fig. 1c).
-void write_eigenimage(const SkillModel& m, const Eigen::VectorXf& v, const std::string& path) {
+void write_text(const fs::path& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  if (!out) throw Error("report: cannot write " + path.string());
+}
+
+// Eigenvector a_i (or the mean) of the first image block as a picture (Fig. 1c).
+void write_eigenimage(const SkillModel& m, const Eigen::VectorXf& v, const fs::path& path) {
   const auto& b = m.preprocessor().blocks()[0];
   ImageF img(b.width, b.height, b.channels);
   for (Eigen::Index i = 0; i < b.size; ++i) img.pixels[static_cast<std::size_t>(i)] = v[b.offset + i];
-  write_image(path, to_8bit_scaled(img));
+  write_image(path.string(), to_8bit_scaled(img));
 }
 
-json export_model(const SkillModel& m, const fs::path& dir, const std::string& name) {
+// The term of input j whose Greville abscissa lies nearest x: where a slice through the rule
+// grid holds that input.
+int nearest_term(const KnotVector& k, double x) {
+  int best = 0;
+  for (int i = 1; i < k.count(); ++i)
+    if (std::abs(k.greville(i) - x) < std::abs(k.greville(best) - x)) best = i;
+  return best;
+}
+
+// Control vertices over (p1, p2) and the control surface for every output (Fig. 11); the other
+// components are held at the term nearest their training mean.
+void export_control(const SkillModel& m, const BsplineController& b, const fs::path& dir, json& j) {
+  const Eigen::MatrixXd& P = m.training_projections();
+  std::vector<int> held_terms(static_cast<std::size_t>(b.inputs()), 0);
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(b.inputs());
+  json held = json::object();
+  for (int c = 2; c < b.inputs(); ++c) {
+    const auto& k = b.knots()[static_cast<std::size_t>(c)];
+    held_terms[static_cast<std::size_t>(c)] = nearest_term(k, P.col(c).mean());
+    p[c] = k.greville(held_terms[static_cast<std::size_t>(c)]);
+    held["p" + std::to_string(c + 1)] = p[c];
+  }
+  j["held"] = held;
+  std::ofstream cv(dir / "control_vertices.csv");
+  cv << "i1,i2,p1,p2";
+  for (const auto& o : m.output_columns()) cv << "," << o;
+  cv << "\n";
+  const auto& k1 = b.knots()[0];
+  const auto& k2 = b.knots()[1];
+  for (int i1 = 0; i1 < k1.count(); ++i1)
+    for (int i2 = 0; i2 < k2.count(); ++i2) {
+      held_terms[0] = i1;
+      held_terms[1] = i2;
+      const Eigen::Index r = b.rule_index(held_terms);
+      cv << i1 << "," << i2 << "," << k1.greville(i1) << "," << k2.greville(i2);
+      for (int o = 0; o < b.outputs(); ++o) cv << "," << b.control_vertices()(r, o);
+      cv << "\n";
+    }
+  std::ofstream cs(dir / "control_surface.csv");
+  cs << "p1,p2";
+  for (const auto& o : m.output_columns()) cs << "," << o;
+  cs << "\n";
+  Eigen::VectorXd y(b.outputs());
+  for (int a = 0; a <= 40; ++a)
+    for (int c = 0; c <= 40; ++c) {
+      p[0] = k1.lower() + (k1.upper() - k1.lower()) * a / 40.0;
+      p[1] = k2.lower() + (k2.upper() - k2.lower()) * c / 40.0;
+      b.evaluate(p.data(), y.data());
+      cs << p[0] << "," << p[1];
+      for (int o = 0; o < b.outputs(); ++o) cs << "," << y[o];
+      cs << "\n";
+    }
+  if (!cv || !cs) throw Error("report: cannot write the control surface in " + dir.string());
+}
+
+json export_model(const SkillModel& m, const std::string& file, const std::string& label, const fs::path& dir,
+                  const std::string& holdout) {
   fs::create_directories(dir);
-  json j{{"name", name}, {"controller", to_string(m.controller().kind())}, {"outputs", m.output_columns()}};
+  const auto& s = m.fit_summary();
+  json j{{"name", fs::path(file).stem().string()},
+         {"label", label},
+         {"file", file},
+         {"controller", to_string(m.controller().kind())},
+         {"outputs", m.output_columns()},
+         {"units", m.output_units()},
+         {"inputs", m.input_columns()},
+         {"frames", s.frames ? s.frames : static_cast<std::size_t>(m.training_projections().rows())},
+         {"components", m.has_eigenspace() ? m.eigenspace().components() : 0},
+         {"training_rms", vec(s.training_rms)},
+         {"validation_rms", vec(s.validation_rms)},
+         {"validation_folds", s.validation_folds},
+         {"fit", s.controller.method + ": " + to_string(s.controller.termination) + " (" + s.controller.message + ")"}};
   if (m.has_eigenspace()) {
     const auto& e = m.eigenspace();
-    std::ofstream ev(dir / "eigenvalues.csv");
-    ev << "index,eigenvalue,explained,cumulative\n";
-    const auto r = e.explained_variance_ratio();
-    double cum = 0;
-    for (Eigen::Index i = 0; i < e.components(); ++i) {
-      cum += r[i];
-      ev << i + 1 << "," << e.eigenvalues()[i] << "," << r[i] << "," << cum << "\n";
-    }
-    j["total_variance"] = e.total_variance();
+    j["dim"] = e.dim();
+    j["solver"] = e.summary().brief();
+    j["explained_variance"] = e.explained_variance_ratio().sum();
+    j["unfamiliar_threshold"] = m.unfamiliar_threshold();
+    std::ofstream ev(dir / "spectrum.csv");
+    ev << "index,eigenvalue,explained,cumulative,kept\n";
+    const Eigen::VectorXd cum = e.cumulative_explained_variance();
+    for (Eigen::Index i = 0; i < e.spectrum().size(); ++i)
+      ev << i + 1 << "," << e.spectrum()[i] << "," << e.spectrum()[i] / std::max(e.total_variance(), 1e-300) << ","
+         << cum[i] << "," << (i < e.components() ? 1 : 0) << "\n";
     if (!m.preprocessor().options().images.empty()) {
-      write_eigenimage(m, e.mean(), (dir / "mean.png").string());
+      write_eigenimage(m, e.mean(), dir / "mean.png");
       json files = json::array();
       for (Eigen::Index i = 0; i < e.components(); ++i) {
-        const std::string f = fmt::format("eigenvector_{}.png", i + 1);
-        write_eigenimage(m, e.eigenvectors().col(i), (dir / f).string());
+        const std::string f = "eigenvector_" + std::to_string(i + 1) + ".png";
+        write_eigenimage(m, e.eigenvectors().col(i), dir / f);
         files.push_back(f);
       }
       j["eigenimages"] = files;
     }
+  }
+  if (const auto* b = m.bspline()) {
+    std::string grid;
+    for (const auto& k : b->knots()) grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
+    j["grid"] = grid;
+    j["rules"] = b->rules();
+    if (b->inputs() >= 2) export_control(m, *b, dir, j);
   }
   // projections and labels of the training patterns (Fig. 10b/d)
   const auto& P = m.training_projections();
@@ -64,77 +159,74 @@ json export_model(const SkillModel& m, const fs::path& dir, const std::string& n
     for (Eigen::Index c = 0; c < Y.cols(); ++c) pc << "," << Y(i, c);
     pc << "\n";
   }
-  // control vertices over the first two components and the control surface (Fig. 11)
-  if (const auto* b = m.bspline(); b && b->inputs() >= 2) {
-    std::ofstream cv(dir / "control_vertices.csv");
-    cv << "i1,i2,p1,p2";
-    for (const auto& o : m.output_columns()) cv << "," << o;
-    cv << "\n";
-    const auto& k1 = b->knots()[0];
-    const auto& k2 = b->knots()[1];
-    auto greville = [](const KnotVector& k, int i) {  // the abscissa of control vertex i
-      double s = 0;
-      for (int t = 1; t < k.order(); ++t) s += k.knots()[static_cast<std::size_t>(i + t)];
-      return k.order() > 1 ? s / (k.order() - 1) : k.knots()[static_cast<std::size_t>(i)];
-    };
-    // vertices with the other components at their middle term
-    Eigen::Index base = 0, stride = 1;
-    std::vector<Eigen::Index> strides(static_cast<std::size_t>(b->inputs()));
-    for (int j2 = b->inputs() - 1; j2 >= 0; --j2) {
-      strides[static_cast<std::size_t>(j2)] = stride;
-      if (j2 >= 2) base += (b->knots()[static_cast<std::size_t>(j2)].count() / 2) * stride;
-      stride *= b->knots()[static_cast<std::size_t>(j2)].count();
-    }
-    for (int i1 = 0; i1 < k1.count(); ++i1)
-      for (int i2 = 0; i2 < k2.count(); ++i2) {
-        const Eigen::Index r = base + i1 * strides[0] + i2 * strides[1];
-        cv << i1 << "," << i2 << "," << greville(k1, i1) << "," << greville(k2, i2);
-        for (int o = 0; o < b->outputs(); ++o) cv << "," << b->control_vertices()(r, o);
-        cv << "\n";
-      }
-    std::ofstream cs(dir / "control_surface.csv");
-    cs << "p1,p2";
-    for (const auto& o : m.output_columns()) cs << "," << o;
-    cs << "\n";
-    Eigen::VectorXd p = Eigen::VectorXd::Zero(b->inputs());
-    for (int j2 = 2; j2 < b->inputs(); ++j2) p[j2] = P.col(j2).mean();
-    Eigen::VectorXd y(b->outputs());
-    for (int a = 0; a <= 40; ++a)
-      for (int c = 0; c <= 40; ++c) {
-        p[0] = k1.lower() + (k1.upper() - k1.lower()) * a / 40.0;
-        p[1] = k2.lower() + (k2.upper() - k2.lower()) * c / 40.0;
-        b->evaluate(p.data(), y.data());
-        cs << p[0] << "," << p[1];
-        for (int o = 0; o < b->outputs(); ++o) cs << "," << y[o];
-        cs << "\n";
-      }
-    j["control_surface"] = true;
+  if (!pc) throw Error("report: cannot write " + (dir / "projections.csv").string());
+  if (!holdout.empty()) {
+    const EvaluationSummary h = m.evaluate(Dataset::open(holdout));
+    j["holdout"] = {{"data", holdout},
+                    {"frames", h.frames},
+                    {"rms", vec(h.rms)},
+                    {"max", vec(h.max_error)},
+                    {"unfamiliar_fraction", h.frames ? static_cast<double>(h.unfamiliar) / h.frames : 0.0},
+                    {"outside_fraction", h.frames ? static_cast<double>(h.outside) / h.frames : 0.0}};
   }
   return j;
 }
-}  // namespace
 
-int run_report(const ReportArgs& a) {
-  if (a.models.empty() && a.experiments.empty()) throw UsageError("report: give --model and/or --experiments");
-  fs::create_directories(a.out);
-  json manifest{{"models", json::array()}, {"experiments", json::array()}};
-  for (std::size_t i = 0; i < a.models.size(); ++i) {
-    const SkillModel m = SkillModel::load(a.models[i]);
-    const std::string name = fs::path(a.models[i]).stem().string();
-    json mj = export_model(m, fs::path(a.out) / "data" / fmt::format("model{}_{}", i, name), name);
-    mj["folder"] = fmt::format("data/model{}_{}", i, name);
-    manifest["models"].push_back(mj);
-  }
-  for (const auto& e : a.experiments) {
-    if (!fs::is_directory(e)) throw UsageError("report: experiments folder '" + e + "' not found");
-    manifest["experiments"].push_back(fs::absolute(e).string());
-  }
-  std::ofstream(fs::path(a.out) / "data" / "manifest.json") << manifest.dump(2) << "\n";
-  const std::string cmd = "/usr/bin/python3 '" + report_script() + "' '" + a.out + "'";
-  if (std::system(cmd.c_str()) != 0)
-    throw std::runtime_error("report: the figure script failed (needs Debian's python3-matplotlib): " + cmd);
-  fmt::print("report: {}\n", (fs::absolute(a.out) / "index.html").string());
-  return 0;
+// The result files an experiment folder may hold; a folder with none is refused.
+std::vector<std::string> results_in(const std::string& folder) {
+  std::vector<std::string> kinds;
+  for (const char* f : {"fig3.json", "table1.json", "grasp.json", "servo.json"})
+    if (fs::exists(fs::path(folder) / f)) kinds.emplace_back(f);
+  return kinds;
 }
 
-}  // namespace eigenskill::cli
+void run_script(const std::string& script, const std::string& out) {
+  std::vector<std::string> args = {"/usr/bin/python3", script, out};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0)
+    throw Error("report: cannot start /usr/bin/python3 (install Debian's python3-matplotlib)");
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw Error("report: the figure script failed (it needs Debian's python3-matplotlib): /usr/bin/python3 " + script + " " + out);
+}
+}  // namespace
+
+std::optional<OptionError> ReportOptions::check() const {
+  if (out.empty()) return OptionError("ReportOptions.out", "give the report folder");
+  if (models.empty() && experiments.empty()) return OptionError("ReportOptions.models", "give model files and/or experiment folders");
+  if (!holdout.empty() && models.empty()) return OptionError("ReportOptions.holdout", "a held-out dataset needs a model");
+  return std::nullopt;
+}
+
+std::string write_report(const ReportOptions& o) {
+  if (auto bad = o.check()) throw *bad;
+  json manifest{{"models", json::array()}, {"experiments", json::array()}};
+  for (const auto& e : o.experiments) {  // check every input before writing anything
+    if (!fs::is_directory(e)) throw Error("report: experiment folder '" + e + "' not found");
+    const auto kinds = results_in(e);
+    if (kinds.empty())
+      throw Error("report: '" + e + "' holds no results (fig3.json, table1.json, grasp.json or servo.json); give a folder "
+                  "written by 'experiment … --out' or 'servo --trace'");
+    manifest["experiments"].push_back({{"folder", fs::absolute(e).string()}, {"results", kinds}});
+  }
+  std::vector<SkillModel> models;
+  for (const auto& f : o.models) models.push_back(SkillModel::load(f));
+  const std::string script = report_script(o.script);
+  fs::create_directories(fs::path(o.out) / "data");
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    // unique per model, whatever the file names: model0_hole, model1_hole, ...
+    const std::string label = "model" + std::to_string(i) + "_" + fs::path(o.models[i]).stem().string();
+    json mj = export_model(models[i], o.models[i], label, fs::path(o.out) / "data" / label, o.holdout);
+    mj["folder"] = "data/" + label;
+    manifest["models"].push_back(mj);
+  }
+  write_text(fs::path(o.out) / "data" / "manifest.json", manifest.dump(2) + "\n");
+  run_script(script, o.out);
+  return (fs::absolute(o.out) / "index.html").string();
+}
+
+}  // namespace eigenskill::report

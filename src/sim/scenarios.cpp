@@ -2,8 +2,8 @@
 // systematic-perturbation data collection (§4.2).
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <random>
-#include <stdexcept>
 
 #include "eigenskill/dataset.hpp"
 #include "eigenskill/sim.hpp"
@@ -54,8 +54,7 @@ ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
   if (I.opt.body.empty()) I.opt.body = s == Scenario::grasp ? "hand" : "slat_hand";
   if (I.opt.force_sensor.empty()) I.opt.force_sensor = "wrist_force";
   if (I.opt.torque_sensor.empty()) I.opt.torque_sensor = "wrist_torque";
-  if (I.opt.camera_noise < 0 || I.opt.light_jitter < 0 || I.opt.actuation_noise < 0 || I.opt.screw_turn < 0)
-    throw std::invalid_argument("sim: noise levels and the screw turn must be >= 0");
+  if (auto bad = I.opt.check()) throw *bad;
   const std::string scene = I.opt.scene.empty() ? scene_path(to_string(s) + ".xml") : I.opt.scene;
   I.world = std::make_unique<World>(scene, I.opt.width, I.opt.height, I.opt.shadows, I.opt.seed);
   I.noise_rng.seed(I.opt.seed ^ 0x9E3779B97F4A7C15ull);
@@ -75,7 +74,7 @@ ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
     Eigen::VectorXd beside = Eigen::VectorXd::Zero(2);
     beside[0] = spec_.range[0];
     set_displacement(beside);
-    if (establish_contact() == 0) throw std::runtime_error("sim: the screw never touched the slat (scene geometry?)");
+    if (establish_contact() == 0) throw SimError("sim: the screw never touched the slat (scene geometry?)");
     I.nominal_z = I.screw_z;
     displacement_.setZero();
   }
@@ -84,9 +83,41 @@ ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
 
 ScenarioCell::~ScenarioCell() = default;
 
+std::optional<OptionError> CellOptions::check() const {
+  const double values[] = {camera_noise, light_jitter, actuation_noise, screw_turn};
+  const char* names[] = {"camera_noise", "light_jitter", "actuation_noise", "screw_turn"};
+  for (int i = 0; i < 4; ++i)
+    if (!(values[i] >= 0) || !std::isfinite(values[i]))
+      return OptionError(std::string("CellOptions.") + names[i], "must be a finite number >= 0");
+  if (width < 0 || height < 0 || width > 4096 || height > 4096)
+    return OptionError("CellOptions.width", "image size must be in 8..4096 (0: the scene's)");
+  return std::nullopt;
+}
+
+std::optional<OptionError> CollectOptions::check(std::size_t axes) const {
+  if (!grid.empty() && grid.size() != axes)
+    return OptionError("CollectOptions.grid", std::to_string(grid.size()) + " counts; give one per axis (" +
+                                                  std::to_string(axes) + ")");
+  std::size_t total = 1;
+  for (int g : grid) {
+    if (g < 2 || g > 1000) return OptionError("CollectOptions.grid", "every count must be in 2..1000");
+    total *= static_cast<std::size_t>(g);
+  }
+  if (total > 10'000'000) return OptionError("CollectOptions.grid", "more than 10,000,000 poses");
+  if (samples < 0 || samples > 10'000'000) return OptionError("CollectOptions.samples", "must be in 0..10000000");
+  if (!(range_scale > 0) || !std::isfinite(range_scale)) return OptionError("CollectOptions.range_scale", "must be > 0");
+  return std::nullopt;
+}
+
+std::optional<bool> ScenarioCell::confirm() {
+  if (scenario_ != Scenario::hole) return std::nullopt;
+  return screw_in_hole();
+}
+
 void ScenarioCell::set_displacement(const Eigen::VectorXd& d) {
   if (d.size() != displacement_.size())
-    throw std::invalid_argument("sim: displacement needs " + std::to_string(displacement_.size()) + " values");
+    throw OptionError("displacement", std::to_string(d.size()) + " values; the " + to_string(scenario_) + " scenario needs " +
+                                          std::to_string(displacement_.size()));
   displacement_ = d;
   auto& I = *impl_;
   const double th = d.size() > 2 ? d[2] * kPi / 180 : 0.0;
@@ -94,7 +125,9 @@ void ScenarioCell::set_displacement(const Eigen::VectorXd& d) {
 }
 
 void ScenarioCell::move(const Eigen::VectorXd& c) {
-  if (c.size() != displacement_.size()) throw std::invalid_argument("sim: move needs " + std::to_string(displacement_.size()) + " values");
+  if (c.size() != displacement_.size())
+    throw OptionError("correction", std::to_string(c.size()) + " values; the " + to_string(scenario_) + " scenario moves " +
+                                        std::to_string(displacement_.size()) + " axes");
   Eigen::VectorXd executed = c;
   if (impl_->opt.actuation_noise > 0) {
     std::normal_distribution<double> nd;
@@ -134,7 +167,7 @@ Frame ScenarioCell::sense() {
 
 double ScenarioCell::establish_contact() {
   auto& I = *impl_;
-  if (scenario_ != Scenario::hole) throw std::logic_error("sim: establish_contact is for the hole scenario");
+  if (scenario_ != Scenario::hole) throw SimError("sim: establish_contact is for the hole scenario");
   // §5.4 force control: raise the screw in 0.2 mm steps from 5 mm below the known contact height
   // until the wrist force rises, then preload by 2 mm (the compliant joint presses the head on).
   const double from = (I.nominal_z == I.screw_home[2] ? I.screw_home[2] : I.nominal_z - 0.007);
@@ -163,7 +196,7 @@ bool ScenarioCell::screw_in_hole() {
 
 Roi ScenarioCell::hole_roi(int width, int height) {
   auto& I = *impl_;
-  if (scenario_ != Scenario::hole) throw std::logic_error("sim: hole_roi is for the hole scenario");
+  if (scenario_ != Scenario::hole) throw SimError("sim: hole_roi is for the hole scenario");
   // §5.1: at grasp time the slat lies on the black desk top, so the hole shows black.
   I.world->set_mocap(I.moved, 0.3, 0.0, 0.003, 0);
   I.world->set_mocap(I.screw, -0.5, 0, 0.1, 0);
@@ -197,7 +230,7 @@ Roi ScenarioCell::hole_roi(int width, int height) {
       }
       if (!border && area > best_area) best_area = area, cx = sx / area, cy = sy / area;
     }
-  if (best_area < 20) throw std::runtime_error("sim: the hole was not found in the grasp-time view (no dark region)");
+  if (best_area < 20) throw SimError("sim: the hole was not found in the grasp-time view (no dark region)");
   I.roi = Roi::centred(cx, cy, std::min(width, view.width), std::min(height, view.height), view.width, view.height);
   // back to the assembly poses
   I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_z, 0);
@@ -210,12 +243,8 @@ std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::stri
                     const std::function<void(std::size_t, std::size_t)>& progress) {
   const auto& sp = cell.spec();
   const auto axes = static_cast<Eigen::Index>(sp.outputs.size());
-  std::vector<int> grid = o.grid.empty() ? sp.grid : o.grid;
-  if (static_cast<Eigen::Index>(grid.size()) != axes)
-    throw std::invalid_argument("collect: --grid needs " + std::to_string(axes) + " counts for " + to_string(cell.scenario()));
-  for (int g : grid)
-    if (g < 2 || g > 1000) throw std::invalid_argument("collect: grid counts must be in 2..1000");
-  if (!(o.range_scale > 0)) throw std::invalid_argument("collect: range scale must be > 0");
+  if (auto bad = o.check(static_cast<std::size_t>(axes))) throw *bad;
+  const std::vector<int> grid = o.grid.empty() ? sp.grid : o.grid;
   std::vector<Eigen::VectorXd> poses;
   const Eigen::VectorXd r = sp.range * o.range_scale;
   if (o.samples > 0) {
@@ -243,7 +272,11 @@ std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::stri
   std::vector<std::string> cols = sp.outputs;
   const std::vector<std::string> ft = {"fx", "fy", "fz", "tx", "ty", "tz"};
   if (o.with_ft) cols.insert(cols.end(), ft.begin(), ft.end());
-  DatasetWriter w(folder, {"image"}, cols, sp.outputs);
+  std::map<std::string, std::string> units;
+  for (std::size_t a = 0; a < sp.outputs.size(); ++a) units[sp.outputs[a]] = sp.units[a];
+  if (o.with_ft)
+    for (const auto& c : ft) units[c] = c[0] == 'f' ? "N" : "N m";
+  DatasetWriter w(folder, {"image"}, cols, sp.outputs, units);
   for (std::size_t i = 0; i < poses.size(); ++i) {
     cell.set_displacement(poses[i]);
     const Frame f = cell.sense();

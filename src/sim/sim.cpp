@@ -5,26 +5,25 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
-#include <stdexcept>
 
 #include "eigenskill/sim.hpp"
+#include "../util/names.hpp"
 #include "sim_internal.hpp"
 
 namespace eigenskill::sim {
 
-std::string to_string(Scenario s) { return s == Scenario::grasp ? "grasp" : "hole"; }
-Scenario scenario_from_string(const std::string& s) {
-  if (s == "grasp") return Scenario::grasp;
-  if (s == "hole") return Scenario::hole;
-  throw std::invalid_argument("scenario '" + s + "': use grasp or hole");
+namespace {
+constexpr std::pair<Scenario, std::string_view> kScenarioNames[] = {{Scenario::grasp, "grasp"}, {Scenario::hole, "hole"}};
 }
+std::string to_string(Scenario s) { return util::name_of(kScenarioNames, s); }
+Scenario scenario_from_string(const std::string& s) { return util::parse_name(kScenarioNames, s, "scenario"); }
 
 std::string scene_path(const std::string& file) {
   for (const std::string& dir : {std::string(EIGENSKILL_SCENE_DIR), std::string(EIGENSKILL_INSTALLED_SCENE_DIR)}) {
     const auto p = std::filesystem::path(dir) / file;
     if (std::filesystem::exists(p)) return p.string();
   }
-  throw std::runtime_error("sim: built-in scene '" + file + "' not found in " + EIGENSKILL_SCENE_DIR + " or " +
+  throw SimError("sim: built-in scene '" + file + "' not found in " + EIGENSKILL_SCENE_DIR + " or " +
                            EIGENSKILL_INSTALLED_SCENE_DIR);
 }
 
@@ -41,13 +40,13 @@ struct GlContext {
     if (ctx && width <= w && height <= h) return;
     if (!ctx) {
       ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 8, nullptr);
-      if (!ctx) throw std::runtime_error("sim: cannot create an OSMesa context (is libosmesa6 installed?)");
+      if (!ctx) throw SimError("sim: cannot create an OSMesa context (is libosmesa6 installed?)");
     }
     w = std::max(w, width);
     h = std::max(h, height);
     buffer.assign(static_cast<std::size_t>(w) * h * 4, 0);
     if (!OSMesaMakeCurrent(ctx, buffer.data(), GL_UNSIGNED_BYTE, w, h))
-      throw std::runtime_error("sim: OSMesaMakeCurrent failed");
+      throw SimError("sim: OSMesaMakeCurrent failed");
   }
 };
 GlContext& gl() {
@@ -57,7 +56,7 @@ GlContext& gl() {
 
 int find(const mjModel* m, mjtObj type, const std::string& name, const char* what, const std::string& scene) {
   const int id = mj_name2id(m, type, name.c_str());
-  if (id < 0) throw std::runtime_error("sim: scene '" + scene + "' has no " + what + " named '" + name + "'");
+  if (id < 0) throw SimError("sim: scene '" + scene + "' has no " + what + " named '" + name + "'");
   return id;
 }
 }  // namespace
@@ -65,16 +64,16 @@ int find(const mjModel* m, mjtObj type, const std::string& name, const char* wha
 World::World(const std::string& scene, int width, int height, bool shadows, std::uint64_t seed)
     : scene_(scene), rng_(seed) {
   char err[1000] = "";
-  if (!std::filesystem::exists(scene)) throw std::runtime_error("sim: scene file '" + scene + "' not found");
+  if (!std::filesystem::exists(scene)) throw SimError("sim: scene file '" + scene + "' not found");
   m_ = mj_loadXML(scene.c_str(), nullptr, err, sizeof err);
-  if (!m_) throw std::runtime_error("sim: cannot load scene '" + scene + "': " + err);
+  if (!m_) throw SimError("sim: cannot load scene '" + scene + "': " + err);
   d_ = mj_makeData(m_);
   if (width > 0) m_->vis.global.offwidth = width;
   if (height > 0) m_->vis.global.offheight = height;
   width_ = m_->vis.global.offwidth;
   height_ = m_->vis.global.offheight;
   if (width_ < 8 || height_ < 8 || width_ > 4096 || height_ > 4096)
-    throw std::runtime_error("sim: image size " + std::to_string(width_) + "x" + std::to_string(height_) +
+    throw SimError("sim: image size " + std::to_string(width_) + "x" + std::to_string(height_) +
                              " is outside 8..4096");
   gl().ensure(width_, height_);
   mjv_defaultScene(&scn_);
@@ -84,7 +83,7 @@ World::World(const std::string& scene, int width, int height, bool shadows, std:
   mjv_makeScene(m_, &scn_, 2000);
   mjr_makeContext(m_, &con_, mjFONTSCALE_100);
   mjr_setBuffer(mjFB_OFFSCREEN, &con_);
-  if (con_.currentBuffer != mjFB_OFFSCREEN) throw std::runtime_error("sim: offscreen rendering is not available");
+  if (con_.currentBuffer != mjFB_OFFSCREEN) throw SimError("sim: offscreen rendering is not available");
   scn_.flags[mjRND_SHADOW] = shadows ? 1 : 0;
   cam_.type = mjCAMERA_FIXED;
   light_diffuse_.assign(m_->light_diffuse, m_->light_diffuse + 3 * m_->nlight);
@@ -100,7 +99,7 @@ World::~World() {
 
 int World::mocap(const std::string& body) const {
   const int b = find(m_, mjOBJ_BODY, body, "body", scene_);
-  if (m_->body_mocapid[b] < 0) throw std::runtime_error("sim: body '" + body + "' in '" + scene_ + "' is not a mocap body");
+  if (m_->body_mocapid[b] < 0) throw SimError("sim: body '" + body + "' in '" + scene_ + "' is not a mocap body");
   return m_->body_mocapid[b];
 }
 
@@ -149,7 +148,7 @@ Image8 World::render(const std::string& camera, bool gray, double noise, double 
     for (int x = 0; x < width_; ++x) {
       const unsigned char* p = row + 3 * x;
       for (int c = 0; c < img.channels; ++c) {
-        double v = gray ? 0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2] : p[c];
+        double v = gray ? luma(p[0], p[1], p[2]) : p[c];
         if (noise > 0) v += noise * nd(rng_);
         img.at(x, y, c) = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
       }

@@ -4,7 +4,6 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 namespace eigenskill {
 
@@ -12,9 +11,9 @@ Range range_of(const Eigen::MatrixXd& P) { return {P.colwise().minCoeff().transp
 
 KnnController::KnnController(Eigen::MatrixXd P, Eigen::MatrixXd Y, int neighbours)
     : P_(std::move(P)), Y_(std::move(Y)), k_(neighbours) {
-  if (P_.rows() != Y_.rows() || P_.rows() < 1) throw std::invalid_argument("knn: need matching, non-empty samples");
+  if (P_.rows() != Y_.rows() || P_.rows() < 1) throw Error("knn: need matching, non-empty samples");
   if (k_ < 1 || k_ > kMaxNeighbours)
-    throw std::invalid_argument("knn: neighbours must be in 1.." + std::to_string(kMaxNeighbours));
+    throw OptionError("SkillOptions.knn_neighbours", "must be in 1.." + std::to_string(kMaxNeighbours));
   k_ = std::min<int>(k_, static_cast<int>(P_.rows()));
   range_ = range_of(P_);
 }
@@ -53,7 +52,7 @@ std::uint32_t KnnController::evaluate(const double* p, double* y) const noexcept
 }
 
 LinearController LinearController::fit(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y) {
-  if (P.rows() != Y.rows() || P.rows() <= P.cols()) throw std::invalid_argument("linear: need more samples than inputs");
+  if (P.rows() != Y.rows() || P.rows() <= P.cols()) throw Error("linear: need more samples than inputs");
   Eigen::MatrixXd A(P.rows(), P.cols() + 1);
   A.col(0).setOnes();
   A.rightCols(P.cols()) = P;

@@ -1,13 +1,18 @@
 // The model file (docs/model-format.md): magic, version, endianness tag, a text header of
 // "key value" lines and array descriptors, a binary blob of little-endian arrays, CRC-32.
+//
+// The loader trusts nothing: a file with a valid checksum can still lie. Every number is parsed
+// whole (signed, no trailing characters, finite), every size and offset is checked with
+// overflow-safe arithmetic against the file and against the other fields before anything is
+// allocated, and every refusal names the file and the field.
 #include <bit>
+#include <cmath>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <map>
 #include <sstream>
-#include <stdexcept>
 
+#include "../util/files.hpp"
+#include "../util/text.hpp"
 #include "controllers.hpp"
 #include "eigenskill/skill.hpp"
 
@@ -16,9 +21,11 @@ static_assert(std::endian::native == std::endian::little, "eigenskill model file
 
 namespace {
 constexpr char kMagic[8] = {'E', 'S', 'K', 'M', 'O', 'D', 'E', 'L'};
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;
 constexpr std::uint32_t kEndianTag = 0x01020304;
 constexpr std::size_t kPrefix = 8 + 4 + 4 + 8;  // magic, version, endian tag, header length
+constexpr std::uint64_t kMaxFileBytes = std::uint64_t{1} << 34;  // 16 GiB
+constexpr int kMaxImages = 64, kMaxImageSide = 1 << 16;
 
 std::string num(double v) {
   char b[40];
@@ -26,18 +33,18 @@ std::string num(double v) {
   return b;
 }
 
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ",") + x;
-  return s.empty() ? "-" : s;
+// Comma lists in the header: "-" is the empty list; an empty item is written as "-" too.
+std::string list(const std::vector<std::string>& v) {
+  if (v.empty()) return "-";
+  std::vector<std::string> items;
+  for (const auto& x : v) items.push_back(x.empty() ? "-" : x);
+  return util::join(items);
 }
-
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  if (s == "-") return out;
-  std::string item;
-  std::istringstream in(s);
-  while (std::getline(in, item, ',')) out.push_back(item);
+std::vector<std::string> unlist(const std::string& s) {
+  if (s == "-") return {};
+  std::vector<std::string> out = util::split(s);
+  for (auto& x : out)
+    if (x == "-") x.clear();
   return out;
 }
 
@@ -45,6 +52,8 @@ class Writer {
  public:
   void kv(const std::string& k, const std::string& v) { header_ += k + " " + v + "\n"; }
   void kv(const std::string& k, double v) { kv(k, num(v)); }
+  void kv(const std::string& k, int v) { kv(k, std::to_string(v)); }
+  void kv(const std::string& k, std::size_t v) { kv(k, std::to_string(v)); }
   template <typename T>
   void array(const std::string& name, const T* data, Eigen::Index rows, Eigen::Index cols) {
     const char* dtype = std::is_same_v<T, double> ? "f64" : std::is_same_v<T, float> ? "f32" : "u8";
@@ -58,6 +67,9 @@ class Writer {
   void matrix(const std::string& name, const M& m) {  // column-major
     const Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, Eigen::Dynamic> c = m;
     array(name, c.data(), c.rows(), c.cols());
+  }
+  void text(const std::string& name, const std::string& s) {
+    array(name, reinterpret_cast<const std::uint8_t*>(s.data()), static_cast<Eigen::Index>(s.size()), 1);
   }
   std::vector<std::uint8_t> bytes() const {
     std::vector<std::uint8_t> out(kMagic, kMagic + 8);
@@ -85,8 +97,8 @@ class Writer {
 
 struct ArrayRef {
   std::string dtype;
-  Eigen::Index rows = 0, cols = 0;
-  std::size_t offset = 0;
+  std::int64_t rows = 0, cols = 0;
+  std::size_t offset = 0;  // into the whole file
 };
 
 class Reader {
@@ -94,79 +106,124 @@ class Reader {
   Reader(const std::vector<std::uint8_t>& b, std::string name) : b_(b), name_(std::move(name)) {
     if (b.size() < kPrefix + 4) fail("truncated (" + std::to_string(b.size()) + " bytes)");
     if (std::memcmp(b.data(), kMagic, 8) != 0) fail("not an eigenskill model (wrong magic)");
-    std::uint32_t version, tag;
+    std::uint32_t tag;
     std::uint64_t hl;
-    std::memcpy(&version, b.data() + 8, 4);
+    std::memcpy(&version_, b.data() + 8, 4);
     std::memcpy(&tag, b.data() + 12, 4);
     std::memcpy(&hl, b.data() + 16, 8);
-    if (tag != kEndianTag) fail("wrong byte order tag (written on a big-endian machine or corrupt)");
-    if (version > kVersion)
-      fail("format version " + std::to_string(version) + " is newer than this eigenskill reads (" +
+    if (tag != kEndianTag) fail("wrong byte order tag (written on a big-endian machine, or corrupt)");
+    if (version_ > kVersion)
+      fail("format version " + std::to_string(version_) + " is newer than this eigenskill reads (" +
            std::to_string(kVersion) + "); upgrade eigenskill");
-    if (version == 0) fail("format version 0 is invalid (corrupt file)");
-    if (hl > b.size() - kPrefix - 4) fail("truncated (header runs past the end)");
+    if (version_ == 0) fail("format version 0 is invalid (corrupt file)");
+    const std::size_t body = b.size() - kPrefix - 4;  // bytes between the prefix and the CRC
+    if (hl > body) fail("truncated (the header runs past the end)");
     std::uint32_t stored;
     std::memcpy(&stored, b.data() + b.size() - 4, 4);
     if (crc32(b.data(), b.size() - 4) != stored) fail("checksum mismatch: the file is corrupt or truncated");
-    blob_ = kPrefix + hl;
-    std::istringstream in(std::string(reinterpret_cast<const char*>(b.data() + kPrefix), hl));
-    std::string line;
-    while (std::getline(in, line)) {
+    const std::size_t blob = kPrefix + static_cast<std::size_t>(hl), blob_end = b.size() - 4;
+    const std::string header(reinterpret_cast<const char*>(b.data() + kPrefix), static_cast<std::size_t>(hl));
+    std::size_t start = 0;
+    while (start < header.size()) {
+      std::size_t end = header.find('\n', start);
+      if (end == std::string::npos) end = header.size();
+      const std::string line = header.substr(start, end - start);
+      start = end + 1;
       if (line.empty()) continue;
       const auto sp = line.find(' ');
-      if (sp == std::string::npos) fail("bad header line '" + line + "'");
+      if (sp == std::string::npos || sp == 0) fail("bad header line '" + line.substr(0, 80) + "'");
       const std::string key = line.substr(0, sp), value = line.substr(sp + 1);
-      if (key == "array") {
-        std::istringstream a(value);
-        std::string nm;
-        ArrayRef r;
-        if (!(a >> nm >> r.dtype >> r.rows >> r.cols >> r.offset) || r.rows < 0 || r.cols < 0)
-          fail("bad array line '" + line + "'");
-        const std::size_t esize = r.dtype == "f64" ? 8 : r.dtype == "f32" ? 4 : 1;
-        if (blob_ + r.offset + static_cast<std::size_t>(r.rows * r.cols) * esize > b.size() - 4)
-          fail("array '" + nm + "' runs past the end of the file");
-        arrays_[nm] = r;
-      } else {
-        kv_[key] = value;
+      if (key != "array") {
+        if (!kv_.emplace(key, value).second) fail("field '" + key + "' appears twice");
+        continue;
       }
+      const auto f = util::split(value, ' ');
+      ArrayRef r;
+      std::int64_t offset = -1;
+      if (f.size() != 5 || !util::parse_int(f[2], r.rows) || !util::parse_int(f[3], r.cols) ||
+          !util::parse_int(f[4], offset) || r.rows < 0 || r.cols < 0 || offset < 0)
+        fail("bad array line '" + line.substr(0, 80) + "' (need: array NAME DTYPE ROWS COLS OFFSET, all >= 0)");
+      r.dtype = f[1];
+      const std::uint64_t esize = r.dtype == "f64" ? 8 : r.dtype == "f32" ? 4 : r.dtype == "u8" ? 1 : 0;
+      if (esize == 0) fail("array '" + f[0] + "' has unknown type '" + r.dtype + "' (f64, f32 or u8)");
+      std::uint64_t count = 0, bytes = 0, at = 0;
+      const bool overflow = __builtin_mul_overflow(static_cast<std::uint64_t>(r.rows), static_cast<std::uint64_t>(r.cols), &count) ||
+                            __builtin_mul_overflow(count, esize, &bytes) ||
+                            __builtin_add_overflow(static_cast<std::uint64_t>(blob), static_cast<std::uint64_t>(offset), &at);
+      if (overflow || at > blob_end || bytes > blob_end - at) fail("array '" + f[0] + "' runs past the end of the file");
+      r.offset = static_cast<std::size_t>(at);
+      if (!arrays_.emplace(f[0], r).second) fail("array '" + f[0] + "' appears twice");
     }
   }
-  [[noreturn]] void fail(const std::string& why) const { throw std::runtime_error("model file '" + name_ + "': " + why); }
+  [[noreturn]] void fail(const std::string& why) const { throw ModelFileError("model file '" + name_ + "': " + why); }
+  std::uint32_t version() const { return version_; }
   bool has(const std::string& k) const { return kv_.count(k) != 0; }
+  bool has_array(const std::string& k) const { return arrays_.count(k) != 0; }
   const std::string& str(const std::string& k) const {
     const auto it = kv_.find(k);
     if (it == kv_.end()) fail("missing field '" + k + "'");
     return it->second;
   }
+  std::string str_or(const std::string& k, const std::string& fallback) const { return has(k) ? str(k) : fallback; }
   double number(const std::string& k) const {
-    try {
-      std::size_t used = 0;
-      const double v = std::stod(str(k), &used);
-      return v;
-    } catch (const std::logic_error&) {
-      fail("field '" + k + "' is not a number");
-    }
+    double v = 0;
+    if (!util::parse_double(str(k), v) || !std::isfinite(v)) fail("field '" + k + "': '" + str(k) + "' is not a finite number");
+    return v;
   }
-  int integer(const std::string& k) const { return static_cast<int>(number(k)); }
+  double number_in(const std::string& k, double lo, double hi) const {
+    const double v = number(k);
+    if (!(v >= lo && v <= hi)) fail("field '" + k + "': " + str(k) + " is outside " + num(lo) + ".." + num(hi));
+    return v;
+  }
+  std::int64_t integer(const std::string& k, std::int64_t lo, std::int64_t hi) const {
+    std::int64_t v = 0;
+    if (!util::parse_int(str(k), v)) fail("field '" + k + "': '" + str(k) + "' is not a whole number");
+    if (v < lo || v > hi) fail("field '" + k + "': " + str(k) + " is outside " + std::to_string(lo) + ".." + std::to_string(hi));
+    return v;
+  }
+  int count(const std::string& k, int hi) const { return static_cast<int>(integer(k, 0, hi)); }
+  // An array of the given shape (rows or cols < 0: any); values must be finite.
   template <typename T>
-  Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> matrix(const std::string& nm) const {
+  Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> matrix(const std::string& nm, std::int64_t rows = -1,
+                                                          std::int64_t cols = -1) const {
     const auto it = arrays_.find(nm);
     if (it == arrays_.end()) fail("missing array '" + nm + "'");
     const auto& r = it->second;
     const char* want = std::is_same_v<T, double> ? "f64" : std::is_same_v<T, float> ? "f32" : "u8";
     if (r.dtype != want) fail("array '" + nm + "' has type " + r.dtype + ", expected " + want);
+    if ((rows >= 0 && r.rows != rows) || (cols >= 0 && r.cols != cols))
+      fail("array '" + nm + "' is " + std::to_string(r.rows) + "x" + std::to_string(r.cols) + ", expected " +
+           (rows >= 0 ? std::to_string(rows) : "any") + "x" + (cols >= 0 ? std::to_string(cols) : "any"));
     Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> m(r.rows, r.cols);
-    if (m.size() > 0) std::memcpy(m.data(), b_.data() + blob_ + r.offset, static_cast<std::size_t>(m.size()) * sizeof(T));
+    if (m.size() > 0) std::memcpy(m.data(), b_.data() + r.offset, static_cast<std::size_t>(m.size()) * sizeof(T));
+    if constexpr (!std::is_same_v<T, std::uint8_t>)
+      if (!m.allFinite()) fail("array '" + nm + "' contains NaN or Inf");
     return m;
+  }
+  template <typename T>
+  Eigen::Matrix<T, Eigen::Dynamic, 1> vector(const std::string& nm, std::int64_t size = -1) const {
+    return matrix<T>(nm, size, 1).col(0);
+  }
+  std::string text(const std::string& nm) const {
+    const auto m = matrix<std::uint8_t>(nm, -1, 1);
+    return {reinterpret_cast<const char*>(m.data()), static_cast<std::size_t>(m.size())};
   }
 
  private:
   const std::vector<std::uint8_t>& b_;
   std::string name_;
-  std::size_t blob_ = 0;
+  std::uint32_t version_ = 0;
   std::map<std::string, std::string> kv_;
   std::map<std::string, ArrayRef> arrays_;
 };
+
+constexpr std::pair<Termination, std::string_view> kTerminations[] = {
+    {Termination::converged, "converged"}, {Termination::iteration_limit, "iteration_limit"}, {Termination::completed, "completed"}};
+Termination termination_of(const Reader& r, const std::string& k) {
+  for (const auto& [t, name] : kTerminations)
+    if (r.str(k) == name) return t;
+  r.fail("field '" + k + "': '" + r.str(k) + "' is not a termination (converged, iteration_limit, completed)");
+}
 }  // namespace
 
 std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
@@ -190,9 +247,10 @@ class ModelFile {
     Writer w;
     const auto& o = m.options_;
     w.kv("format", "eigenskill-model");
-    w.kv("image_columns", join(m.image_columns_));
-    w.kv("inputs", join(o.inputs));
-    w.kv("outputs", join(o.outputs));
+    w.kv("image_columns", list(m.image_columns_));
+    w.kv("inputs", list(o.inputs));
+    w.kv("outputs", list(o.outputs));
+    w.kv("output_units", list(m.output_units_));
     w.kv("fingerprint", std::to_string(m.fingerprint_));
     w.kv("unfamiliar_threshold", m.unfamiliar_threshold_);
     w.kv("unfamiliar_factor", o.unfamiliar_factor);
@@ -201,10 +259,10 @@ class ModelFile {
     w.kv("components", o.eigenspace.components);
     w.kv("controller", to_string(o.controller));
     // preprocessing (§3.1, Fig. 13)
-    const auto& po = m.pre_.options();
-    w.kv("preprocess.c", po.c);
+    const auto& po = o.preprocess;  // the fitted preprocessor's options (cleared for numeric models)
+    w.kv("preprocess.c", static_cast<double>(po.c));
     w.kv("preprocess.balance", po.balance ? 1 : 0);
-    w.kv("preprocess.images", static_cast<double>(po.images.size()));
+    w.kv("preprocess.images", po.images.size());
     for (std::size_t i = 0; i < po.images.size(); ++i) {
       const auto& im = po.images[i];
       const std::string p = "preprocess.image." + std::to_string(i) + ".";
@@ -212,11 +270,11 @@ class ModelFile {
       w.kv(p + "roi", im.roi ? im.roi->str() : "-");
       w.kv(p + "colour", im.colour ? 1 : 0);
       w.kv(p + "filter", to_string(im.filter));
-      w.kv(p + "weight", im.weight);
+      w.kv(p + "weight", static_cast<double>(im.weight));
     }
-    w.kv("preprocess.numeric_weight", po.numeric.weight);
-    w.kv("preprocess.numeric", static_cast<double>(po.numeric.indices.size()));
-    w.kv("preprocess.shapes", static_cast<double>(m.pre_.input_shapes().size()));
+    w.kv("preprocess.numeric_weight", static_cast<double>(po.numeric.weight));
+    w.kv("preprocess.numeric", po.numeric.indices.size());
+    w.kv("preprocess.shapes", m.pre_.input_shapes().size());
     for (std::size_t i = 0; i < m.pre_.input_shapes().size(); ++i) {
       const auto& s = m.pre_.input_shapes()[i];
       w.kv("preprocess.shape." + std::to_string(i), std::to_string(s[0]) + " " + std::to_string(s[1]) + " " + std::to_string(s[2]));
@@ -225,12 +283,17 @@ class ModelFile {
     w.matrix("numeric_scale", m.pre_.numeric_scale());
     // eigenspace (§2.2)
     const auto& e = m.eigenspace_;
-    w.kv("eigenspace.solver", e.solver().empty() ? "-" : e.solver());
-    w.kv("eigenspace.samples", static_cast<double>(e.samples()));
+    const auto& es = e.summary();
+    w.kv("eigenspace.solver", es.solver.empty() ? "-" : es.solver);
+    w.kv("eigenspace.termination", to_string(es.termination));
+    w.kv("eigenspace.message", es.message.empty() ? "-" : es.message);
+    w.kv("eigenspace.passes", es.passes);
+    w.kv("eigenspace.samples", static_cast<std::size_t>(e.samples()));
     w.kv("eigenspace.total_variance", e.total_variance());
     w.matrix("mean", e.mean());
     w.matrix("eigenvectors", e.eigenvectors());
     w.matrix("eigenvalues", e.eigenvalues());
+    w.matrix("spectrum", e.spectrum());
     // controller (§2.3, §4.3)
     const Controller& c = *m.controller_;
     if (const auto* b = dynamic_cast<const BsplineSkillController*>(&c)) {
@@ -251,102 +314,187 @@ class ModelFile {
       w.matrix("range_lo", l->range().lo);
       w.matrix("range_hi", l->range().hi);
     }
+    // how it was fitted
+    const auto& s = m.summary_;
+    w.kv("fit.frames", s.frames);
+    w.kv("fit.method", s.controller.method.empty() ? "-" : s.controller.method);
+    w.kv("fit.termination", to_string(s.controller.termination));
+    w.kv("fit.message", s.controller.message.empty() ? "-" : s.controller.message);
+    w.kv("fit.iterations", s.controller.cg_iterations + s.controller.epochs);
+    w.kv("fit.knots_moved", s.controller.knots_moved);
+    w.kv("fit.validation_folds", s.validation_folds);
+    w.matrix("training_rms", s.training_rms);
+    w.matrix("validation_rms", s.validation_rms);
     w.matrix("training_projections", m.train_P_);
     w.matrix("training_outputs", m.train_Y_);
     w.matrix("training_residuals", m.train_residuals_);
-    w.array("training_report", reinterpret_cast<const std::uint8_t*>(m.training_report_.data()),
-            static_cast<Eigen::Index>(m.training_report_.size()), 1);
+    w.text("training_report", m.training_report_);
     return w.bytes();
   }
 
   static SkillModel read(const std::vector<std::uint8_t>& bytes, const std::string& name) {
-    Reader r(bytes, name);
-    if (r.str("format") != "eigenskill-model") r.fail("not an eigenskill model");
+    const Reader r(bytes, name);
+    if (r.str("format") != "eigenskill-model") r.fail("field 'format' is not eigenskill-model");
     SkillModel m;
     auto& o = m.options_;
     try {
-      m.image_columns_ = split_list(r.str("image_columns"));
-      o.inputs = split_list(r.str("inputs"));
-      o.outputs = split_list(r.str("outputs"));
-      m.fingerprint_ = std::stoull(r.str("fingerprint"));
-      m.unfamiliar_threshold_ = r.number("unfamiliar_threshold");
-      o.unfamiliar_factor = r.number("unfamiliar_factor");
-      o.knot_margin = r.number("knot_margin");
-      o.order = r.integer("order");
-      o.eigenspace.components = r.integer("components");
+      m.image_columns_ = unlist(r.str("image_columns"));
+      o.inputs = unlist(r.str("inputs"));
+      o.outputs = unlist(r.str("outputs"));
+      if (o.outputs.empty()) r.fail("field 'outputs' is empty: a model has at least one output");
+      if (o.inputs.size() > 1024 || m.image_columns_.size() > static_cast<std::size_t>(kMaxImages))
+        r.fail("field 'inputs' or 'image_columns' lists too many columns");
+      m.output_units_ = r.version() >= 2 ? unlist(r.str("output_units")) : std::vector<std::string>();
+      m.output_units_.resize(o.outputs.size());
+      if (!util::parse_int(r.str("fingerprint"), m.fingerprint_)) r.fail("field 'fingerprint' is not a whole number");
+      o.unfamiliar_factor = r.number_in("unfamiliar_factor", 1e-12, 1e12);
+      o.knot_margin = r.number_in("knot_margin", 0, 10);
+      o.order = static_cast<int>(r.integer("order", 1, kMaxOrder));
+      o.eigenspace.components = static_cast<int>(r.integer("components", 0, kMaxInputs));
       o.controller = controller_from_string(r.str("controller"));
-      PreprocessOptions po;
-      po.c = static_cast<float>(r.number("preprocess.c"));
-      po.balance = r.integer("preprocess.balance") != 0;
-      po.images.clear();
-      for (int i = 0; i < r.integer("preprocess.images"); ++i) {
-        const std::string p = "preprocess.image." + std::to_string(i) + ".";
-        ImageModality im;
-        im.source = r.integer(p + "source");
-        if (r.str(p + "roi") != "-") im.roi = Roi::parse(r.str(p + "roi"));
-        im.colour = r.integer(p + "colour") != 0;
-        im.filter = image_filter_from_string(r.str(p + "filter"));
-        im.weight = static_cast<float>(r.number(p + "weight"));
-        po.images.push_back(im);
+      const Eigen::Index n = o.eigenspace.components, q = static_cast<Eigen::Index>(o.outputs.size());
+      read_preprocessing(r, m);
+      if (n > 0) {
+        m.unfamiliar_threshold_ = r.number_in("unfamiliar_threshold", 1e-300, 1e300);
+        read_eigenspace(r, m);
       }
-      po.numeric.weight = static_cast<float>(r.number("preprocess.numeric_weight"));
-      for (int j = 0; j < r.integer("preprocess.numeric"); ++j) po.numeric.indices.push_back(j);
-      std::vector<std::array<int, 3>> shapes;
-      for (int i = 0; i < r.integer("preprocess.shapes"); ++i) {
-        std::istringstream s(r.str("preprocess.shape." + std::to_string(i)));
-        std::array<int, 3> sh{};
-        if (!(s >> sh[0] >> sh[1] >> sh[2]) || sh[0] <= 0 || sh[1] <= 0 || sh[2] <= 0) r.fail("bad image shape");
-        shapes.push_back(sh);
-      }
-      o.preprocess = po;
-      if (o.eigenspace.components > 0) {
-        m.pre_ = Preprocessor::from_parts(po, shapes, r.matrix<double>("numeric_mean").col(0),
-                                          r.matrix<double>("numeric_scale").col(0));
-        Eigen::VectorXf mean = r.matrix<float>("mean").col(0);
-        Eigen::MatrixXf vecs = r.matrix<float>("eigenvectors");
-        Eigen::VectorXf vals = r.matrix<float>("eigenvalues").col(0);
-        if (mean.size() != m.pre_.dim()) r.fail("eigenspace dimension does not match the preprocessing");
-        m.eigenspace_ = Eigenspace::from_parts(std::move(mean), std::move(vecs), std::move(vals),
-                                               r.number("eigenspace.total_variance"), r.str("eigenspace.solver"),
-                                               static_cast<Eigen::Index>(r.number("eigenspace.samples")));
-      }
-      switch (o.controller) {
-        case ControllerKind::bspline: {
-          std::vector<KnotVector> knots;
-          for (int j = 0; j < r.integer("bspline.inputs"); ++j) {
-            const Eigen::MatrixXd t = r.matrix<double>("knots." + std::to_string(j));
-            knots.emplace_back(r.integer("bspline.order." + std::to_string(j)),
-                               std::vector<double>(t.data(), t.data() + t.size()));
-          }
-          const Eigen::MatrixXd V = r.matrix<double>("control_vertices");
-          BsplineController c(std::move(knots), static_cast<int>(V.cols()));
-          if (V.rows() != c.rules()) r.fail("control vertices do not match the knot grid");
-          c.control_vertices() = V;
-          m.controller_ = std::make_unique<BsplineSkillController>(std::move(c));
-          break;
-        }
-        case ControllerKind::knn:
-          m.controller_ = std::make_unique<KnnController>(r.matrix<double>("knn_points"), r.matrix<double>("knn_values"),
-                                                          r.integer("knn.neighbours"));
-          break;
-        case ControllerKind::linear:
-          m.controller_ = std::make_unique<LinearController>(
-              r.matrix<double>("linear_weights"),
-              Range{r.matrix<double>("range_lo").col(0), r.matrix<double>("range_hi").col(0)});
-          break;
-      }
-      if (m.controller_->outputs() != static_cast<int>(o.outputs.size())) r.fail("controller outputs do not match");
-      if (o.eigenspace.components > 0 && m.controller_->inputs() != m.eigenspace_.components())
-        r.fail("controller inputs do not match the eigenspace");
-      m.train_P_ = r.matrix<double>("training_projections");
-      m.train_Y_ = r.matrix<double>("training_outputs");
-      m.train_residuals_ = r.matrix<double>("training_residuals").col(0);
-      const auto rep = r.matrix<std::uint8_t>("training_report");
-      m.training_report_.assign(reinterpret_cast<const char*>(rep.data()), static_cast<std::size_t>(rep.size()));
-    } catch (const std::invalid_argument& e) {
+      const Eigen::Index inputs = n > 0 ? n : static_cast<Eigen::Index>(o.inputs.size());
+      if (inputs < 1 || inputs > kMaxInputs) r.fail("the controller would have " + std::to_string(inputs) + " inputs (1..8)");
+      read_controller(r, m, inputs, q);
+      const Eigen::MatrixXd P = r.matrix<double>("training_projections", -1, inputs);
+      m.train_Y_ = r.matrix<double>("training_outputs", P.rows(), q);
+      m.train_P_ = P;
+      m.train_residuals_ = r.vector<double>("training_residuals", n > 0 ? P.rows() : 0);
+      m.training_report_ = r.text("training_report");
+      read_summary(r, m, q);
+    } catch (const OptionError& e) {
+      r.fail(std::string("inconsistent content: ") + e.what());
+    } catch (const ModelFileError&) {
+      throw;
+    } catch (const Error& e) {
       r.fail(std::string("inconsistent content: ") + e.what());
     }
     return m;
+  }
+
+ private:
+  static void read_preprocessing(const Reader& r, SkillModel& m) {
+    auto& o = m.options_;
+    PreprocessOptions po;
+    po.c = static_cast<float>(r.number_in("preprocess.c", 1e-30, 1e30));
+    po.balance = r.integer("preprocess.balance", 0, 1) != 0;
+    po.images.clear();
+    const int nshapes = r.count("preprocess.shapes", kMaxImages);
+    std::vector<std::array<int, 3>> shapes;
+    for (int i = 0; i < nshapes; ++i) {
+      const auto f = util::split(r.str("preprocess.shape." + std::to_string(i)), ' ');
+      std::array<int, 3> sh{};
+      if (f.size() != 3 || !util::parse_int(f[0], sh[0]) || !util::parse_int(f[1], sh[1]) || !util::parse_int(f[2], sh[2]) ||
+          sh[0] < 1 || sh[1] < 1 || sh[0] > kMaxImageSide || sh[1] > kMaxImageSide || (sh[2] != 1 && sh[2] != 3))
+        r.fail("field 'preprocess.shape." + std::to_string(i) + "' is not 'W H C' with W, H in 1..65536 and C 1 or 3");
+      shapes.push_back(sh);
+    }
+    const int nimages = r.count("preprocess.images", kMaxImages);
+    for (int i = 0; i < nimages; ++i) {
+      const std::string p = "preprocess.image." + std::to_string(i) + ".";
+      ImageModality im;
+      im.source = static_cast<int>(r.integer(p + "source", 0, nshapes - 1));
+      const auto& sh = shapes[static_cast<std::size_t>(im.source)];
+      if (r.str(p + "roi") != "-") {
+        im.roi = Roi::parse(r.str(p + "roi"));
+        if (!im.roi->inside(sh[0], sh[1]))
+          r.fail("field '" + p + "roi' (" + im.roi->str() + ") is not inside the " + std::to_string(sh[0]) + "x" +
+                 std::to_string(sh[1]) + " image");
+      }
+      im.colour = r.integer(p + "colour", 0, 1) != 0;
+      im.filter = image_filter_from_string(r.str(p + "filter"));
+      im.weight = static_cast<float>(r.number_in(p + "weight", 1e-30, 1e30));
+      po.images.push_back(im);
+    }
+    po.numeric.weight = static_cast<float>(r.number_in("preprocess.numeric_weight", 1e-30, 1e30));
+    const int numeric = r.count("preprocess.numeric", static_cast<int>(o.inputs.size()));
+    for (int j = 0; j < numeric; ++j) po.numeric.indices.push_back(j);
+    o.preprocess = po;
+    if (o.eigenspace.components == 0) return;
+    if (nimages == 0 && numeric == 0) r.fail("an eigenspace model needs an image or numeric modality");
+    if (numeric != static_cast<int>(o.inputs.size())) r.fail("field 'preprocess.numeric' does not match 'inputs'");
+    if (nshapes != static_cast<int>(m.image_columns_.size())) r.fail("field 'preprocess.shapes' does not match 'image_columns'");
+    m.pre_ = Preprocessor::from_parts(po, shapes, r.vector<double>("numeric_mean", numeric),
+                                      r.vector<double>("numeric_scale", numeric));
+  }
+
+  static void read_eigenspace(const Reader& r, SkillModel& m) {
+    const Eigen::Index dim = m.pre_.dim(), n = m.options_.eigenspace.components;
+    EigenspaceSummary s;
+    s.solver = r.str("eigenspace.solver");
+    if (r.version() >= 2) {
+      s.termination = termination_of(r, "eigenspace.termination");
+      s.message = r.str("eigenspace.message");
+      s.passes = static_cast<int>(r.integer("eigenspace.passes", 0, 1'000'000));
+    }
+    Eigen::VectorXf mean = r.vector<float>("mean", dim);
+    Eigen::MatrixXf vecs = r.matrix<float>("eigenvectors", dim, n);
+    Eigen::VectorXf vals = r.vector<float>("eigenvalues", n);
+    Eigen::VectorXd spectrum = r.has_array("spectrum") ? r.vector<double>("spectrum") : Eigen::VectorXd();
+    if (spectrum.size() && spectrum.size() < n) r.fail("array 'spectrum' has fewer values than the eigenspace's components");
+    m.eigenspace_ = Eigenspace::from_parts(std::move(mean), std::move(vecs), std::move(vals),
+                                           r.number_in("eigenspace.total_variance", 0, 1e300), std::move(s),
+                                           static_cast<Eigen::Index>(r.integer("eigenspace.samples", 2, 1LL << 40)),
+                                           std::move(spectrum));
+  }
+
+  static void read_controller(const Reader& r, SkillModel& m, Eigen::Index inputs, Eigen::Index q) {
+    switch (m.options_.controller) {
+      case ControllerKind::bspline: {
+        if (r.integer("bspline.inputs", 1, kMaxInputs) != inputs) r.fail("field 'bspline.inputs' does not match the components");
+        std::vector<KnotVector> knots;
+        std::uint64_t rules = 1;
+        for (Eigen::Index j = 0; j < inputs; ++j) {
+          const Eigen::VectorXd t = r.vector<double>("knots." + std::to_string(j));
+          knots.emplace_back(static_cast<int>(r.integer("bspline.order." + std::to_string(j), 1, kMaxOrder)),
+                             std::vector<double>(t.data(), t.data() + t.size()));
+          if (__builtin_mul_overflow(rules, static_cast<std::uint64_t>(knots.back().count()), &rules))
+            r.fail("the knot grid has too many rules");
+        }
+        // The control vertices must exist in the file before the grid is allocated.
+        const Eigen::MatrixXd V = r.matrix<double>("control_vertices", -1, q);
+        if (static_cast<std::uint64_t>(V.rows()) != rules)
+          r.fail("array 'control_vertices' has " + std::to_string(V.rows()) + " rows, the knot grid " +
+                 std::to_string(rules) + " rules");
+        BsplineController c(std::move(knots), static_cast<int>(q), std::numeric_limits<std::size_t>::max());
+        c.control_vertices() = V;
+        m.controller_ = std::make_unique<BsplineSkillController>(std::move(c));
+        return;
+      }
+      case ControllerKind::knn: {
+        const Eigen::MatrixXd P = r.matrix<double>("knn_points", -1, inputs);
+        if (P.rows() < 1) r.fail("array 'knn_points' is empty");
+        m.controller_ = std::make_unique<KnnController>(P, r.matrix<double>("knn_values", P.rows(), q),
+                                                        static_cast<int>(r.integer("knn.neighbours", 1, KnnController::kMaxNeighbours)));
+        return;
+      }
+      case ControllerKind::linear:
+        m.controller_ = std::make_unique<LinearController>(
+            r.matrix<double>("linear_weights", inputs + 1, q),
+            Range{r.vector<double>("range_lo", inputs), r.vector<double>("range_hi", inputs)});
+        return;
+    }
+  }
+
+  static void read_summary(const Reader& r, SkillModel& m, Eigen::Index q) {
+    auto& s = m.summary_;
+    s.eigenspace = m.eigenspace_.summary();
+    if (r.version() < 2) return;
+    s.frames = static_cast<std::size_t>(r.integer("fit.frames", 0, 1LL << 40));
+    s.controller.method = r.str("fit.method");
+    s.controller.termination = termination_of(r, "fit.termination");
+    s.controller.message = r.str("fit.message");
+    (s.controller.method == "lsq" ? s.controller.cg_iterations : s.controller.epochs) =
+        static_cast<int>(r.integer("fit.iterations", 0, 1LL << 30));
+    s.controller.knots_moved = static_cast<int>(r.integer("fit.knots_moved", 0, 1LL << 30));
+    s.validation_folds = static_cast<int>(r.integer("fit.validation_folds", 0, 100));
+    s.training_rms = r.vector<double>("training_rms", q);
+    s.validation_rms = r.vector<double>("validation_rms", s.validation_folds ? q : 0);
   }
 };
 
@@ -356,27 +504,13 @@ SkillModel deserialise(const std::vector<std::uint8_t>& bytes, const std::string
 }
 
 void SkillModel::save(const std::string& path) const {
-  if (!controller_) throw std::runtime_error("model: nothing to save (not trained)");
+  if (!controller_) throw ModelFileError("model file '" + path + "': nothing to save (the model is not trained)");
   const auto bytes = serialise(*this);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("model file '" + path + "': cannot write (check the folder exists and is writable)");
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::filesystem::remove(tmp);
-      throw std::runtime_error("model file '" + path + "': write failed (disk full?)");
-    }
-  }
-  std::filesystem::rename(tmp, path);
+  util::write_file_atomic<ModelFileError>(path, bytes.data(), bytes.size(), "model file");
 }
 
 SkillModel SkillModel::load(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("model file '" + path + "': cannot open");
-  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return deserialise(bytes, path);
+  return deserialise(util::read_file<ModelFileError>(path, "model file", kMaxFileBytes), path);
 }
 
 }  // namespace eigenskill

@@ -4,55 +4,69 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
 
+#include "../util/names.hpp"
 #include "controllers.hpp"
 
 namespace eigenskill {
+using Eigen::Index;
 
-std::string to_string(ControllerKind k) {
-  switch (k) {
-    case ControllerKind::bspline: return "bspline";
-    case ControllerKind::knn: return "knn";
-    case ControllerKind::linear: return "linear";
-  }
-  return "?";
-}
+namespace {
+constexpr std::pair<ControllerKind, std::string_view> kControllerNames[] = {
+    {ControllerKind::bspline, "bspline"}, {ControllerKind::knn, "knn"}, {ControllerKind::linear, "linear"}};
+constexpr std::pair<PredictStatus, std::string_view> kStatusNames[] = {
+    {PredictStatus::ok, "ok"},
+    {PredictStatus::outside_trained_region, "outside_trained_region"},
+    {PredictStatus::unfamiliar_pattern, "unfamiliar_pattern"},
+    {PredictStatus::bad_input, "bad_input"}};
+const std::vector<int> kDefaultBasis = {11, 7, 7, 5, 5, 3, 3, 3};
+}  // namespace
 
+std::string to_string(ControllerKind k) { return util::name_of(kControllerNames, k); }
 ControllerKind controller_from_string(const std::string& s) {
-  if (s == "bspline") return ControllerKind::bspline;
-  if (s == "knn") return ControllerKind::knn;
-  if (s == "linear") return ControllerKind::linear;
-  throw std::invalid_argument("controller '" + s + "': use bspline, knn or linear");
+  return util::parse_name(kControllerNames, s, "SkillOptions.controller");
 }
+std::string to_string(PredictStatus s) { return util::name_of(kStatusNames, s); }
 
-std::string to_string(PredictStatus s) {
-  switch (s) {
-    case PredictStatus::ok: return "ok";
-    case PredictStatus::outside_trained_region: return "outside_trained_region";
-    case PredictStatus::unfamiliar_pattern: return "unfamiliar_pattern";
-    case PredictStatus::bad_input: return "bad_input";
-  }
-  return "?";
-}
-
-std::string SkillOptions::check() const {
+std::optional<OptionError> SkillOptions::check() const {
+  auto bad = [](const char* field, const std::string& why) { return OptionError(std::string("SkillOptions.") + field, why); };
   if (eigenspace.components < 0 || eigenspace.components > kMaxInputs)
-    return "components must be in 0.." + std::to_string(kMaxInputs) + " (the controller takes at most 8 inputs)";
-  if (order < 1 || order > kMaxOrder) return "order must be in 1.." + std::to_string(kMaxOrder);
+    return OptionError("EigenspaceOptions.components",
+                       "must be in 0.." + std::to_string(kMaxInputs) + " (the controller takes at most 8 inputs)");
+  if (order < 1 || order > kMaxOrder) return bad("order", "must be in 1.." + std::to_string(kMaxOrder));
+  if (basis.size() > static_cast<std::size_t>(kMaxInputs)) return bad("basis", "at most 8 counts");
   for (int b : basis)
-    if (b < order) return "every basis count must be >= the order (" + std::to_string(order) + ")";
-  if (!(knot_margin >= 0)) return "knot margin must be >= 0";
-  if (!(unfamiliar_factor > 0)) return "unfamiliar factor must be > 0";
-  if (eigenspace.components > 0) {
-    if (auto why = eigenspace.check(); !why.empty()) return why;
+    if (b < order || b > 10000)
+      return bad("basis", "every count must be in " + std::to_string(order) + "..10000 (>= the order)");
+  if (!(knot_margin >= 0 && knot_margin <= 10)) return bad("knot_margin", "must be in 0..10");
+  if (knn_neighbours < 1 || knn_neighbours > 32) return bad("knn_neighbours", "must be in 1..32");
+  if (!(unfamiliar_factor > 0) || !std::isfinite(unfamiliar_factor)) return bad("unfamiliar_factor", "must be a finite number > 0");
+  if (validation_folds < 0 || validation_folds == 1 || validation_folds > 100)
+    return bad("validation_folds", "must be 0 (none) or in 2..100");
+  if (eigenspace.components > 0)
+    if (auto e = eigenspace.check()) return e;
+  if (auto e = training.check()) return e;
+  return std::nullopt;
+}
+
+std::string FitSummary::full() const {
+  std::ostringstream o;
+  o.precision(6);
+  o << "frames        " << frames << "\n";
+  if (!eigenspace.solver.empty()) o << "eigenspace    " << eigenspace.brief() << "\n";
+  o << controller.full();
+  o << "training RMS ";
+  for (Index i = 0; i < training_rms.size(); ++i) o << " " << training_rms[i];
+  o << "\n";
+  if (validation_rms.size()) {
+    o << validation_folds << "-fold validation RMS";
+    for (Index i = 0; i < validation_rms.size(); ++i) o << " " << validation_rms[i];
+    o << "\n";
   }
-  return {};
+  return o.str();
 }
 
 namespace {
-const std::vector<int> kDefaultBasis = {11, 7, 7, 5, 5, 3, 3, 3};
-
 std::uint64_t fnv1a(std::uint64_t h, const void* data, std::size_t n) {
   const auto* p = static_cast<const unsigned char*>(data);
   for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
@@ -62,10 +76,10 @@ std::uint64_t fnv1a(std::uint64_t h, const void* data, std::size_t n) {
 double quantile(Eigen::VectorXd v, double q) {
   if (v.size() == 0) return 0;
   std::sort(v.data(), v.data() + v.size());
-  const double pos = q * (v.size() - 1);
-  const auto lo = static_cast<Eigen::Index>(pos);
-  const auto hi = std::min<Eigen::Index>(lo + 1, v.size() - 1);
-  return v[lo] + (pos - lo) * (v[hi] - v[lo]);
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<Index>(pos);
+  const auto hi = std::min<Index>(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
 // Frames of a dataset, preprocessed, as a pattern stream (streaming eigenspace fit).
@@ -73,15 +87,17 @@ class DatasetPatterns final : public PatternStream<float> {
  public:
   DatasetPatterns(const Dataset& d, const Preprocessor& p, const std::vector<std::string>& inputs, const ProgressFn& prog)
       : d_(d), p_(p), inputs_(inputs), progress_(prog) {}
-  Eigen::Index dim() const override { return p_.dim(); }
-  void rewind() override { next_ = 0; ++pass_; }
-  Eigen::Index read(Eigen::Ref<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> b) override {
-    Eigen::Index r = 0;
+  Index dim() const override { return p_.dim(); }
+  void rewind() override {
+    next_ = 0;
+    ++pass_;
+  }
+  Index read(Eigen::Ref<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> b) override {
+    Index r = 0;
     for (; r < b.rows() && next_ < d_.size(); ++r, ++next_) {
       const Frame f = d_.load_frame(next_, inputs_);
       const auto s = p_.apply(f, std::span<float>(b.row(r).data(), static_cast<std::size_t>(b.cols())));
-      if (s != PatternStatus::ok)
-        throw std::invalid_argument("dataset row " + std::to_string(next_ + 1) + ": " + to_string(s));
+      if (s != PatternStatus::ok) throw DatasetError("dataset row " + std::to_string(next_ + 1) + ": " + to_string(s));
       if (progress_) progress_({"eigenspace pass " + std::to_string(pass_), next_ + 1, d_.size()});
     }
     return r;
@@ -95,6 +111,110 @@ class DatasetPatterns final : public PatternStream<float> {
   std::size_t next_ = 0;
   int pass_ = 0;
 };
+
+// The outputs to learn: as given, else the dataset's '# outputs:' line, else every numeric column
+// that is not an input.
+void resolve_columns(const Dataset& data, SkillOptions& opt) {
+  for (const auto& c : opt.inputs) data.numeric_index(c);  // throws naming the column
+  if (opt.outputs.empty()) opt.outputs = data.default_outputs();
+  if (opt.outputs.empty())
+    for (const auto& c : data.numeric_columns())
+      if (std::find(opt.inputs.begin(), opt.inputs.end(), c) == opt.inputs.end()) opt.outputs.push_back(c);
+  if (opt.outputs.empty()) throw OptionError("SkillOptions.outputs", "no output columns (every numeric column is an input)");
+  for (const auto& c : opt.outputs) {
+    data.numeric_index(c);
+    if (std::find(opt.inputs.begin(), opt.inputs.end(), c) != opt.inputs.end())
+      throw OptionError("SkillOptions.outputs", "column '" + c + "' is both an input and an output");
+  }
+}
+
+// Knot vectors over the training range of each component, widened by the margin (§3.2 step 3).
+std::vector<KnotVector> knots_for(const SkillOptions& opt, const Eigen::MatrixXd& P) {
+  const int inputs = static_cast<int>(P.cols());
+  if (!opt.basis.empty() && static_cast<int>(opt.basis.size()) < inputs)
+    throw OptionError("SkillOptions.basis", std::to_string(opt.basis.size()) + " counts for " + std::to_string(inputs) +
+                                                " controller inputs; give one count per component");
+  std::vector<KnotVector> knots;
+  for (int j = 0; j < inputs; ++j) {
+    const int count = opt.basis.empty() ? std::max(kDefaultBasis[static_cast<std::size_t>(j)], opt.order)
+                                        : opt.basis[static_cast<std::size_t>(j)];
+    double lo = P.col(j).minCoeff(), hi = P.col(j).maxCoeff();
+    const double w = std::max(hi - lo, 1e-9);
+    lo -= opt.knot_margin * w;
+    hi += opt.knot_margin * w;
+    if (opt.quantile_knots) {
+      const std::vector<double> col(P.col(j).data(), P.col(j).data() + P.rows());
+      knots.push_back(KnotVector::quantiles(opt.order, count, col, lo, hi));
+    } else {
+      knots.push_back(KnotVector::uniform(opt.order, count, lo, hi));
+    }
+  }
+  return knots;
+}
+
+// Step 2 of §3.2 onwards: the controller on the projections. `start` (optional) gives the knots
+// and the initial control vertices of a B-spline (cross-validation starts from the full fit).
+std::unique_ptr<Controller> fit_controller(const SkillOptions& opt, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
+                                           TrainingSummary& summary, const BsplineController* start = nullptr) {
+  switch (opt.controller) {
+    case ControllerKind::bspline: {
+      BsplineController c = start ? *start : BsplineController(knots_for(opt, P), static_cast<int>(Y.cols()));
+      TrainingOptions t = opt.training;
+      if (start) t.adapt_knots = false;
+      summary = train(c, P, Y, t);
+      return std::make_unique<BsplineSkillController>(std::move(c));
+    }
+    case ControllerKind::knn:
+      summary = {};
+      summary.method = "knn";
+      summary.message = std::to_string(opt.knn_neighbours) + " neighbours over " + std::to_string(P.rows()) +
+                        " training projections";
+      return make_knn(P, Y, opt.knn_neighbours);
+    case ControllerKind::linear:
+      summary = {};
+      summary.method = "linear";
+      summary.termination = Termination::converged;
+      summary.message = "least squares on " + std::to_string(P.cols()) + " inputs (column-pivoting QR)";
+      return make_linear(P, Y);
+  }
+  throw Error("train: unknown controller");
+}
+
+Eigen::VectorXd rms_on(const Controller& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y) {
+  Eigen::VectorXd sum2 = Eigen::VectorXd::Zero(Y.cols()), p(P.cols()), y(Y.cols());
+  for (Index i = 0; i < P.rows(); ++i) {
+    p = P.row(i).transpose();
+    c.evaluate(p.data(), y.data());
+    sum2 += (y - Y.row(i).transpose()).cwiseAbs2();
+  }
+  return (sum2 / static_cast<double>(std::max<Index>(P.rows(), 1))).cwiseSqrt();
+}
+
+// k-fold cross-validation of the controller on the fixed eigenspace (fold f holds frames i ≡ f
+// mod k): the error to expect on frames near, but not in, the training set.
+Eigen::VectorXd cross_validate(const SkillOptions& opt, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
+                               const Controller& full, const ProgressFn& progress) {
+  const int k = opt.validation_folds;
+  if (k < 2 || P.rows() < 2 * k) return {};
+  const auto* b = dynamic_cast<const BsplineSkillController*>(&full);
+  Eigen::VectorXd sum2 = Eigen::VectorXd::Zero(Y.cols());
+  for (int f = 0; f < k; ++f) {
+    const Index held = (P.rows() - f + k - 1) / k;
+    Eigen::MatrixXd Pt(P.rows() - held, P.cols()), Yt(P.rows() - held, Y.cols()), Ph(held, P.cols()), Yh(held, Y.cols());
+    for (Index i = 0, t = 0, h = 0; i < P.rows(); ++i) {
+      if (i % k == f) {
+        Ph.row(h) = P.row(i), Yh.row(h++) = Y.row(i);
+      } else {
+        Pt.row(t) = P.row(i), Yt.row(t++) = Y.row(i);
+      }
+    }
+    TrainingSummary s;
+    const auto c = fit_controller(opt, Pt, Yt, s, b ? &b->bspline() : nullptr);
+    sum2 += rms_on(*c, Ph, Yh).cwiseAbs2() * static_cast<double>(held);
+    if (progress) progress({"validation", static_cast<std::size_t>(f + 1), static_cast<std::size_t>(k)});
+  }
+  return (sum2 / static_cast<double>(P.rows())).cwiseSqrt();
+}
 }  // namespace
 
 SkillModel::SkillModel() = default;
@@ -102,10 +222,11 @@ SkillModel::~SkillModel() = default;
 SkillModel::SkillModel(SkillModel&&) noexcept = default;
 SkillModel& SkillModel::operator=(SkillModel&&) noexcept = default;
 SkillModel::SkillModel(const SkillModel& o)
-    : options_(o.options_), image_columns_(o.image_columns_), pre_(o.pre_), eigenspace_(o.eigenspace_),
-      controller_(o.controller_ ? o.controller_->clone() : nullptr), unfamiliar_threshold_(o.unfamiliar_threshold_),
-      train_P_(o.train_P_), train_Y_(o.train_Y_), train_residuals_(o.train_residuals_),
-      training_report_(o.training_report_), fingerprint_(o.fingerprint_) {}
+    : options_(o.options_), image_columns_(o.image_columns_), output_units_(o.output_units_), pre_(o.pre_),
+      eigenspace_(o.eigenspace_), controller_(o.controller_ ? o.controller_->clone() : nullptr),
+      unfamiliar_threshold_(o.unfamiliar_threshold_), train_P_(o.train_P_), train_Y_(o.train_Y_),
+      train_residuals_(o.train_residuals_), summary_(o.summary_), training_report_(o.training_report_),
+      fingerprint_(o.fingerprint_) {}
 SkillModel& SkillModel::operator=(const SkillModel& o) {
   if (this != &o) *this = SkillModel(o);
   return *this;
@@ -117,23 +238,14 @@ const BsplineController* SkillModel::bspline() const {
 }
 
 SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, const ProgressFn& progress) {
-  if (auto why = options.check(); !why.empty()) throw std::invalid_argument("train: " + why);
+  if (auto bad = options.check()) throw *bad;
   SkillModel m;
   m.options_ = options;
   auto& opt = m.options_;
-  for (const auto& c : opt.inputs) data.numeric_index(c);  // throws naming the column
-  if (opt.outputs.empty()) opt.outputs = data.default_outputs();
-  if (opt.outputs.empty())
-    for (const auto& c : data.numeric_columns())
-      if (std::find(opt.inputs.begin(), opt.inputs.end(), c) == opt.inputs.end()) opt.outputs.push_back(c);
-  if (opt.outputs.empty()) throw std::invalid_argument("train: no output columns (every numeric column is an input)");
-  for (const auto& c : opt.outputs) {
-    data.numeric_index(c);
-    if (std::find(opt.inputs.begin(), opt.inputs.end(), c) != opt.inputs.end())
-      throw std::invalid_argument("train: column '" + c + "' is both an input and an output");
-  }
+  resolve_columns(data, opt);
+  for (const auto& c : opt.outputs) m.output_units_.push_back(data.unit(c));
   m.image_columns_ = data.image_columns();
-  const auto k = static_cast<Eigen::Index>(data.size());
+  const auto k = static_cast<Index>(data.size());
   const int n = opt.eigenspace.components;
   const Eigen::MatrixXd values = data.numeric(opt.inputs);
   const Eigen::MatrixXd Y = data.numeric(opt.outputs);
@@ -143,14 +255,15 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   Eigen::MatrixXd P;
   if (n == 0) {  // no PCA: the numeric inputs are the controller's inputs
     if (!m.image_columns_.empty())
-      throw std::invalid_argument("train: --components 0 works on numeric inputs only, but the dataset has images; "
-                                  "give the number of eigenvectors (e.g. --components 5)");
+      throw OptionError("EigenspaceOptions.components",
+                        "0 (no PCA) works on numeric inputs only, but the dataset has images; give the number of "
+                        "eigenvectors (e.g. 5)");
     if (opt.inputs.empty() || opt.inputs.size() > static_cast<std::size_t>(kMaxInputs))
-      throw std::invalid_argument("train: --components 0 needs 1..8 --inputs columns");
+      throw OptionError("SkillOptions.inputs", "0 components (no PCA) need 1..8 numeric input columns");
     P = values;
     opt.preprocess.images.clear();
     opt.preprocess.numeric.indices.clear();
-  } else {
+  } else {  // §3.1: normalise, stack, eigenspace; then project every frame
     if (m.image_columns_.empty()) opt.preprocess.images.clear();
     opt.preprocess.numeric.indices.clear();
     for (std::size_t j = 0; j < opt.inputs.size(); ++j) opt.preprocess.numeric.indices.push_back(static_cast<int>(j));
@@ -162,11 +275,10 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       m.eigenspace_ = Eigenspace::fit_stream(src, opt.eigenspace);
     } else {
       X.resize(k, m.pre_.dim());
-      for (Eigen::Index i = 0; i < k; ++i) {
+      for (Index i = 0; i < k; ++i) {
         const Frame f = data.load_frame(static_cast<std::size_t>(i), opt.inputs);
         const auto s = m.pre_.apply(f, std::span<float>(X.row(i).data(), static_cast<std::size_t>(X.cols())));
-        if (s != PatternStatus::ok)
-          throw std::invalid_argument("train: dataset row " + std::to_string(i + 1) + ": " + to_string(s));
+        if (s != PatternStatus::ok) throw DatasetError(data.root() + ": dataset row " + std::to_string(i + 1) + ": " + to_string(s));
         if (progress) progress({"load", static_cast<std::size_t>(i + 1), static_cast<std::size_t>(k)});
       }
       fp = fnv1a(fp, X.data(), static_cast<std::size_t>(X.size()) * sizeof(float));
@@ -176,7 +288,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     P.resize(k, n);
     m.train_residuals_.resize(k);
     Eigen::VectorXf pattern(m.pre_.dim()), p(n);
-    for (Eigen::Index i = 0; i < k; ++i) {
+    for (Index i = 0; i < k; ++i) {
       if (opt.streaming) {
         m.pre_.apply(data.load_frame(static_cast<std::size_t>(i), opt.inputs),
                      std::span<float>(pattern.data(), static_cast<std::size_t>(pattern.size())));
@@ -189,48 +301,17 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     // A pattern much farther from the eigenspace than the training patterns were is unfamiliar.
     const double floor = 1e-3 * opt.preprocess.c * std::sqrt(static_cast<double>(m.pre_.dim()));
     m.unfamiliar_threshold_ = opt.unfamiliar_factor * std::max(quantile(m.train_residuals_, 0.99), floor);
+    m.summary_.eigenspace = m.eigenspace_.summary();
   }
   m.fingerprint_ = fp;
 
   if (progress) progress({"controller", 0, 1});
-  std::ostringstream report;
-  const int inputs = static_cast<int>(P.cols());
-  switch (opt.controller) {
-    case ControllerKind::bspline: {
-      if (!opt.basis.empty() && static_cast<int>(opt.basis.size()) < inputs)
-        throw std::invalid_argument("train: --basis gives " + std::to_string(opt.basis.size()) + " counts for " +
-                                    std::to_string(inputs) + " controller inputs");
-      std::vector<KnotVector> knots;
-      for (int j = 0; j < inputs; ++j) {
-        const int count = opt.basis.empty() ? std::max(kDefaultBasis[static_cast<std::size_t>(j)], opt.order)
-                                            : opt.basis[static_cast<std::size_t>(j)];
-        double lo = P.col(j).minCoeff(), hi = P.col(j).maxCoeff();
-        const double w = std::max(hi - lo, 1e-9);
-        lo -= opt.knot_margin * w;
-        hi += opt.knot_margin * w;
-        if (opt.quantile_knots) {
-          std::vector<double> col(P.col(j).data(), P.col(j).data() + P.rows());
-          knots.push_back(KnotVector::quantiles(opt.order, count, col, lo, hi));
-        } else {
-          knots.push_back(KnotVector::uniform(opt.order, count, lo, hi));
-        }
-      }
-      BsplineController c(std::move(knots), static_cast<int>(Y.cols()));
-      const auto summary = train(c, P, Y, opt.training);
-      report << summary.full();
-      m.controller_ = std::make_unique<BsplineSkillController>(std::move(c));
-      break;
-    }
-    case ControllerKind::knn:
-      m.controller_ = make_knn(P, Y, opt.knn_neighbours);
-      report << "knn: " << opt.knn_neighbours << " neighbours over " << P.rows() << " training projections\n";
-      break;
-    case ControllerKind::linear:
-      m.controller_ = make_linear(P, Y);
-      report << "linear least squares on " << inputs << " inputs\n";
-      break;
-  }
-  m.training_report_ = report.str();
+  m.controller_ = fit_controller(opt, P, Y, m.summary_.controller);
+  m.summary_.frames = static_cast<std::size_t>(k);
+  m.summary_.training_rms = rms_on(*m.controller_, P, Y);
+  m.summary_.validation_rms = cross_validate(opt, P, Y, *m.controller_, progress);
+  m.summary_.validation_folds = m.summary_.validation_rms.size() ? opt.validation_folds : 0;
+  m.training_report_ = m.summary_.full();
   m.train_P_ = std::move(P);
   m.train_Y_ = Y;
   return m;
@@ -238,10 +319,10 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
 
 Prediction SkillModel::make_prediction() const {
   Prediction p;
-  p.action.setZero(static_cast<Eigen::Index>(options_.outputs.size()));
+  p.action.setZero(static_cast<Index>(options_.outputs.size()));
   p.components.setZero(controller_ ? controller_->inputs() : 0);
-  p.pattern_buffer.setZero(has_eigenspace() ? pre_.dim() : 0);
-  p.projection_buffer.setZero(eigenspace_.components());
+  p.pattern_.setZero(has_eigenspace() ? pre_.dim() : 0);
+  p.projection_.setZero(eigenspace_.components());
   return p;
 }
 
@@ -249,25 +330,25 @@ PredictStatus SkillModel::predict(const Frame& frame, Prediction& out) const noe
   out.outside_mask = 0;
   out.residual = 0;
   out.pattern = PatternStatus::ok;
-  if (!controller_ || out.action.size() != controller_->outputs() || out.components.size() != controller_->inputs()) {
-    out.pattern = PatternStatus::bad_shape;
+  const bool sized = controller_ && out.action.size() == controller_->outputs() &&
+                     out.components.size() == controller_->inputs() &&
+                     (!has_eigenspace() || (out.pattern_.size() == pre_.dim() &&
+                                            out.projection_.size() == eigenspace_.components()));
+  if (!sized) {  // a Prediction made by another model
+    out.pattern = PatternStatus::missing_input;
     return out.status = PredictStatus::bad_input;
   }
   if (has_eigenspace()) {
-    if (out.pattern_buffer.size() != pre_.dim() || out.projection_buffer.size() != eigenspace_.components()) {
-      out.pattern = PatternStatus::bad_shape;
-      return out.status = PredictStatus::bad_input;
-    }
-    out.pattern = pre_.apply(frame, std::span<float>(out.pattern_buffer.data(), static_cast<std::size_t>(pre_.dim())));
+    out.pattern = pre_.apply(frame, std::span<float>(out.pattern_.data(), static_cast<std::size_t>(pre_.dim())));
     if (out.pattern != PatternStatus::ok) return out.status = PredictStatus::bad_input;
-    out.residual = eigenspace_.project(out.pattern_buffer.data(), out.projection_buffer.data());
-    for (Eigen::Index j = 0; j < out.components.size(); ++j) out.components[j] = out.projection_buffer[j];
+    out.residual = eigenspace_.project(out.pattern_.data(), out.projection_.data());
+    for (Index j = 0; j < out.components.size(); ++j) out.components[j] = out.projection_[j];
   } else {
     if (frame.values.size() < static_cast<std::size_t>(out.components.size())) {
-      out.pattern = PatternStatus::bad_shape;
+      out.pattern = PatternStatus::missing_input;
       return out.status = PredictStatus::bad_input;
     }
-    for (Eigen::Index j = 0; j < out.components.size(); ++j) {
+    for (Index j = 0; j < out.components.size(); ++j) {
       out.components[j] = frame.values[static_cast<std::size_t>(j)];
       if (!std::isfinite(out.components[j])) {
         out.pattern = PatternStatus::not_finite;
@@ -287,12 +368,12 @@ Frame SkillModel::load_frame(const Dataset& data, std::size_t row) const {
   return data.load_frame(row, options_.inputs);
 }
 
-EvaluationReport SkillModel::evaluate(const Dataset& data, const ProgressFn& progress) const {
-  EvaluationReport r;
+EvaluationSummary SkillModel::evaluate(const Dataset& data, const ProgressFn& progress) const {
+  EvaluationSummary r;
   r.outputs = options_.outputs;
   const Eigen::MatrixXd Y = data.numeric(options_.outputs);
   const Eigen::MatrixXd inputs = data.numeric(options_.inputs);
-  const auto q = static_cast<Eigen::Index>(r.outputs.size());
+  const auto q = static_cast<Index>(r.outputs.size());
   Eigen::VectorXd sum2 = Eigen::VectorXd::Zero(q);
   r.max_error = Eigen::VectorXd::Zero(q);
   Prediction pred = make_prediction();
@@ -302,21 +383,21 @@ EvaluationReport SkillModel::evaluate(const Dataset& data, const ProgressFn& pro
     if (has_eigenspace()) {
       g = load_frame(data, i);
     } else {
-      for (Eigen::Index j = 0; j < inputs.cols(); ++j) g.values.push_back(inputs(static_cast<Eigen::Index>(i), j));
+      for (Index j = 0; j < inputs.cols(); ++j) g.values.push_back(inputs(static_cast<Index>(i), j));
     }
     const auto s = predict(g, pred);
     ++r.frames;
+    if (progress) progress({"evaluate", i + 1, data.size()});
     if (s == PredictStatus::bad_input) {
       ++r.bad;
       continue;
     }
     if (s == PredictStatus::unfamiliar_pattern) ++r.unfamiliar;
     if (pred.outside_mask) ++r.outside;
-    const Eigen::VectorXd e = (pred.action - Y.row(static_cast<Eigen::Index>(i)).transpose()).cwiseAbs();
+    const Eigen::VectorXd e = (pred.action - Y.row(static_cast<Index>(i)).transpose()).cwiseAbs();
     sum2 += e.cwiseAbs2();
     r.max_error = r.max_error.cwiseMax(e);
     ++used;
-    if (progress) progress({"evaluate", i + 1, data.size()});
   }
   r.rms = (sum2 / static_cast<double>(std::max<std::size_t>(used, 1))).cwiseSqrt();
   return r;

@@ -1,0 +1,164 @@
+// eigenskill/experiments.hpp — the paper's experiments, end to end, as functions that return
+// result structs (Ceres' Summary style: values to read, a text report, JSON for the report tool):
+//   fig3    §2.3, Fig. 3: y = sin(2πx²) learnt by gradient descent with and without knot adaptation
+//   table1  §5.4, Table 1: hole search, correction steps for 3, 5 and 7 eigenvectors (+ baselines)
+//   grasp   §4: grasp fine-positioning with a self-viewing hand camera, B-spline vs knn vs linear
+// The paper's own numbers are kept once, here, as data. table1 and grasp run in the simulated
+// cell (eigenskill/sim.hpp); every closed-loop trial stops on what the robot observes and is
+// scored with the simulator's true pose error.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "eigenskill/error.hpp"
+#include "eigenskill/servo.hpp"
+#include "eigenskill/sim.hpp"
+#include "eigenskill/skill.hpp"
+
+namespace eigenskill::experiments {
+
+// ---- the paper's numbers
+struct PaperTable1Row {
+  const char* direction;
+  std::array<double, 3> steps;  // 3, 5, 7 eigenvectors; NaN = "×" (could not correct)
+};
+inline constexpr double kCannot = __builtin_nan("");
+inline constexpr PaperTable1Row kPaperTable1[] = {{"above", {5.0, 1.4, 1.09}},
+                                                  {"above right", {6.86, 2.29, 1.18}},
+                                                  {"below", {kCannot, 0.2, 0}},
+                                                  {"to the left", {kCannot, kCannot, 3.64}},
+                                                  {"above left", {4.86, 2.2, 2.7}}};
+// Fig. 3 references for N = 11 (scipy.interpolate, tests/ref/bspline_ref.py): least squares on
+// uniform knots, the best free-knot fit, and the zero output.
+struct Fig3Reference {
+  double lsq_uniform_rms = 5.400e-3, free_knots_rms = 1.188e-3, zero_rms = 0.6420;
+};
+inline constexpr Fig3Reference kFig3Reference{};
+
+// ---- one closed-loop trial in a simulated scenario
+struct TrialOptions {
+  ServoOptions servo;
+  std::string trace;  // file prefix for a Fig. 12 trace (PREFIX.csv + PREFIX_strip.png); empty: none
+};
+struct TrialSummary {
+  Eigen::VectorXd start;     // displacement from the goal [scenario units]
+  double contact_force = 0;  // hole: the force that established contact (§5.4) [N]
+  ServoSummary servo;
+  bool success = false;      // stopped by the observable criterion with the true error in tolerance
+  bool false_stop = false;   // stopped by the observable criterion with the true error out of tolerance
+  std::string outcome;       // the stop reason, or "false_stop"
+};
+// From `start`: hole — contact by force first, the force check confirms the stop.
+TrialSummary run_trial(const SkillModel& model, sim::ScenarioCell& cell, const Eigen::VectorXd& start,
+                       const TrialOptions& options);
+// Uniform random start within ±range, outside the tolerance box.
+Eigen::VectorXd random_start(const Eigen::VectorXd& range, const Eigen::VectorXd& tolerance, std::mt19937_64& rng);
+
+// Success counts over trials.
+struct TrialStats {
+  int trials = 0, successes = 0, converged = 0, false_stops = 0;
+  double mean_steps = -1;  // over successful trials; -1 when there is none
+  double success_rate() const { return trials ? static_cast<double>(successes) / trials : 0; }
+};
+TrialStats stats(const std::vector<TrialSummary>& trials);
+
+// ---- Fig. 3
+struct Fig3Options {
+  int basis = 11;
+  int epochs = 2000;
+  bool batch = false;
+  std::vector<int> sweep = {7, 9, 11, 15, 21};
+  std::optional<OptionError> check() const;
+};
+struct CurveError {
+  double rms = 0, max = 0;  // on x = j/2000, j = 0..2000
+};
+struct Fig3SweepRow {
+  int basis = 0;
+  double lsq_uniform_rms = 0, lsq_adapted_rms = 0;
+  double gain() const { return lsq_uniform_rms / lsq_adapted_rms; }
+};
+struct Fig3Summary {
+  Fig3Options options;
+  CurveError zero, gd_uniform, gd_adapted;  // Fig. 3 (b), (c), (d)
+  CurveError lsq_uniform, lsq_adapted;      // least squares on the uniform and on (d)'s knots
+  double gd_uniform_train_rms = 0, gd_adapted_train_rms = 0;
+  int knots_moved = 0;
+  std::vector<double> knots_uniform, knots_adapted;  // interior knots
+  std::vector<Fig3SweepRow> sweep;                   // the gain of knot adaptation over N
+  Eigen::MatrixXd curves;  // 501 rows: x, sin(2πx²), (b), (c), (d)
+  std::string full_report() const;
+};
+Fig3Summary fig3(const Fig3Options& options);
+
+// ---- Table 1
+struct Table1Options {
+  int trials = 6;          // start poses per direction
+  double magnitude = 3.0;  // start displacement [mm]
+  int train_grid = 20;     // 20×20 = 400 training images (§5.3)
+  std::uint64_t seed = 1;
+  std::string out;         // folder for the datasets, models and traces; empty: a private temporary folder
+  bool quick = false;      // a smaller grid and two trials (tests)
+  std::optional<OptionError> check() const;
+};
+struct Table1Cell {
+  std::string direction;
+  std::vector<TrialSummary> trials;
+};
+struct Table1Variant {
+  std::string name;
+  std::string model;  // its model file
+  double explained_variance = 0;
+  std::vector<Table1Cell> cells;  // one per direction
+};
+struct Table1Summary {
+  std::string data;  // the training dataset folder
+  int training_images = 0, trials_per_direction = 0;
+  double start_displacement = 0;
+  Eigen::VectorXd tolerance;
+  std::vector<std::string> directions;
+  std::vector<Table1Variant> variants;
+  std::string fig12_trace;  // the trace prefix of the first 5-EV trial
+  std::string full_report() const;
+};
+Table1Summary table1(const Table1Options& options, const ProgressFn& progress = {});
+
+// ---- grasp (§4)
+struct GraspOptions {
+  int trials = 10;
+  std::uint64_t seed = 1;
+  std::string out;  // empty: a private temporary folder
+  bool quick = false;
+  std::optional<OptionError> check() const;
+};
+struct GraspVariant {
+  std::string name, model;
+  std::vector<TrialSummary> within, beyond;  // starts within the training range, and up to 1.5× beyond
+};
+struct GraspSummary {
+  std::string data;
+  int training_images = 0;
+  Eigen::VectorXd tolerance;
+  std::vector<std::string> units;
+  std::vector<GraspVariant> variants;
+  std::string trace;  // the trace prefix of the first B-spline trial
+  std::string full_report() const;
+};
+GraspSummary grasp(const GraspOptions& options, const ProgressFn& progress = {});
+
+// ---- JSON (what `eigenskill experiment --json` prints and `eigenskill report` reads)
+std::string to_json(const Fig3Summary& s);
+std::string to_json(const Table1Summary& s);
+std::string to_json(const GraspSummary& s);
+std::string to_json(const TrialSummary& t);
+// Writes fig3.json + fig3.csv, table1.json or grasp.json into `folder` (created if absent).
+void write(const Fig3Summary& s, const std::string& folder);
+void write(const Table1Summary& s, const std::string& folder);
+void write(const GraspSummary& s, const std::string& folder);
+
+}  // namespace eigenskill::experiments

@@ -1,0 +1,53 @@
+// eigenskill experiment fig3 | table1 | grasp: the paper's experiments end to end.
+#include "common.hpp"
+#include "eigenskill/experiments.hpp"
+
+namespace eigenskill::cli {
+namespace {
+struct ExperimentArgs {
+  std::string which, out;
+  experiments::Fig3Options fig3;
+  int trials = 6;
+  std::uint64_t seed = 1;
+  bool quick = false, json = false;
+};
+
+void run(const ExperimentArgs& a) {
+  std::string json, text;
+  Progress bar("experiment " + a.which);
+  if (a.which == "fig3") {
+    const auto s = experiments::fig3(a.fig3);
+    if (!a.out.empty()) experiments::write(s, a.out);
+    json = experiments::to_json(s), text = s.full_report();
+  } else if (a.which == "table1") {
+    experiments::Table1Options o;
+    o.trials = a.trials, o.seed = a.seed, o.out = a.out, o.quick = a.quick;
+    const auto s = experiments::table1(o, bar.fn());
+    json = experiments::to_json(s), text = s.full_report();
+  } else {
+    experiments::GraspOptions o;
+    o.trials = a.trials, o.seed = a.seed, o.out = a.out, o.quick = a.quick;
+    const auto s = experiments::grasp(o, bar.fn());
+    json = experiments::to_json(s), text = s.full_report();
+  }
+  bar.done();
+  fmt::print("{}\n", a.json ? json : text);
+}
+}  // namespace
+
+void register_experiment(CLI::App& app) {
+  auto a = std::make_shared<ExperimentArgs>();
+  auto* s = app.add_subcommand("experiment", "the paper's experiments end to end: fig3, table1, grasp");
+  s->add_option("name", a->which, "fig3, table1 or grasp")->required()->check(CLI::IsMember({"fig3", "table1", "grasp"}));
+  s->add_flag("--json", a->json, "JSON output");
+  s->add_option("--out", a->out, "folder for the results (JSON, CSV, datasets, models); default: a private temporary folder");
+  s->add_option("--basis", a->fig3.basis, "fig3: basis functions")->capture_default_str();
+  s->add_option("--epochs", a->fig3.epochs, "fig3: gradient-descent epochs")->capture_default_str();
+  s->add_flag("--batch", a->fig3.batch, "fig3: batch gradient descent instead of online LMS");
+  s->add_option("--trials", a->trials, "table1: trials per start direction; grasp: trials per start range")->capture_default_str();
+  s->add_option("--seed", a->seed, "table1/grasp: seed")->capture_default_str();
+  s->add_flag("--quick", a->quick, "table1/grasp: smaller training grids and fewer trials");
+  s->callback([a] { run(*a); });
+}
+
+}  // namespace eigenskill::cli

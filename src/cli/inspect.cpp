@@ -1,0 +1,92 @@
+// eigenskill inspect: eigenvalues, explained variance, grid, knots, fuzzy rules, how it was fitted.
+#include "common.hpp"
+
+namespace eigenskill::cli {
+namespace {
+struct InspectArgs {
+  std::string model;
+  bool rules = false, json = false;
+  long max_rules = 50;
+};
+
+void run(const InspectArgs& a) {
+  const SkillModel m = SkillModel::load(a.model);
+  const auto& s = m.fit_summary();
+  nlohmann::json j;
+  j["controller"] = to_string(m.controller().kind());
+  j["outputs"] = m.output_columns();
+  j["units"] = m.output_units();
+  j["inputs"] = m.input_columns();
+  j["images"] = m.image_columns();
+  j["fingerprint"] = fmt::format("{:016x}", m.data_fingerprint());
+  j["training_rms"] = to_json(s.training_rms);
+  if (s.validation_rms.size()) j["validation_rms"] = to_json(s.validation_rms);
+  if (m.has_eigenspace()) {
+    const auto& e = m.eigenspace();
+    j["eigenspace"] = {{"components", e.components()},
+                       {"dim", e.dim()},
+                       {"samples", e.samples()},
+                       {"solver", e.solver()},
+                       {"termination", to_string(e.summary().termination)},
+                       {"eigenvalues", to_json(e.eigenvalues().cast<double>())},
+                       {"spectrum", to_json(e.spectrum())},
+                       {"explained_variance_ratio", to_json(e.explained_variance_ratio())},
+                       {"unfamiliar_threshold", m.unfamiliar_threshold()}};
+  }
+  std::vector<std::string> in_names;
+  for (int i = 0; i < m.controller().inputs(); ++i)
+    in_names.push_back(m.has_eigenspace() ? "p" + std::to_string(i + 1) : m.input_columns()[static_cast<std::size_t>(i)]);
+  const BsplineController* b = m.bspline();
+  if (b) {
+    std::string grid;
+    nlohmann::json knots = nlohmann::json::array();
+    for (const auto& k : b->knots()) {
+      grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
+      knots.push_back({{"order", k.order()}, {"knots", k.knots()}});
+    }
+    j["grid"] = grid;
+    j["rules"] = b->rules();
+    j["knots"] = knots;
+    if (a.rules) j["rule_text"] = b->rules_text(in_names, m.output_columns(), a.max_rules);
+  }
+  if (a.json) {
+    fmt::print("{}\n", j.dump(2));
+    return;
+  }
+  fmt::print("model {}: {} controller, outputs {}\n", a.model, j["controller"].get<std::string>(),
+             fmt::join(m.output_columns(), ","));
+  if (m.has_eigenspace()) {
+    const auto& e = m.eigenspace();
+    fmt::print("eigenspace: {} eigenvectors of {} values from {} patterns ({})\n", e.components(), e.dim(), e.samples(),
+               e.summary().brief());
+    const Eigen::VectorXd cum = e.cumulative_explained_variance();
+    const Eigen::Index show = std::min<Eigen::Index>(e.spectrum().size(), e.components() + 3);
+    for (Eigen::Index i = 0; i < show; ++i)
+      fmt::print("  {}{:<2} eigenvalue {:>11.5g}  explained {:>5.1f}%  cumulative {:>5.1f}%\n", i < e.components() ? "a" : " ",
+                 i + 1, e.spectrum()[i], 100 * e.spectrum()[i] / std::max(e.total_variance(), 1e-300), 100 * cum[i]);
+    if (show < e.spectrum().size()) fmt::print("  … {} more eigenvalues\n", e.spectrum().size() - show);
+    fmt::print("unfamiliar when the residual exceeds {:.4g}\n", m.unfamiliar_threshold());
+  }
+  if (b) {
+    fmt::print("B-spline grid {} = {} rules\n", j["grid"].get<std::string>(), b->rules());
+    for (std::size_t i = 0; i < b->knots().size(); ++i) {
+      const auto& k = b->knots()[i];
+      fmt::print("  {} order {} knots [{:.4g}]\n", in_names[i], k.order(), fmt::join(k.knots(), ", "));
+    }
+    if (a.rules) fmt::print("{}", b->rules_text(in_names, m.output_columns(), a.max_rules));
+  }
+  fmt::print("{}", m.training_report());
+}
+}  // namespace
+
+void register_inspect(CLI::App& app) {
+  auto a = std::make_shared<InspectArgs>();
+  auto* s = app.add_subcommand("inspect", "eigenvalues, explained variance, grid, knots, fuzzy rules and how the model was fitted");
+  s->add_option("--model", a->model, "model file")->required();
+  s->add_flag("--rules", a->rules, "print the fuzzy rules (IF p1 IS X1_i AND … THEN …)");
+  s->add_option("--max-rules", a->max_rules, "at most this many rules (-1: all)")->capture_default_str();
+  s->add_flag("--json", a->json, "JSON output");
+  s->callback([a] { run(*a); });
+}
+
+}  // namespace eigenskill::cli

@@ -1,0 +1,74 @@
+// eigenskill predict: the motion correction for each frame, with diagnostics.
+#include "common.hpp"
+
+namespace eigenskill::cli {
+namespace {
+struct PredictArgs {
+  std::string model, values;
+  std::vector<std::string> images;
+  bool json = false;
+};
+
+void run(const PredictArgs& a) {
+  const SkillModel m = SkillModel::load(a.model);
+  Prediction p = m.make_prediction();
+  const auto nimg = m.image_columns().size();
+  if (nimg == 0 && !a.images.empty()) throw UsageError("predict: the model takes no images; give --values");
+  if (nimg == 0 && a.values.empty()) throw UsageError("predict: give --values for a numeric model");
+  if (nimg > 0 && (a.images.empty() || a.images.size() % nimg))
+    throw UsageError("predict: the model takes " + std::to_string(nimg) + " image(s) per frame; got " +
+                     std::to_string(a.images.size()));
+  const std::vector<double> vals = split_numbers(a.values, "--values");
+  nlohmann::json out = nlohmann::json::array();
+  const std::size_t frames = nimg ? a.images.size() / nimg : 1;
+  bool any_refused = false;
+  for (std::size_t f = 0; f < frames; ++f) {
+    nlohmann::json j;
+    if (nimg) j["image"] = a.images[f * nimg];
+    Frame frame;
+    try {
+      for (std::size_t i = 0; i < nimg; ++i) frame.images.push_back(read_image(a.images[f * nimg + i]));
+    } catch (const ImageError& e) {  // one unreadable frame does not stop the batch
+      j["status"] = "error";
+      j["reason"] = e.what();
+      out.push_back(j);
+      any_refused = true;
+      continue;
+    }
+    frame.values = vals;
+    m.predict(frame, p);
+    j.update(prediction_json(m, p));
+    any_refused |= refused(p.status);
+    out.push_back(j);
+  }
+  if (a.json) {
+    fmt::print("{}\n", out.dump(2));
+  } else {
+    for (const auto& j : out) {
+      fmt::print("{}:", j.contains("image") ? j["image"].get<std::string>() : "values");
+      if (j["status"] != "bad_input" && j["status"] != "error")
+        for (auto& [k, v] : j["action"].items()) fmt::print(" {}={:.4g}", k, v.get<double>());
+      fmt::print("  [{}", j["status"].get<std::string>());
+      if (j.contains("reason")) fmt::print(": {}", j["reason"].get<std::string>());
+      if (j.contains("residual") && j["status"] != "error")
+        fmt::print(", residual {:.3g} of {:.3g}", j["residual"].get<double>(), j["unfamiliar_threshold"].get<double>());
+      fmt::print("]\n");
+    }
+  }
+  if (any_refused) exit_code() = kExitRefused;
+}
+}  // namespace
+
+void register_predict(CLI::App& app) {
+  auto a = std::make_shared<PredictArgs>();
+  auto* s = app.add_subcommand("predict",
+                               "motion correction for each frame, with diagnostics; exit 3 when a frame is refused "
+                               "(unfamiliar, bad input) or unreadable");
+  s->add_option("--model", a->model, "model file")->required();
+  s->add_option("images", a->images, "image files (one frame each; several per frame for multi-image models)");
+  s->add_option("--values", a->values, "numeric inputs of the frame (numeric models, or sensor inputs)");
+  s->add_flag("--json", a->json, "JSON output");
+  s->callback([a] { run(*a); });
+}
+
+}  // namespace eigenskill::cli

@@ -1,0 +1,143 @@
+// The experiments' results as JSON: what `eigenskill experiment --json` prints and what
+// `eigenskill report` reads back from an experiment folder.
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "eigenskill/experiments.hpp"
+
+namespace eigenskill::experiments {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+json vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+json curve(const CurveError& e) { return {{"rms", e.rms}, {"max", e.max}}; }
+json nan_is_null(double v) { return std::isnan(v) ? json(nullptr) : json(v); }
+
+json trial(const TrialSummary& t) {
+  json j{{"start", vec(t.start)},
+         {"stop", to_string(t.servo.reason)},
+         {"outcome", t.outcome},
+         {"steps", t.servo.steps},
+         {"success", t.success},
+         {"false_stop", t.false_stop},
+         {"true_error", t.servo.true_error.size() ? vec(t.servo.true_error) : json(nullptr)}};
+  if (t.contact_force > 0) j["contact_force"] = t.contact_force;
+  if (!t.servo.trace.empty() && t.servo.trace.back().confirmed) j["confirmed"] = *t.servo.trace.back().confirmed;
+  return j;
+}
+
+json group(const std::vector<TrialSummary>& trials) {
+  const TrialStats st = stats(trials);
+  double err = 0;
+  json runs = json::array();
+  for (const auto& t : trials) {
+    runs.push_back(trial(t));
+    if (t.servo.true_error.size()) err += t.servo.true_error.norm();
+  }
+  return {{"trials", st.trials},        {"success_rate", st.success_rate()},
+          {"mean_steps", st.mean_steps}, {"converged", st.converged},
+          {"false_stops", st.false_stops}, {"mean_final_error", trials.empty() ? 0.0 : err / trials.size()},
+          {"runs", runs}};
+}
+
+void save(const json& j, const std::string& folder, const std::string& file) {
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  std::ofstream out(fs::path(folder) / file);
+  out << j.dump(2) << "\n";
+  if (!out) throw Error("experiment: cannot write " + (fs::path(folder) / file).string());
+}
+
+json fig3_json(const Fig3Summary& s) {
+  json sweep = json::array();
+  for (const auto& r : s.sweep)
+    sweep.push_back({{"basis", r.basis}, {"lsq_uniform_rms", r.lsq_uniform_rms}, {"lsq_adapted_rms", r.lsq_adapted_rms},
+                     {"gain", r.gain()}});
+  json c = curve(s.gd_uniform), d = curve(s.gd_adapted);
+  c["train_rms"] = s.gd_uniform_train_rms;
+  d["train_rms"] = s.gd_adapted_train_rms;
+  d["knots_moved"] = s.knots_moved;
+  return {{"experiment", "fig3"},
+          {"basis", s.options.basis},
+          {"order", 3},
+          {"epochs", s.options.epochs},
+          {"gradient_descent", s.options.batch ? "batch" : "online LMS, annealed step"},
+          {"reference_scipy_n11",
+           {{"lsq_uniform_rms", kFig3Reference.lsq_uniform_rms},
+            {"lsq_free_knots_rms", kFig3Reference.free_knots_rms},
+            {"zero_rms", kFig3Reference.zero_rms}}},
+          {"b_zero", curve(s.zero)},
+          {"c_gd", c},
+          {"d_gd_adapt", d},
+          {"lsq_uniform", curve(s.lsq_uniform)},
+          {"lsq_final_knots", curve(s.lsq_adapted)},
+          {"knots_uniform", s.knots_uniform},
+          {"knots_adapted", s.knots_adapted},
+          {"sweep", sweep}};
+}
+
+json table1_json(const Table1Summary& s) {
+  json variants = json::array();
+  for (const auto& v : s.variants) {
+    json cells = json::array();
+    std::vector<TrialSummary> every;
+    for (const auto& c : v.cells) {
+      json g = group(c.trials);
+      g["direction"] = c.direction;
+      cells.push_back(g);
+      every.insert(every.end(), c.trials.begin(), c.trials.end());
+    }
+    json all = group(every);
+    all.erase("runs");
+    variants.push_back({{"name", v.name}, {"model", v.model}, {"explained_variance", v.explained_variance},
+                        {"cells", cells}, {"all", all}});
+  }
+  json paper = json::array();
+  for (const auto& p : kPaperTable1)
+    paper.push_back({{"direction", p.direction},
+                     {"steps", {nan_is_null(p.steps[0]), nan_is_null(p.steps[1]), nan_is_null(p.steps[2])}}});
+  return {{"experiment", "table1"},
+          {"data", s.data},
+          {"training_images", s.training_images},
+          {"start_displacement_mm", s.start_displacement},
+          {"trials_per_direction", s.trials_per_direction},
+          {"tolerance_mm", vec(s.tolerance)},
+          {"directions", s.directions},
+          {"variants", variants},
+          {"paper", paper},
+          {"paper_columns", {"3 EV", "5 EV", "7 EV"}},
+          {"fig12_trace", s.fig12_trace}};
+}
+
+json grasp_json(const GraspSummary& s) {
+  json variants = json::array();
+  for (const auto& v : s.variants)
+    variants.push_back({{"name", v.name}, {"model", v.model}, {"within_range", group(v.within)},
+                        {"beyond_range_1_5x", group(v.beyond)}});
+  return {{"experiment", "grasp"},  {"data", s.data},         {"training_images", s.training_images},
+          {"tolerance", vec(s.tolerance)}, {"units", s.units}, {"variants", variants},
+          {"trace", s.trace}};
+}
+}  // namespace
+
+std::string to_json(const Fig3Summary& s) { return fig3_json(s).dump(2); }
+std::string to_json(const Table1Summary& s) { return table1_json(s).dump(2); }
+std::string to_json(const GraspSummary& s) { return grasp_json(s).dump(2); }
+std::string to_json(const TrialSummary& t) { return trial(t).dump(2); }
+
+void write(const Fig3Summary& s, const std::string& folder) {
+  save(fig3_json(s), folder, "fig3.json");
+  std::ofstream csv(fs::path(folder) / "fig3.csv");
+  csv << "x,true,b_zero,c_gd,d_gd_adapt\n";
+  csv.precision(10);
+  for (Eigen::Index i = 0; i < s.curves.rows(); ++i)
+    csv << s.curves(i, 0) << "," << s.curves(i, 1) << "," << s.curves(i, 2) << "," << s.curves(i, 3) << ","
+        << s.curves(i, 4) << "\n";
+  if (!csv) throw Error("experiment fig3: cannot write " + (fs::path(folder) / "fig3.csv").string());
+}
+void write(const Table1Summary& s, const std::string& folder) { save(table1_json(s), folder, "table1.json"); }
+void write(const GraspSummary& s, const std::string& folder) { save(grasp_json(s), folder, "grasp.json"); }
+
+}  // namespace eigenskill::experiments

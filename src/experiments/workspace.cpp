@@ -1,0 +1,42 @@
+#include "workspace.hpp"
+
+#include <cstdlib>
+#include <filesystem>
+
+namespace eigenskill::experiments::detail {
+namespace fs = std::filesystem;
+
+Workspace::Workspace(const std::string& out, const std::string& name) {
+  if (!out.empty()) {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec || !fs::is_directory(out)) throw Error("experiment " + name + ": cannot create the folder '" + out + "'");
+    dir_ = out;
+    return;
+  }
+  std::string tmpl = (fs::temp_directory_path() / ("eigenskill_" + name + "_XXXXXX")).string();
+  if (!::mkdtemp(tmpl.data())) throw Error("experiment " + name + ": cannot create a temporary folder in " +
+                                           fs::temp_directory_path().string());
+  dir_ = tmpl;
+  temporary_ = true;
+}
+
+Workspace::~Workspace() {
+  if (!temporary_) return;
+  std::error_code ec;
+  fs::remove_all(dir_, ec);
+}
+
+std::string Workspace::path(const std::string& file) const { return (fs::path(dir_) / file).string(); }
+
+std::string Workspace::collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress) const {
+  const std::string data = path(to_string(cell.scenario()) + "_data");
+  sim::CollectOptions c;
+  c.grid = grid;
+  sim::collect(cell, c, data, [&](std::size_t d, std::size_t t) {
+    if (progress) progress({"collect", d, t});
+  });
+  return data;
+}
+
+}  // namespace eigenskill::experiments::detail

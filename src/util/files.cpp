@@ -1,0 +1,104 @@
+// Safe whole-file I/O (see files.hpp).
+#include "files.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include "eigenskill/error.hpp"
+
+namespace eigenskill::util {
+namespace {
+std::string reason() { return std::strerror(errno); }
+
+struct Fd {
+  int fd = -1;
+  ~Fd() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+}  // namespace
+
+template <typename E>
+std::vector<std::uint8_t> read_file(const std::string& path, const std::string& what, std::uint64_t max_bytes) {
+  Fd f;
+  f.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);  // O_NONBLOCK: a FIFO must not block the open
+  if (f.fd < 0) throw E(what + " '" + path + "': cannot open (" + reason() + ")");
+  struct stat st{};
+  if (::fstat(f.fd, &st) != 0) throw E(what + " '" + path + "': cannot stat (" + reason() + ")");
+  if (S_ISDIR(st.st_mode)) throw E(what + " '" + path + "': is a folder, not a file");
+  if (!S_ISREG(st.st_mode)) throw E(what + " '" + path + "': not a regular file (a device, FIFO or socket)");
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  if (size > max_bytes)
+    throw E(what + " '" + path + "': " + std::to_string(size) + " bytes, over the limit of " + std::to_string(max_bytes));
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
+  std::size_t got = 0;
+  while (got < bytes.size()) {
+    const ssize_t r = ::read(f.fd, bytes.data() + got, bytes.size() - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) throw E(what + " '" + path + "': read failed (" + reason() + ")");
+    if (r == 0) break;  // shrank while reading
+    got += static_cast<std::size_t>(r);
+  }
+  bytes.resize(got);
+  return bytes;
+}
+
+template <typename E>
+void check_writable_target(const std::string& path, const std::string& what) {
+  struct stat st{};
+  if (::lstat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT) return;
+    throw E(what + " '" + path + "': cannot inspect the target (" + reason() + ")");
+  }
+  if (S_ISDIR(st.st_mode)) throw E(what + " '" + path + "': is a folder; give a file name");
+  if (S_ISLNK(st.st_mode)) throw E(what + " '" + path + "': is a symbolic link; give the real file name");
+  if (!S_ISREG(st.st_mode)) throw E(what + " '" + path + "': exists and is not a regular file (a device, FIFO or socket)");
+}
+
+template <typename E>
+void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what) {
+  check_writable_target<E>(path, what);
+  const std::filesystem::path target(path);
+  const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+  std::string tmpl = (dir / ("." + target.filename().string() + ".XXXXXX")).string();
+  Fd f;
+  f.fd = ::mkstemp(tmpl.data());  // O_CREAT | O_EXCL in the target's folder: never follows a planted link
+  if (f.fd < 0) throw E(what + " '" + path + "': cannot create a file in '" + dir.string() + "' (" + reason() + ")");
+  auto fail = [&](const std::string& why) {
+    ::unlink(tmpl.c_str());
+    throw E(what + " '" + path + "': " + why);
+  };
+  const auto* p = static_cast<const std::uint8_t*>(data);
+  for (std::size_t done = 0; done < size;) {
+    const ssize_t w = ::write(f.fd, p + done, size - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) fail("write failed (" + reason() + "; disk full?)");
+    done += static_cast<std::size_t>(w);
+  }
+  if (::fchmod(f.fd, 0644) != 0 || ::fsync(f.fd) != 0) fail("cannot finish the file (" + reason() + ")");
+  ::close(f.fd);
+  f.fd = -1;
+  if (::rename(tmpl.c_str(), path.c_str()) != 0) fail("cannot rename the finished file into place (" + reason() + ")");
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  struct stat sa{}, sb{};
+  return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+#define EIGENSKILL_FILES_FOR(E)                                                                                    \
+  template std::vector<std::uint8_t> read_file<E>(const std::string&, const std::string&, std::uint64_t);        \
+  template void check_writable_target<E>(const std::string&, const std::string&);                                \
+  template void write_file_atomic<E>(const std::string&, const void*, std::size_t, const std::string&);
+EIGENSKILL_FILES_FOR(Error)
+EIGENSKILL_FILES_FOR(ImageError)
+EIGENSKILL_FILES_FOR(DatasetError)
+EIGENSKILL_FILES_FOR(ModelFileError)
+#undef EIGENSKILL_FILES_FOR
+
+}  // namespace eigenskill::util

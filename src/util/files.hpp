@@ -1,0 +1,28 @@
+// Internal: reading and writing whole files safely. Reads take only regular files and stop at a
+// size cap (a FIFO or /dev/zero never blocks or fills memory); writes go to a fresh temporary
+// file created exclusively in the target's folder and renamed over the target, so a crash or an
+// error never leaves a half-written file, and a planted symlink or device is never written through.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace eigenskill::util {
+
+// The bytes of a regular file; throws `E` (an Error type) naming `what` and the path.
+template <typename E>
+std::vector<std::uint8_t> read_file(const std::string& path, const std::string& what, std::uint64_t max_bytes);
+
+// Throws E unless path names a regular file (or nothing) — never a directory, device or FIFO.
+template <typename E>
+void check_writable_target(const std::string& path, const std::string& what);
+
+// Writes bytes to path atomically (mkstemp in the same folder, fsync, rename).
+template <typename E>
+void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what);
+
+// True when a and b name the same existing file (device and inode).
+bool same_file(const std::string& a, const std::string& b);
+
+}  // namespace eigenskill::util
