@@ -54,7 +54,8 @@ add_library(eigenskill SHARED
   src/preprocess/preprocess.cpp
   src/eigenspace/eigenspace.cpp src/eigenspace/exact.cpp src/eigenspace/randomized.cpp src/eigenspace/gha.cpp
   src/eigenspace/streaming.cpp
-  src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/knot_adaptation.cpp
+  src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/dual_solver.cpp
+  src/bspline/knot_adaptation.cpp
   src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp
   src/servo/servo.cpp)

@@ -191,6 +191,64 @@ TEST(Controller, LeastSquaresMatchesDenseNormalEquations) {
   EXPECT_LE((c.control_vertices().col(0) - want).cwiseAbs().maxCoeff(), 1e-8);
 }
 
+// Every least-squares solver (dense, dual, cg) reaches the minimiser of the penalised problem,
+// computed independently from the explicit design and difference matrices.
+class EveryLsqSolver : public ::testing::TestWithParam<LsqSolver> {};
+TEST_P(EveryLsqSolver, ReachesTheMinimiserOfThePenalisedProblem) {
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(0, 1);
+  const std::vector<int> n = {6, 5, 4};
+  std::vector<KnotVector> knots;
+  for (int c : n) knots.push_back(KnotVector::uniform(3, c, 0, 1));
+  const int K = 60, R = 120;  // fewer samples than rules: most rules are set by the smoothness alone
+  Eigen::MatrixXd P(K, 3), Y(K, 2);
+  for (int i = 0; i < K; ++i) {
+    for (int j = 0; j < 3; ++j) P(i, j) = 0.8 * u(rng);  // leave part of the grid without data
+    Y(i, 0) = std::sin(4 * P(i, 0)) + P(i, 1) * P(i, 2);
+    Y(i, 1) = 3 + std::cos(3 * P(i, 1));
+  }
+  TrainingOptions o;
+  o.smoothness = 1e-2;
+  o.lsq_solver = GetParam();
+  o.cg_max_iterations = 20000;
+  o.cg_tolerance = 1e-12;
+  BsplineController c(knots, 2);
+  const TrainingSummary s = train(c, P, Y, o);
+  EXPECT_EQ(s.termination, Termination::converged) << s.message;
+  // independent: dense B, explicit first differences D, and a Cholesky solve
+  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(K, R);
+  for (int i = 0; i < K; ++i) {
+    const auto b0 = knots[0].basis_all(P(i, 0)), b1 = knots[1].basis_all(P(i, 1)), b2 = knots[2].basis_all(P(i, 2));
+    for (int a = 0; a < 6; ++a)
+      for (int b = 0; b < 5; ++b)
+        for (int e = 0; e < 4; ++e) B(i, (a * 5 + b) * 4 + e) = b0[a] * b1[b] * b2[e];
+  }
+  std::vector<Eigen::RowVectorXd> rows;
+  const int stride[3] = {20, 4, 1};
+  for (int r = 0; r < R; ++r)
+    for (int j = 0; j < 3; ++j) {
+      const int idx = (r / stride[j]) % n[j];
+      if (idx + 1 < n[j]) {
+        Eigen::RowVectorXd d = Eigen::RowVectorXd::Zero(R);
+        d[r] = -1, d[r + stride[j]] = 1;
+        rows.push_back(d);
+      }
+    }
+  Eigen::MatrixXd D(static_cast<int>(rows.size()), R);
+  for (std::size_t i = 0; i < rows.size(); ++i) D.row(static_cast<int>(i)) = rows[i];
+  const Eigen::MatrixXd BtB = B.transpose() * B, DtD = D.transpose() * D;
+  const double lambda = o.smoothness * BtB.trace() / DtD.trace(), rho = 1e-3 * lambda * DtD.diagonal().maxCoeff();
+  const Eigen::MatrixXd N = BtB + lambda * DtD + rho * Eigen::MatrixXd::Identity(R, R);
+  for (int out = 0; out < 2; ++out) {
+    const Eigen::VectorXd rhs = B.transpose() * Y.col(out) + rho * Y.col(out).mean() * Eigen::VectorXd::Ones(R);
+    const Eigen::VectorXd want = N.llt().solve(rhs);
+    EXPECT_LE((c.control_vertices().col(out) - want).cwiseAbs().maxCoeff(), 1e-7 * want.cwiseAbs().maxCoeff())
+        << to_string(GetParam()) << " output " << out;
+  }
+}
+INSTANTIATE_TEST_SUITE_P(Solvers, EveryLsqSolver, ::testing::Values(LsqSolver::dense, LsqSolver::dual, LsqSolver::cg),
+                         [](const ::testing::TestParamInfo<LsqSolver>& p) { return to_string(p.param); });
+
 TEST(Controller, GradientDescentConvergesToTheLeastSquaresSolution) {
   const KnotVector k = KnotVector::uniform(3, 8, 0, 1);
   Eigen::MatrixXd P(200, 1), Y(200, 1);

@@ -44,8 +44,9 @@ TEST_P(EigenspaceVsReference, ExactMatchesScikitLearnAndNumpy) {
   const Eigen::MatrixXd X = spectrum_data(k, m, 7);
   const Reference ref = reference(X, 8, "exact" + std::to_string(m));
   const RowMatrixD Xr = X;
-  const auto e = EigenspaceD::fit(Xr, with(Solver::exact, 8));
-  EXPECT_EQ(e.solver(), "exact");
+  for (Solver s : {Solver::exact, Solver::jacobi}) {
+  const auto e = EigenspaceD::fit(Xr, with(s, 8));
+  EXPECT_EQ(e.solver(), to_string(s));
   EXPECT_LE(largest_principal_angle(e.eigenvectors(), ref.sk_vecs), 1e-6);
   EXPECT_LE(largest_principal_angle(e.eigenvectors(), ref.np_vecs), 1e-6);
   for (int j = 0; j < 8; ++j) {
@@ -53,6 +54,7 @@ TEST_P(EigenspaceVsReference, ExactMatchesScikitLearnAndNumpy) {
     EXPECT_NEAR(e.eigenvalues()[j], ref.np_vals(j, 0), 1e-6 * ref.np_vals(j, 0)) << j;
     // each single eigenvector, not just the subspace, agrees up to sign
     EXPECT_NEAR(std::abs(e.eigenvectors().col(j).dot(ref.sk_vecs.col(j))), 1.0, 1e-9) << j;
+  }
   }
 }
 
@@ -80,34 +82,75 @@ INSTANTIATE_TEST_SUITE_P(Shapes, EigenspaceVsReference, ::testing::Values(Shape{
                            return "k" + std::to_string(p.param.k) + "_m" + std::to_string(p.param.m);
                          });
 
-TEST(Eigenspace, OrthonormalDescendingAndSignConvention) {
-  const RowMatrixD X = spectrum_data(200, 120, 3);
-  for (Solver s : {Solver::exact, Solver::randomized, Solver::gha}) {
-    const auto e = EigenspaceD::fit(X, with(s, 6));
-    const Eigen::MatrixXd G = e.eigenvectors().transpose() * e.eigenvectors();
-    EXPECT_LE((G - Eigen::MatrixXd::Identity(6, 6)).cwiseAbs().maxCoeff(), 1e-12) << to_string(s);
-    for (int j = 1; j < 6; ++j) EXPECT_GE(e.eigenvalues()[j - 1], e.eigenvalues()[j]) << to_string(s);
-    for (int j = 0; j < 6; ++j) {
-      Eigen::Index i = 0;
-      e.eigenvectors().col(j).cwiseAbs().maxCoeff(&i);
-      EXPECT_GT(e.eigenvectors()(i, j), 0) << "largest component of a_" << j + 1 << " must be positive";
-    }
+// ---- one property battery, run against every solver (manif style)
+namespace {
+struct SolverCase {
+  std::string name;  // exact, jacobi, randomized, gha, streaming
+  double angle;      // largest principal angle to the exact eigenspace it must reach [rad]
+  double values;     // relative eigenvalue agreement with the exact solver
+};
+EigenspaceD fit_with(const std::string& solver, const RowMatrixD& X, int n) {
+  if (solver == "streaming") {
+    MatrixStream<double> stream(X);
+    return EigenspaceD::fit_stream(stream, with(Solver::automatic, n), 37);
   }
+  return EigenspaceD::fit(X, with(solver_from_string(solver), n));
+}
+class EverySolver : public ::testing::TestWithParam<SolverCase> {};
+}  // namespace
+
+TEST_P(EverySolver, OrthonormalDescendingSignConventionAndSummary) {
+  const RowMatrixD X = spectrum_data(200, 120, 3);
+  const auto e = fit_with(GetParam().name, X, 6);
+  EXPECT_EQ(e.solver(), GetParam().name);
+  const Eigen::MatrixXd G = e.eigenvectors().transpose() * e.eigenvectors();
+  EXPECT_LE((G - Eigen::MatrixXd::Identity(6, 6)).cwiseAbs().maxCoeff(), 1e-12);
+  for (int j = 1; j < 6; ++j) EXPECT_GE(e.eigenvalues()[j - 1], e.eigenvalues()[j]);
+  for (int j = 0; j < 6; ++j) {
+    Eigen::Index i = 0;
+    e.eigenvectors().col(j).cwiseAbs().maxCoeff(&i);
+    EXPECT_GT(e.eigenvectors()(i, j), 0) << "largest component of a_" << j + 1 << " must be positive";
+  }
+  // the spectrum holds at least the n kept eigenvalues, descending, and begins with them
+  ASSERT_GE(e.spectrum().size(), 6);
+  EXPECT_LE((e.spectrum().head(6) - e.eigenvalues()).cwiseAbs().maxCoeff(), 1e-12 * e.eigenvalues()[0]);
+  for (Eigen::Index j = 1; j < e.spectrum().size(); ++j) EXPECT_GE(e.spectrum()[j - 1], e.spectrum()[j]);
+  EXPECT_LE(e.cumulative_explained_variance().tail(1)[0], 1 + 1e-9);
+  EXPECT_GT(e.summary().passes, 0);
+  EXPECT_FALSE(e.summary().message.empty());
 }
 
-TEST(Eigenspace, SignConventionStableUnderRowPermutation) {
+TEST_P(EverySolver, AgreesWithTheExactSolver) {
+  const RowMatrixD X = spectrum_data(300, 500, 11);
+  const auto exact = EigenspaceD::fit(X, with(Solver::exact, 8));
+  const auto e = fit_with(GetParam().name, X, 8);
+  EXPECT_LE(largest_principal_angle(e.eigenvectors(), exact.eigenvectors()), GetParam().angle);
+  for (int j = 0; j < 8; ++j)
+    EXPECT_NEAR(e.eigenvalues()[j], exact.eigenvalues()[j], GetParam().values * exact.eigenvalues()[j]) << j;
+  EXPECT_NEAR(e.total_variance(), exact.total_variance(), 1e-9 * exact.total_variance());
+}
+
+TEST_P(EverySolver, SameSeedSameBitsAndOrderOfDataDoesNotMatter) {
   const RowMatrixD X = spectrum_data(150, 80, 5);
+  const auto a = fit_with(GetParam().name, X, 5), b = fit_with(GetParam().name, X, 5);
+  EXPECT_TRUE((a.eigenvectors().array() == b.eigenvectors().array()).all());
+  EXPECT_TRUE((a.eigenvalues().array() == b.eigenvalues().array()).all());
+  // the sign convention makes the basis independent of the order of the patterns
   std::vector<int> perm(150);
   std::iota(perm.begin(), perm.end(), 0);
   std::mt19937_64 rng(9);
   std::shuffle(perm.begin(), perm.end(), rng);
   RowMatrixD Xp(150, 80);
   for (int i = 0; i < 150; ++i) Xp.row(i) = X.row(perm[static_cast<std::size_t>(i)]);
-  for (Solver s : {Solver::exact, Solver::randomized}) {
-    const auto a = EigenspaceD::fit(X, with(s, 5)), b = EigenspaceD::fit(Xp, with(s, 5));
-    EXPECT_LE((a.eigenvectors() - b.eigenvectors()).cwiseAbs().maxCoeff(), 1e-6) << to_string(s);
-  }
+  const auto c = fit_with(GetParam().name, Xp, 5);
+  EXPECT_LE((a.eigenvectors() - c.eigenvectors()).cwiseAbs().maxCoeff(), 2 * GetParam().angle + 1e-7);
 }
+
+INSTANTIATE_TEST_SUITE_P(Solvers, EverySolver,
+                         ::testing::Values(SolverCase{"exact", 1e-9, 1e-9}, SolverCase{"jacobi", 1e-8, 1e-9},
+                                           SolverCase{"randomized", 1e-3, 1e-3}, SolverCase{"streaming", 1e-3, 1e-3},
+                                           SolverCase{"gha", 1e-2, 0.02}),
+                         [](const ::testing::TestParamInfo<SolverCase>& p) { return p.param.name; });
 
 TEST(Eigenspace, ProjectReconstructResidualConsistent) {
   const RowMatrixD X = spectrum_data(100, 70, 8);
@@ -148,14 +191,6 @@ TEST(Eigenspace, ExplainedVarianceSumsToOneWithAllComponents) {
   const RowMatrixD X = spectrum_data(40, 12, 2);
   const auto e = EigenspaceD::fit(X, with(Solver::exact, 12));
   EXPECT_NEAR(e.explained_variance_ratio().sum(), 1.0, 1e-10);
-}
-
-TEST(Eigenspace, SameSeedIsBitIdentical) {
-  const RowMatrixD X = spectrum_data(100, 200, 6);
-  for (Solver s : {Solver::randomized, Solver::gha}) {
-    const auto a = EigenspaceD::fit(X, with(s, 4)), b = EigenspaceD::fit(X, with(s, 4));
-    EXPECT_TRUE((a.eigenvectors().array() == b.eigenvectors().array()).all()) << to_string(s);
-  }
 }
 
 TEST(Eigenspace, BadInputIsRefusedWithAReason) {

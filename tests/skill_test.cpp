@@ -66,26 +66,66 @@ TEST_F(Fixture, BsplineBeatsKnnAndLinearOnHeldOutData) {
   EXPECT_LT(rms[0], 0.1);  // of a label range of ±0.9
 }
 
-TEST_F(Fixture, SaveLoadPredictIsBitIdentical) {
-  const Dataset train = Dataset::open((*dir / "train").string());
-  const Dataset test = Dataset::open((*dir / "test").string());
-  for (auto kind : {ControllerKind::bspline, ControllerKind::knn, ControllerKind::linear}) {
-    const SkillModel m = SkillModel::fit(train, options(kind));
-    const std::string path = (*dir / ("m_" + to_string(kind) + ".esk")).string();
-    m.save(path);
-    EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
-    const SkillModel l = SkillModel::load(path);
-    Prediction a = m.make_prediction(), b = l.make_prediction();
-    for (std::size_t i = 0; i < test.size(); ++i) {
-      const Frame f = m.load_frame(test, i);
-      ASSERT_EQ(m.predict(f, a), l.predict(f, b));
-      EXPECT_TRUE((a.action.array() == b.action.array()).all()) << to_string(kind) << " row " << i;
-      EXPECT_EQ(a.residual, b.residual);
-    }
-    EXPECT_EQ(l.data_fingerprint(), m.data_fingerprint());
-    EXPECT_EQ(l.training_report(), m.training_report());
+// ---- one property battery, run against every controller of the cascade
+class EveryController : public Fixture, public ::testing::WithParamInterface<ControllerKind> {};
+
+TEST_P(EveryController, CloneEqualsTheOriginal) {
+  const SkillModel m = SkillModel::fit(Dataset::open((*dir / "train").string()), options(GetParam()));
+  const auto clone = m.controller().clone();
+  EXPECT_EQ(clone->kind(), GetParam());
+  EXPECT_EQ(clone->inputs(), m.controller().inputs());
+  EXPECT_EQ(clone->outputs(), m.controller().outputs());
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-3, 3);
+  double p[3], a[3], b[3];
+  for (int t = 0; t < 50; ++t) {
+    for (double& v : p) v = u(rng);
+    EXPECT_EQ(m.controller().evaluate(p, a), clone->evaluate(p, b));
+    for (int o = 0; o < 3; ++o) EXPECT_EQ(a[o], b[o]);
   }
 }
+
+TEST_P(EveryController, EvaluateIsNoexceptAndReportsInputsOutsideTheTrainedRegion) {
+  const SkillModel m = SkillModel::fit(Dataset::open((*dir / "train").string()), options(GetParam()));
+  const Controller& c = m.controller();
+  double y[3];
+  static_assert(noexcept(c.evaluate(nullptr, y)), "the online call must not throw");
+  const Eigen::MatrixXd& P = m.training_projections();
+  for (int j = 0; j < c.inputs(); ++j) {
+    Eigen::VectorXd p = P.colwise().mean().transpose();  // inside the trained region
+    EXPECT_EQ(c.evaluate(p.data(), y), 0u);
+    p[j] = P.col(j).maxCoeff() + 10 * (P.col(j).maxCoeff() - P.col(j).minCoeff());
+    EXPECT_EQ(c.evaluate(p.data(), y), 1u << j) << "component " << j;
+    for (int o = 0; o < 3; ++o) EXPECT_TRUE(std::isfinite(y[o]));
+  }
+}
+
+TEST_P(EveryController, SaveLoadPredictIsBitIdentical) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const Dataset test = Dataset::open((*dir / "test").string());
+  const SkillModel m = SkillModel::fit(train, options(GetParam()));
+  const std::string path = (*dir / ("m_" + to_string(GetParam()) + ".esk")).string();
+  m.save(path);
+  for (const auto& f : std::filesystem::directory_iterator(*dir))  // no temporary left behind
+    EXPECT_EQ(f.path().filename().string().find(".m_"), std::string::npos) << f.path();
+  const SkillModel l = SkillModel::load(path);
+  Prediction a = m.make_prediction(), b = l.make_prediction();
+  for (std::size_t i = 0; i < test.size(); ++i) {
+    const Frame f = m.load_frame(test, i);
+    ASSERT_EQ(m.predict(f, a), l.predict(f, b));
+    EXPECT_TRUE((a.action.array() == b.action.array()).all()) << to_string(GetParam()) << " row " << i;
+    EXPECT_EQ(a.residual, b.residual);
+    EXPECT_EQ(a.outside_mask, b.outside_mask);
+  }
+  EXPECT_EQ(l.data_fingerprint(), m.data_fingerprint());
+  EXPECT_EQ(l.training_report(), m.training_report());
+  EXPECT_EQ(l.fit_summary().validation_rms, m.fit_summary().validation_rms);
+  EXPECT_EQ(serialise(l), serialise(m));  // what is loaded is what was saved, field for field
+}
+
+INSTANTIATE_TEST_SUITE_P(Controllers, EveryController,
+                         ::testing::Values(ControllerKind::bspline, ControllerKind::knn, ControllerKind::linear),
+                         [](const ::testing::TestParamInfo<ControllerKind>& p) { return to_string(p.param); });
 
 TEST_F(Fixture, SameDataSameModelBytes) {
   const Dataset train = Dataset::open((*dir / "train").string());

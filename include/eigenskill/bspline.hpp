@@ -111,6 +111,14 @@ enum class FitMethod { gd, lsq };
 std::string to_string(FitMethod m);
 FitMethod fit_method_from_string(const std::string& s);  // throws OptionError
 
+// How the least-squares problem is solved (all reach the same minimiser):
+//  dense  LDLᵀ of the R×R normal equations — small grids;
+//  dual   the K×K Woodbury form with the smoothness diagonalised by DCTs — fewer samples than rules;
+//  cg     matrix-free Jacobi-preconditioned conjugate gradients — anything else.
+enum class LsqSolver { automatic, dense, dual, cg };
+std::string to_string(LsqSolver s);
+LsqSolver lsq_solver_from_string(const std::string& s);  // throws OptionError
+
 struct TrainingOptions {
   FitMethod method = FitMethod::lsq;
   // Gradient descent (the paper): online per-sample LMS c_r += η e B_r(p). Because the basis is
@@ -121,11 +129,15 @@ struct TrainingOptions {
   bool batch = false;       // full-batch gradient descent with step 1/L instead of per-sample LMS
   double tolerance = 0.0;   // stop when the training RMS changes less than this over an epoch
   std::uint64_t seed = 1;   // order of samples in online LMS
-  // Least squares: min ‖B c − y‖² + λ ‖D c‖², D = first differences of neighbouring control
-  // vertices along each input, λ = smoothness · trace(BᵀB)/trace(DᵀD). Dense LDLᵀ up to
-  // `dense_limit` rules, else conjugate gradients on the sparse normal equations.
+  // Least squares: min ‖B c − y‖² + λ ‖D c‖² + ρ ‖c − ȳ‖², D = first differences of neighbouring
+  // control vertices along each input, λ = smoothness · trace(BᵀB)/trace(DᵀD), ρ = 10⁻³ λ·max diag(DᵀD)
+  // (a faint pull toward the mean output for rules no sample reaches).
   double smoothness = 1e-6;
-  int dense_limit = 3000;
+  // Choose the smoothness per output by generalised cross-validation (Golub, Heath & Wahba 1979)
+  // instead: scale-free, from the data alone (dense and dual solvers; `smoothness` is then ignored).
+  bool choose_smoothness = false;
+  LsqSolver lsq_solver = LsqSolver::automatic;  // automatic: the cheapest for the grid and the samples
+  int dense_limit = 3000;                       // the dense solver takes at most this many rules
   int cg_max_iterations = 2000;
   double cg_tolerance = 1e-6;   // relative residual of the normal equations
   // Knot adaptation (§3.2 step 7): passes of coordinate search over the interior knots.
@@ -145,6 +157,8 @@ struct TrainingSummary {
   int epochs = 0;                 // gradient-descent epochs run
   int knots_moved = 0;            // accepted knot moves
   int cg_iterations = 0;
+  Eigen::VectorXd smoothness;     // least squares: per output, the value used
+  bool smoothness_chosen = false;  // by generalised cross-validation
   double seconds = 0;
   std::string brief() const;
   std::string full() const;  // without the time, so equal runs give equal text

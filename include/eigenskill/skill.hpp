@@ -35,10 +35,12 @@ struct SkillOptions {
   int order = 3;                 // §4: order 3 basis functions on every component
   std::vector<int> basis;        // basis functions per component; empty: 11,7,7,5,5,3,3,3 (Table 1's grids)
   bool quantile_knots = false;   // interior knots at data quantiles instead of uniform
-  // Least squares with a clear smoothness penalty: image grids leave many rules with little data.
+  // Least squares with the smoothness chosen by generalised cross-validation: image grids leave
+  // many rules with little data, and the right penalty depends on the data.
   TrainingOptions training = [] {
     TrainingOptions t;
     t.smoothness = 1e-2;
+    t.choose_smoothness = true;
     return t;
   }();
   double knot_margin = 0.05;     // knot range = training range widened by this fraction each side

@@ -3,6 +3,7 @@
 #include "fitting.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
@@ -39,8 +40,6 @@ Eigen::VectorXd apply(const Design& d, const Eigen::VectorXd& c) {
   return y;
 }
 
-namespace {
-// g = Bᵀ r.
 Eigen::VectorXd apply_t(const Design& d, const Eigen::VectorXd& r) {
   Eigen::VectorXd g = Eigen::VectorXd::Zero(d.rules);
   for (Index i = 0; i < r.size(); ++i)
@@ -50,6 +49,8 @@ Eigen::VectorXd apply_t(const Design& d, const Eigen::VectorXd& r) {
     }
   return g;
 }
+
+namespace {
 
 // Neighbouring-vertex differences along every input: D c, with Dᵀ D applied matrix-free.
 struct Smoothness {
@@ -98,50 +99,137 @@ Eigen::VectorXd rms_of(const Design& d, const Eigen::MatrixXd& V, const Eigen::M
   return r;
 }
 
-VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& Y,
-                        const TrainingOptions& opt, Eigen::MatrixXd& V) {
+double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double rest, Index K, double lo, double hi,
+                  double* score) {
+  // GCV(λ) = K ‖(I − H) r‖² / (K − tr H)², with H's eigenvalues σ_i / (σ_i + λ).
+  auto gcv = [&](double lambda) {
+    double res = rest, tr = 0;
+    for (Index i = 0; i < sigma.size(); ++i) {
+      const double h = sigma[i] / (sigma[i] + lambda);
+      res += (1 - h) * (1 - h) * t(i, 0) * t(i, 0);
+      tr += h;
+    }
+    const double dof = static_cast<double>(K) - tr;
+    return dof > 0.5 ? static_cast<double>(K) * res / (dof * dof) : std::numeric_limits<double>::infinity();
+  };
+  // a grid of 1/8 decades, then golden section around its best point (in log λ)
+  const double a = std::log10(lo), b = std::log10(hi);
+  double best = a, best_f = std::numeric_limits<double>::infinity();
+  for (double x = a; x <= b + 1e-9; x += 0.125) {
+    const double f = gcv(std::pow(10.0, x));
+    if (f < best_f) best_f = f, best = x;
+  }
+  double l = std::max(a, best - 0.125), h = std::min(b, best + 0.125);
+  const double g = 0.5 * (std::sqrt(5.0) - 1);
+  double x1 = h - g * (h - l), x2 = l + g * (h - l), f1 = gcv(std::pow(10.0, x1)), f2 = gcv(std::pow(10.0, x2));
+  for (int it = 0; it < 30; ++it) {
+    if (f1 < f2) {
+      h = x2, x2 = x1, f2 = f1, x1 = h - g * (h - l), f1 = gcv(std::pow(10.0, x1));
+    } else {
+      l = x1, x1 = x2, f1 = f2, x2 = l + g * (h - l), f2 = gcv(std::pow(10.0, x2));
+    }
+  }
+  if (f1 < best_f) best_f = f1, best = x1;
+  if (f2 < best_f) best_f = f2, best = x2;
+  if (score) *score = best_f;
+  return std::pow(10.0, best);
+}
+
+namespace {
+std::string smoothness_text(const VertexFit& f) {
+  std::string s = f.chosen ? "smoothness chosen by GCV:" : "smoothness";
+  for (Index o = 0; o < f.smoothness.size(); ++o) s += " " + sci(f.smoothness[o]);
+  return s;
+}
+
+// Dense normal equations (A + λ_o S) u = Bᵀ r_o, A = BᵀB, S = DᵀD + c₀ I, per output.
+VertexFit dense_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& Y, const Penalty& pen,
+                              const TrainingOptions& opt, Eigen::MatrixXd& V) {
+  const Index R = d.rules, K = Y.rows(), q = Y.cols();
+  const Smoothness sm{c};
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(R, R);
+  for (Index i = 0; i < K; ++i)
+    for (int a = 0; a < d.per_row; ++a) {
+      const auto ia = static_cast<std::size_t>(i * d.per_row + a);
+      for (int b = 0; b < d.per_row; ++b) {
+        const auto ib = static_cast<std::size_t>(i * d.per_row + b);
+        A(d.idx[ia], d.idx[ib]) += d.val[ia] * d.val[ib];
+      }
+    }
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(R, R);
+  sm.for_pairs([&](Index a, Index b) { S(a, a) += 1, S(b, b) += 1, S(a, b) -= 1, S(b, a) -= 1; });
+  S.diagonal().array() += pen.c0;
+  const Eigen::RowVectorXd ybar = Y.colwise().mean();
+  const Eigen::MatrixXd R0 = Y.rowwise() - ybar;
+  Eigen::MatrixXd rhs(R, q);
+  for (Index o = 0; o < q; ++o) rhs.col(o) = apply_t(d, R0.col(o));
+  VertexFit fit;
+  fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
+  const bool choose = opt.choose_smoothness && R <= kDenseGcvMaxRules;
+  if (choose) {  // simultaneous diagonalisation: A v = σ S v through S = L Lᵀ
+    const Eigen::LLT<Eigen::MatrixXd> Ls(S);
+    const Eigen::MatrixXd Linv_A = Ls.matrixL().solve(A);
+    const Eigen::MatrixXd C = Ls.matrixL().solve(Linv_A.transpose());  // L⁻¹ A L⁻ᵀ (A symmetric)
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (C + C.transpose()));
+    if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the normal equations");
+    const Eigen::VectorXd sigma = es.eigenvalues().cwiseMax(0.0);
+    for (Index o = 0; o < q; ++o) {
+      const Eigen::VectorXd z = es.eigenvectors().transpose() * Ls.matrixL().solve(rhs.col(o));
+      // coordinates of r in H's eigenbasis (F̂ = B L⁻ᵀ U Σ^(-1/2)): z_i / sqrt(σ_i)
+      Eigen::MatrixXd t(R, 1);
+      double inside = 0;
+      for (Index i = 0; i < R; ++i) {
+        t(i, 0) = sigma[i] > 1e-300 ? z[i] / std::sqrt(sigma[i]) : 0.0;
+        inside += t(i, 0) * t(i, 0);
+      }
+      const double rest = std::max(R0.col(o).squaredNorm() - inside, 0.0);
+      const double lambda = gcv_choose(sigma, t, rest, K, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      fit.smoothness[o] = lambda / pen.tau;
+      const Eigen::VectorXd u = Ls.matrixU().solve(es.eigenvectors() * (z.array() / (sigma.array() + lambda)).matrix());
+      V.col(o) = u.array() + ybar[o];
+    }
+    fit.chosen = true;
+    fit.message = "dense generalised eigendecomposition of the " + std::to_string(R) + "-rule normal equations, " +
+                  smoothness_text(fit);
+    return fit;
+  }
+  const double lambda = opt.smoothness * pen.tau;
+  Eigen::MatrixXd N = A;
+  N += lambda * S;
+  if (lambda > 0) {  // positive definite (the c₀ I term): Cholesky in place
+    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(N);
+    if (llt.info() != Eigen::Success)
+      throw NumericalError("train: the Cholesky factorisation of the " + std::to_string(R) + "-rule normal equations failed");
+    V = llt.solve(rhs);
+  } else {  // no smoothness: semi-definite where rules see no sample
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(N);
+    if (ldlt.info() != Eigen::Success)
+      throw NumericalError("train: the LDLT factorisation of the " + std::to_string(R) + "-rule normal equations failed");
+    V = ldlt.solve(rhs);
+  }
+  V.rowwise() += ybar;
+  fit.message = std::string("dense ") + (lambda > 0 ? "Cholesky" : "LDLT") + " of the " + std::to_string(R) +
+                "-rule normal equations, " + smoothness_text(fit) +
+                (opt.choose_smoothness ? " (too many rules to choose it; set it, or use fewer basis functions)" : "");
+  return fit;
+}
+
+// Matrix-free Jacobi-preconditioned conjugate gradients on the normal equations (CGNR) per output.
+VertexFit cg_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& Y, const Penalty& pen,
+                           const TrainingOptions& opt, Eigen::MatrixXd& V) {
   const Index R = d.rules, K = Y.rows();
   const Smoothness sm{c};
   const Eigen::VectorXd ddiag = sm.diagonal();
   Eigen::VectorXd bdiag = Eigen::VectorXd::Zero(R);
   for (std::size_t at = 0; at < d.idx.size(); ++at) bdiag[d.idx[at]] += d.val[at] * d.val[at];
-  const double lambda = opt.smoothness * bdiag.sum() / std::max(ddiag.sum(), 1.0);
-  // A faint pull of every vertex towards the output's mean (10⁻³ of the smoothness weight) bounds
-  // the condition number, so conjugate gradients converge on large, mostly empty grids; rules with
-  // data are governed by the data, rules far from any data tend to the mean output.
-  const double ridge = 1e-3 * lambda * ddiag.maxCoeff();
+  const double lambda = opt.smoothness * pen.tau, ridge = lambda * pen.c0;
   const Eigen::RowVectorXd ybar = Y.colwise().mean();
-  VertexFit fit;
-  if (R <= opt.dense_limit) {
-    Eigen::MatrixXd N = Eigen::MatrixXd::Zero(R, R);
-    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(R, Y.cols());
-    for (Index i = 0; i < K; ++i)
-      for (int a = 0; a < d.per_row; ++a) {
-        const auto ia = static_cast<std::size_t>(i * d.per_row + a);
-        rhs.row(d.idx[ia]) += d.val[ia] * Y.row(i);
-        for (int b = 0; b < d.per_row; ++b) {
-          const auto ib = static_cast<std::size_t>(i * d.per_row + b);
-          N(d.idx[ia], d.idx[ib]) += d.val[ia] * d.val[ib];
-        }
-      }
-    if (lambda > 0)
-      sm.for_pairs([&](Index a, Index b) {
-        N(a, a) += lambda, N(b, b) += lambda, N(a, b) -= lambda, N(b, a) -= lambda;
-      });
-    N.diagonal().array() += ridge;
-    rhs.rowwise() += ridge * ybar;
-    Eigen::LDLT<Eigen::MatrixXd> ldlt(N);
-    if (ldlt.info() != Eigen::Success)
-      throw NumericalError("train: the dense LDLT factorisation of the " + std::to_string(R) + "-rule normal equations failed");
-    V = ldlt.solve(rhs);
-    fit.message = "dense LDLT of the " + std::to_string(R) + "-rule normal equations";
-    return fit;
-  }
-  // Matrix-free preconditioned conjugate gradients on the normal equations (CGNR) per output.
   const Eigen::VectorXd precond = ((bdiag + lambda * ddiag).array() + ridge).cwiseMax(1e-300).inverse().matrix();
   auto normal = [&](const Eigen::VectorXd& x) {
     return Eigen::VectorXd(apply_t(d, apply(d, x)) + lambda * sm.apply_dtd(x) + ridge * x);
   };
+  VertexFit fit;
+  fit.smoothness = Eigen::VectorXd::Constant(Y.cols(), opt.smoothness);
   double worst = 0;
   for (Index o = 0; o < Y.cols(); ++o) {
     Eigen::VectorXd x = V.col(o);
@@ -166,12 +254,54 @@ VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen
     worst = std::max(worst, r.norm() / bnorm);
     V.col(o) = x;
   }
+  (void)K;
   fit.termination = worst <= opt.cg_tolerance ? Termination::converged : Termination::iteration_limit;
-  fit.message = std::string("CG ") + (fit.termination == Termination::converged ? "converged" : "hit its cap of " +
-                                       std::to_string(opt.cg_max_iterations) + " iterations") +
+  fit.message = std::string("CG ") +
+                (fit.termination == Termination::converged ? "converged"
+                                                           : "hit its cap of " + std::to_string(opt.cg_max_iterations) + " iterations") +
                 ": relative residual " + sci(worst) + (fit.termination == Termination::converged ? " <= " : " > ") +
-                sci(opt.cg_tolerance) + " on " + std::to_string(R) + " rules";
+                sci(opt.cg_tolerance) + " on " + std::to_string(R) + " rules, " + smoothness_text(fit) +
+                (opt.choose_smoothness ? " (too many samples to choose it)" : "");
   return fit;
+}
+}  // namespace
+
+VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
+                        const TrainingOptions& opt, Eigen::MatrixXd& V) {
+  const Index R = d.rules, K = Y.rows();
+  const Smoothness sm{c};
+  const Eigen::VectorXd ddiag = sm.diagonal();
+  double btb = 0;
+  for (const double v : d.val) btb += v * v;
+  // λ = smoothness · trace(BᵀB)/trace(DᵀD); the c₀ I term, a faint pull of every vertex toward
+  // the output's mean (10⁻³ of the largest DᵀD diagonal), makes the penalty definite: rules that
+  // no sample reaches tend to the mean output.
+  const Penalty pen{btb / std::max(ddiag.sum(), 1.0), 1e-3 * std::max(ddiag.maxCoeff(), 1.0)};
+  const bool penalised = opt.choose_smoothness || opt.smoothness > 0;
+  // The cheapest solver for this shape (flop estimates; the dual needs a penalty and K <= 3000).
+  double sum_n = 0;
+  for (const auto& k : c.knots()) sum_n += k.count();
+  const double Rd = static_cast<double>(R), Kd = static_cast<double>(K);
+  const double dense_cost = Rd * Rd * Rd * (opt.choose_smoothness ? 4 : 1) / 3 + Kd * d.per_row * d.per_row;
+  const double dual_cost = 55 * Kd * Kd * sum_n + 3 * Kd * Kd * Kd + 8 * Rd * sum_n;
+  const bool dual_ok = penalised && K <= kDualMaxSamples;
+  LsqSolver solver = opt.lsq_solver;
+  if (solver == LsqSolver::automatic)
+    solver = dual_ok && (R > opt.dense_limit || dual_cost < dense_cost) ? LsqSolver::dual
+             : R <= opt.dense_limit                                      ? LsqSolver::dense
+                                                                         : LsqSolver::cg;
+  if (solver == LsqSolver::dual && !dual_ok)
+    throw OptionError("TrainingOptions.lsq_solver", "the dual solver needs smoothness > 0 and at most " +
+                                                        std::to_string(kDualMaxSamples) + " samples");
+  if (solver == LsqSolver::dense && R > opt.dense_limit)
+    throw OptionError("TrainingOptions.lsq_solver", "the dense solver takes at most dense_limit = " +
+                                                        std::to_string(opt.dense_limit) + " rules; the grid has " +
+                                                        std::to_string(R));
+  if (solver == LsqSolver::dual) return dual_least_squares(c, d, P, Y, pen, opt, V);
+  if (solver == LsqSolver::dense) return dense_least_squares(c, d, Y, pen, opt, V);
+  if (opt.choose_smoothness && !(opt.smoothness > 0))
+    throw OptionError("TrainingOptions.smoothness", "cannot be chosen for this many samples and rules; give a value");
+  return cg_least_squares(c, d, Y, pen, opt, V);
 }
 
 VertexFit gradient_descent(const Design& d, const Eigen::MatrixXd& Y, const TrainingOptions& opt, Eigen::MatrixXd& V) {
@@ -228,7 +358,7 @@ KnotFit fit_on_knots(const BsplineController& c, const std::vector<KnotVector>& 
   KnotFit f{c, {}, {}, 0};
   f.controller.set_knots(knots);
   f.design = design(f.controller, P);
-  least_squares(f.controller, f.design, Y, opt, f.controller.control_vertices());
+  least_squares(f.controller, f.design, P, Y, opt, f.controller.control_vertices());
   f.rms = rms_of(f.design, f.controller.control_vertices(), Y);
   f.objective = objective(f.rms, var);
   return f;

@@ -19,7 +19,8 @@ struct Design {
   std::vector<double> val;
 };
 Design design(const BsplineController& c, const Eigen::MatrixXd& P);
-Eigen::VectorXd apply(const Design& d, const Eigen::VectorXd& c);  // B c
+Eigen::VectorXd apply(const Design& d, const Eigen::VectorXd& c);    // B c
+Eigen::VectorXd apply_t(const Design& d, const Eigen::VectorXd& r);  // Bᵀ r
 Eigen::VectorXd rms_of(const Design& d, const Eigen::MatrixXd& V, const Eigen::MatrixXd& Y);
 
 // How a vertex fit stopped.
@@ -27,12 +28,33 @@ struct VertexFit {
   int iterations = 0;  // CG iterations (all outputs) or gradient-descent epochs
   Termination termination = Termination::converged;
   std::string message;
+  Eigen::VectorXd smoothness;  // per output: the value used (least squares)
+  bool chosen = false;         // chosen by generalised cross-validation
 };
 
-// min ‖B c − y‖² + λ ‖D c‖² + ridge ‖c − ȳ‖² per output column of Y, into V (rules × outputs;
-// V's columns are the CG start). Dense LDLᵀ up to opt.dense_limit rules, else matrix-free CG.
-VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& Y,
+// The least-squares penalty λ S, S = DᵀD + c₀ I, with λ = smoothness · tau per output.
+struct Penalty {
+  double tau = 0;  // trace(BᵀB) / trace(DᵀD): smoothness is scale-free in the basis
+  double c0 = 0;   // 10⁻³ max diag(DᵀD)
+};
+inline constexpr Index kDenseGcvMaxRules = 1500;  // the dense GCV eigendecomposition is O(R³)
+
+// Generalised cross-validation (Golub, Heath & Wahba 1979): the λ in [lo, hi] minimising
+// K ‖(I − H) r‖² / (K − tr H)² for a linear smoother whose hat matrix has eigenvalues
+// σ_i / (σ_i + λ); t holds r's coordinates in that eigenbasis, `rest` the part of ‖r‖² outside it.
+double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double rest, Index K, double lo, double hi,
+                  double* score);
+
+// min ‖B c − y‖² + λ ‖D c‖² + ρ ‖c − ȳ‖² per output column of Y (P: the samples B was built
+// from), into V (rules × outputs). The solver follows the shape: a dense LDLᵀ of the R×R normal
+// equations for small grids, the dual K×K form (dual_solver.cpp) when there are fewer samples
+// than rules, else matrix-free conjugate gradients from V.
+VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                         const TrainingOptions& opt, Eigen::MatrixXd& V);
+// The dual form (see dual_solver.cpp).
+VertexFit dual_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P,
+                             const Eigen::MatrixXd& Y, const Penalty& pen, const TrainingOptions& opt, Eigen::MatrixXd& V);
+inline constexpr Index kDualMaxSamples = 3000;  // G is K×K dense
 // Gradient descent on the squared error (the paper's step 5), from V.
 VertexFit gradient_descent(const Design& d, const Eigen::MatrixXd& Y, const TrainingOptions& opt, Eigen::MatrixXd& V);
 

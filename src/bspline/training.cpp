@@ -12,15 +12,21 @@ using Eigen::Index;
 
 namespace {
 constexpr std::pair<FitMethod, std::string_view> kFitNames[] = {{FitMethod::gd, "gd"}, {FitMethod::lsq, "lsq"}};
+constexpr std::pair<LsqSolver, std::string_view> kLsqNames[] = {
+    {LsqSolver::automatic, "auto"}, {LsqSolver::dense, "dense"}, {LsqSolver::dual, "dual"}, {LsqSolver::cg, "cg"}};
 
-detail::VertexFit fit_vertices(const BsplineController& c, const detail::Design& d, const Eigen::MatrixXd& Y,
-                               const TrainingOptions& opt, Eigen::MatrixXd& V) {
-  return opt.method == FitMethod::lsq ? detail::least_squares(c, d, Y, opt, V) : detail::gradient_descent(d, Y, opt, V);
+detail::VertexFit fit_vertices(const BsplineController& c, const detail::Design& d, const Eigen::MatrixXd& P,
+                               const Eigen::MatrixXd& Y, const TrainingOptions& opt, Eigen::MatrixXd& V) {
+  return opt.method == FitMethod::lsq ? detail::least_squares(c, d, P, Y, opt, V) : detail::gradient_descent(d, Y, opt, V);
 }
 }  // namespace
 
 std::string to_string(FitMethod m) { return util::name_of(kFitNames, m); }
 FitMethod fit_method_from_string(const std::string& s) { return util::parse_name(kFitNames, s, "TrainingOptions.method"); }
+std::string to_string(LsqSolver s) { return util::name_of(kLsqNames, s); }
+LsqSolver lsq_solver_from_string(const std::string& s) {
+  return util::parse_name(kLsqNames, s, "TrainingOptions.lsq_solver");
+}
 
 std::optional<OptionError> TrainingOptions::check() const {
   auto bad = [](const char* field, const std::string& why) { return OptionError(std::string("TrainingOptions.") + field, why); };
@@ -74,10 +80,12 @@ TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eige
   }
   // Steps 4–5 on the final knots: initialise (keep the given vertices) and fit.
   Eigen::MatrixXd V = c.control_vertices();
-  const detail::VertexFit fit = fit_vertices(c, d, Y, opt, V);
+  const detail::VertexFit fit = fit_vertices(c, d, P, Y, opt, V);
   (opt.method == FitMethod::lsq ? s.cg_iterations : s.epochs) = fit.iterations;
   s.termination = fit.termination;
   s.message = fit.message;
+  s.smoothness = fit.smoothness;
+  s.smoothness_chosen = fit.chosen;
   Eigen::VectorXd final_rms = detail::rms_of(d, V, Y);
   if (!V.allFinite() || !final_rms.allFinite())
     throw NumericalError("train: the fit produced NaN or Inf control vertices (" + s.message +

@@ -6,10 +6,10 @@ namespace eigenskill::cli {
 namespace {
 struct TrainArgs {
   std::string data, out, controller = "bspline", solver = "auto", fit = "lsq", basis, inputs, outputs, roi,
-                         filter = "none";
+                         filter = "none", smoothness = "auto";
   int components = 5, order = 3, epochs = 2000, knot_passes = 3, neighbours = 4, power_iterations = 7, gha_epochs = 150,
       folds = 5;
-  double rate = 0.5, rate_decay = 0.01, smoothness = 1e-2, c = 1.0, input_weight = 1.0, margin = 0.05, unfamiliar = 2.0;
+  double rate = 0.5, rate_decay = 0.01, c = 1.0, input_weight = 1.0, margin = 0.05, unfamiliar = 2.0;
   bool adapt_knots = false, quantile_knots = false, colour = false, balance = false, streaming = false, batch = false,
        json_out = false;
   std::uint64_t seed = 1;
@@ -38,7 +38,12 @@ SkillOptions skill_options(const TrainArgs& a) {
   o.training.rate = a.rate;
   o.training.rate_decay = a.rate_decay;
   o.training.batch = a.batch;
-  o.training.smoothness = a.smoothness;
+  o.training.choose_smoothness = a.smoothness == "auto";
+  if (!o.training.choose_smoothness) {
+    const auto v = split_numbers(a.smoothness, "--smoothness");
+    if (v.size() != 1) throw UsageError("--smoothness: give auto or one number, e.g. 1e-3");
+    o.training.smoothness = v[0];
+  }
   o.training.adapt_knots = a.adapt_knots;
   o.training.knot_passes = a.knot_passes;
   o.training.seed = a.seed;
@@ -73,7 +78,9 @@ void add_options(CLI::App* s, TrainArgs& a) {
   s->add_option("--rate", a.rate, "gradient-descent step η in (0, 2)")->capture_default_str();
   s->add_option("--rate-decay", a.rate_decay, "η_e = η / (1 + decay·e)")->capture_default_str();
   s->add_flag("--batch", a.batch, "full-batch gradient descent instead of per-sample LMS");
-  s->add_option("--smoothness", a.smoothness, "least-squares penalty on neighbouring control-vertex differences")
+  s->add_option("--smoothness", a.smoothness,
+                "least-squares penalty on neighbouring control-vertex differences: auto (chosen per output by "
+                "generalised cross-validation) or a value (scale-free: relative to the data's weight)")
       ->capture_default_str();
   s->add_option("--folds", a.folds, "k-fold cross-validation of the controller (0: none)")->capture_default_str();
   s->add_option("--inputs", a.inputs, "numeric sensor columns fed in beside the images, e.g. fx,fy,fz,tx,ty,tz");

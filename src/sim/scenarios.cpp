@@ -176,7 +176,7 @@ double ScenarioCell::establish_contact() {
     I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], z, 0);
     I.world->step(25);
     const auto ft = I.world->force_torque(I.opt.force_sensor, I.opt.torque_sensor);
-    if (std::abs(ft[2] - I.free_ft[2]) > kContactRise) {
+    if ((ft - I.free_ft).head<3>().norm() > kContactRise) {
       I.screw_z = z + 0.002;
       I.world->set_mocap(I.screw, I.screw_home[0], I.screw_home[1], I.screw_z, 0);
       return (wrist() - I.free_ft).head<3>().norm();
@@ -191,7 +191,9 @@ double ScenarioCell::establish_contact() {
 
 bool ScenarioCell::screw_in_hole() {
   const auto ft = wrist();
-  return std::abs(ft[2] - impl_->free_ft[2]) < kContactRise;
+  // all three force components: where the head catches on the hole's edge the contact normal is
+  // horizontal, so the axial force alone would report a head beside the hole as inserted
+  return (ft - impl_->free_ft).head<3>().norm() < kContactRise;
 }
 
 Roi ScenarioCell::hole_roi(int width, int height) {

@@ -153,14 +153,18 @@ std::vector<KnotVector> knots_for(const SkillOptions& opt, const Eigen::MatrixXd
 }
 
 // Step 2 of §3.2 onwards: the controller on the projections. `start` (optional) gives the knots
-// and the initial control vertices of a B-spline (cross-validation starts from the full fit).
+// of a B-spline (cross-validation keeps the full fit's knots).
 std::unique_ptr<Controller> fit_controller(const SkillOptions& opt, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                                            TrainingSummary& summary, const BsplineController* start = nullptr) {
   switch (opt.controller) {
     case ControllerKind::bspline: {
       BsplineController c = start ? *start : BsplineController(knots_for(opt, P), static_cast<int>(Y.cols()));
       TrainingOptions t = opt.training;
-      if (start) t.adapt_knots = false;
+      if (start) {  // a validation fold: the full fit's knots, fitted afresh (starting from the full
+        // fit's vertices would carry the held-out frames into the fold's answer)
+        c.control_vertices().setZero();
+        t.adapt_knots = false;
+      }
       summary = train(c, P, Y, t);
       return std::make_unique<BsplineSkillController>(std::move(c));
     }

@@ -1,0 +1,227 @@
+// Least squares on large rule grids through the dual (Woodbury) form.
+//
+// The smoothness penalty λ‖Dc‖² + ρ‖c − ȳ‖² has the matrix M = λ DᵀD + ρ I, and DᵀD — first
+// differences along each input — is a Kronecker sum of path-graph Laplacians, diagonalised by the
+// tensor product of 1-D DCT-II bases Q = ⊗Q_j with eigenvalues Λ_m = λ Σ_j μ_{j,m_j} + ρ. With
+// c = ȳ + u and the partition of unity (B 1 = 1), the problem is min ‖B u − r‖² + uᵀ M u, r = y − ȳ,
+// whose solution is u = M⁻¹ Bᵀ (B M⁻¹ Bᵀ + I)⁻¹ r: a K×K system for K samples instead of an
+// R×R one for R rules. Every row of B is a tensor product of 1-D basis vectors, so
+//     (B M⁻¹ Bᵀ)_ab = Σ_m Π_j w_{a,j,m_j} w_{b,j,m_j} / Λ_m,   w_{a,j} = Q_jᵀ b_{a,j},
+// and with the exponential sum 1/x ≈ Σ_t ω_t e^{−α_t x} (trapezoidal rule on ∫ e^{s − e^s x} ds)
+// the sum over m factorises into 1-D products: G ≈ Σ_t ω_t e^{−α_t ρ} ∘_j W_j diag(e^{−α_t λ μ_j}) W_jᵀ,
+// at a cost independent of R. That approximation (relative error ~1e-8, spectrally equivalent)
+// preconditions conjugate gradients on the exact dual system, whose operator B M⁻¹ Bᵀ is applied
+// with fast mode-wise DCTs; a few iterations reach rounding level.
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <cstdio>
+
+#include "fitting.hpp"
+
+namespace eigenskill::detail {
+namespace {
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Orthonormal DCT-II basis of the path-graph Laplacian (tridiag(−1, 2, −1) with 1 at both ends):
+// columns v_m(i) = s_m cos(π m (i + ½) / n), eigenvalues 2 − 2 cos(π m / n).
+void path_laplacian_eigen(int n, Eigen::MatrixXd& Q, Eigen::VectorXd& mu) {
+  Q.resize(n, n);
+  mu.resize(n);
+  for (int m = 0; m < n; ++m) {
+    const double s = m == 0 ? std::sqrt(1.0 / n) : std::sqrt(2.0 / n);
+    for (int i = 0; i < n; ++i) Q(i, m) = s * std::cos(M_PI * m * (i + 0.5) / n);
+    mu[m] = 2 - 2 * std::cos(M_PI * m / n);
+  }
+}
+
+// The mode-j product of a tensor (rows: rule index, input 0 slowest; columns: outputs) with A.
+void mode_product(const Eigen::MatrixXd& A, const std::vector<Index>& dims, std::size_t j, const RowMat& in, RowMat& out) {
+  Index outer = 1, inner = 1;
+  for (std::size_t i = 0; i < j; ++i) outer *= dims[i];
+  for (std::size_t i = j + 1; i < dims.size(); ++i) inner *= dims[i];
+  const Index n = dims[j], q = in.cols();
+  out.resize(in.rows(), q);
+  for (Index o = 0; o < outer; ++o) {
+    // the block (n × inner·q) of this outer index, row-major: row i_j holds inner × outputs
+    Eigen::Map<const RowMat> src(in.data() + o * n * inner * q, n, inner * q);
+    Eigen::Map<RowMat> dst(out.data() + o * n * inner * q, n, inner * q);
+    dst.noalias() = A * src;
+  }
+}
+
+struct Spectral {
+  std::vector<Index> dims;
+  std::vector<Eigen::MatrixXd> Q;   // per input: DCT basis (columns)
+  std::vector<Eigen::VectorXd> mu;  // per input: Laplacian eigenvalues
+  Eigen::VectorXd lambda_inv;       // 1 / Λ_m over the whole grid
+  // M⁻¹ X for X rules × outputs: Q Λ⁻¹ Qᵀ X by mode products.
+  RowMat solve(const RowMat& X) const {
+    RowMat a = X, b;
+    for (std::size_t j = 0; j < dims.size(); ++j) {
+      mode_product(Q[j].transpose(), dims, j, a, b);
+      std::swap(a, b);
+    }
+    a.array().colwise() *= lambda_inv.array();
+    for (std::size_t j = 0; j < dims.size(); ++j) {
+      mode_product(Q[j], dims, j, a, b);
+      std::swap(a, b);
+    }
+    return a;
+  }
+};
+
+RowMat apply_rows(const Design& d, const RowMat& V) {  // B V
+  RowMat y = RowMat::Zero(d.samples, V.cols());
+  for (Index i = 0; i < d.samples; ++i)
+    for (int t = 0; t < d.per_row; ++t) {
+      const auto at = static_cast<std::size_t>(i * d.per_row + t);
+      y.row(i) += d.val[at] * V.row(d.idx[at]);
+    }
+  return y;
+}
+
+RowMat apply_rows_t(const Design& d, const RowMat& A) {  // Bᵀ A
+  RowMat g = RowMat::Zero(d.rules, A.cols());
+  for (Index i = 0; i < d.samples; ++i)
+    for (int t = 0; t < d.per_row; ++t) {
+      const auto at = static_cast<std::size_t>(i * d.per_row + t);
+      g.row(d.idx[at]) += d.val[at] * A.row(i);
+    }
+  return g;
+}
+
+std::string sci(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2g", v);
+  return b;
+}
+}  // namespace
+
+VertexFit dual_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P,
+                             const Eigen::MatrixXd& Y, const Penalty& pen, const TrainingOptions& opt, Eigen::MatrixXd& V) {
+  const Index K = Y.rows(), q = Y.cols();
+  const int inputs = c.inputs();
+  // S = DᵀD + c₀ I in the DCT basis: Λ_m = Σ_j μ_{j,m_j} + c₀ (M = λ S, λ per output)
+  Spectral sp;
+  for (int j = 0; j < inputs; ++j) {
+    sp.dims.push_back(c.knots()[static_cast<std::size_t>(j)].count());
+    sp.Q.emplace_back();
+    sp.mu.emplace_back();
+    path_laplacian_eigen(static_cast<int>(sp.dims.back()), sp.Q.back(), sp.mu.back());
+  }
+  sp.lambda_inv.resize(d.rules);
+  double lmax = pen.c0;
+  for (Index r = 0; r < d.rules; ++r) {
+    Index rest = r;
+    double s = 0;
+    for (int j = inputs - 1; j >= 0; --j) {
+      const Index n = sp.dims[static_cast<std::size_t>(j)];
+      s += sp.mu[static_cast<std::size_t>(j)][rest % n];
+      rest /= n;
+    }
+    lmax = std::max(lmax, s + pen.c0);
+    sp.lambda_inv[r] = 1 / (s + pen.c0);
+  }
+  // W_j = (1-D basis values of input j at every sample) · Q_j, K × n_j
+  std::vector<Eigen::MatrixXd> W(static_cast<std::size_t>(inputs));
+  for (int j = 0; j < inputs; ++j) {
+    const KnotVector& kv = c.knots()[static_cast<std::size_t>(j)];
+    Eigen::MatrixXd B1 = Eigen::MatrixXd::Zero(K, kv.count());
+    double vals[kMaxOrder];
+    for (Index a = 0; a < K; ++a) {
+      const int first = kv.basis(P(a, j), vals);
+      for (int t = 0; t < kv.order(); ++t) B1(a, first + t) = vals[t];
+    }
+    W[static_cast<std::size_t>(j)] = B1 * sp.Q[static_cast<std::size_t>(j)];
+  }
+  // G₁ = B S⁻¹ Bᵀ ≈ Σ_t ω_t e^{−α_t c₀} ∘_j W_j diag(e^{−α_t μ_j}) W_jᵀ  (1/x on [c₀, lmax] to ~1e-8)
+  const double h = 0.55, s_min = -std::log(lmax) - 18, s_max = std::log(30 / pen.c0);
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(K, K), H(K, K);
+  int terms = 0;
+  for (double s = s_min; s <= s_max; s += h, ++terms) {
+    const double alpha = std::exp(s), weight = h * alpha * std::exp(-alpha * pen.c0);
+    for (int j = 0; j < inputs; ++j) {
+      const auto& Wj = W[static_cast<std::size_t>(j)];
+      const Eigen::VectorXd f = (-alpha * sp.mu[static_cast<std::size_t>(j)]).array().exp();
+      const Eigen::MatrixXd F = Wj * f.asDiagonal() * Wj.transpose();
+      if (j == 0)
+        H = F;
+      else
+        H.array() *= F.array();
+    }
+    G += weight * H;
+  }
+  // G₁ = U diag(σ) Uᵀ gives the hat matrix H = G₁ (G₁ + λ I)⁻¹ for every λ: GCV chooses λ per
+  // output in O(K) per trial, and (G₁/λ + I)⁻¹ = U diag(λ / (σ + λ)) Uᵀ preconditions the exact solve.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (G + G.transpose()));
+  if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
+  const Eigen::MatrixXd& U = es.eigenvectors();
+  const Eigen::VectorXd sigma = es.eigenvalues().cwiseMax(0.0);
+  const Eigen::RowVectorXd ybar = Y.colwise().mean();
+  const RowMat R = Y.rowwise() - ybar;
+  VertexFit fit;
+  fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
+  Eigen::VectorXd lambda(q);
+  for (Index o = 0; o < q; ++o) {
+    if (opt.choose_smoothness) {
+      const Eigen::MatrixXd t = U.transpose() * R.col(o);
+      lambda[o] = gcv_choose(sigma, t, 0.0, K, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      fit.smoothness[o] = lambda[o] / pen.tau;
+    } else {
+      lambda[o] = opt.smoothness * pen.tau;
+    }
+  }
+  fit.chosen = opt.choose_smoothness;
+  auto precondition = [&](const RowMat& r) {
+    RowMat out(r.rows(), q);
+    for (Index o = 0; o < q; ++o)
+      out.col(o) = U * ((U.transpose() * r.col(o)).array() * lambda[o] / (sigma.array() + lambda[o])).matrix();
+    return out;
+  };
+  // PCG on the exact dual system (B S⁻¹ Bᵀ / λ + I) α = r, all outputs at once.
+  auto op = [&](const RowMat& a) -> RowMat {
+    RowMat g = apply_rows(d, sp.solve(apply_rows_t(d, a)));
+    for (Index o = 0; o < q; ++o) g.col(o) = g.col(o) / lambda[o] + a.col(o);
+    return g;
+  };
+  RowMat alpha = precondition(R);
+  RowMat res = R - op(alpha);
+  RowMat z = precondition(res), p = z;
+  Eigen::VectorXd rz = (res.array() * z.array()).colwise().sum();
+  const double rnorm0 = std::max(R.norm(), 1e-300);
+  const double tol = std::min(opt.cg_tolerance, 1e-10);
+  int it = 0;
+  double rel = res.norm() / rnorm0;
+  for (; it < opt.cg_max_iterations && rel > tol; ++it) {
+    const RowMat Ap = op(p);
+    for (Index o = 0; o < q; ++o) {
+      const double pAp = p.col(o).dot(Ap.col(o));
+      if (!(pAp > 0)) continue;
+      const double step = rz[o] / pAp;
+      alpha.col(o) += step * p.col(o);
+      res.col(o) -= step * Ap.col(o);
+    }
+    z = precondition(res);
+    for (Index o = 0; o < q; ++o) {
+      const double rz_new = res.col(o).dot(z.col(o));
+      p.col(o) = z.col(o) + (rz[o] > 0 ? rz_new / rz[o] : 0.0) * p.col(o);
+      rz[o] = rz_new;
+    }
+    rel = res.norm() / rnorm0;
+  }
+  RowMat u = sp.solve(apply_rows_t(d, alpha));  // u = M⁻¹ Bᵀ α = S⁻¹ Bᵀ α / λ
+  for (Index o = 0; o < q; ++o) u.col(o) /= lambda[o];
+  V = u;
+  V.rowwise() += ybar;
+  fit.iterations = it;
+  fit.termination = rel <= tol ? Termination::converged : Termination::iteration_limit;
+  std::string sm = fit.chosen ? "smoothness chosen by GCV:" : "smoothness";
+  for (Index o = 0; o < q; ++o) sm += " " + sci(fit.smoothness[o]);
+  fit.message = "dual solve on " + std::to_string(K) + " samples for " + std::to_string(d.rules) +
+                " rules (DCT-diagonalised penalty, " + std::to_string(terms) + "-term preconditioner): " +
+                std::to_string(it) + " CG iterations, relative residual " + sci(rel) + ", " + sm;
+  return fit;
+}
+
+}  // namespace eigenskill::detail
