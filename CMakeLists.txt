@@ -47,7 +47,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 # Eigen and the standard library only (stb decodes images, privately).
 find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
-add_library(eigenskill SHARED
+add_library(eigenskill_objects OBJECT
   src/util/files.cpp
   src/image/image.cpp src/image/image_io.cpp
   src/dataset/dataset.cpp
@@ -55,62 +55,85 @@ add_library(eigenskill SHARED
   src/eigenspace/eigenspace.cpp src/eigenspace/exact.cpp src/eigenspace/randomized.cpp src/eigenspace/gha.cpp
   src/eigenspace/streaming.cpp
   src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/dual_solver.cpp
-  src/bspline/knot_adaptation.cpp
-  src/bspline/training.cpp
-  src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp
+  src/bspline/knot_adaptation.cpp src/bspline/training.cpp
+  src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp src/skill/crc32.cpp
   src/servo/servo.cpp)
-add_library(eigenskill::eigenskill ALIAS eigenskill)
-target_include_directories(eigenskill PUBLIC
+target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_include_directories(eigenskill PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE ${STB_LIBRARY})
-target_compile_features(eigenskill PUBLIC cxx_std_20)
+target_include_directories(eigenskill_objects PRIVATE ${STB_INCLUDE_DIR})
+target_compile_features(eigenskill_objects PUBLIC cxx_std_20)
 # Eigen's memory layout must not depend on the SIMD level, or a consumer compiled with other
 # flags than the library frees Eigen's buffers the wrong way (a double free) or reads vectors at
 # the wrong alignment. So every user of the library gets the same layout, whatever its -march:
 # heap buffers aligned to 64 bytes by Eigen's own allocator, fixed-size objects to 16.
+target_compile_definitions(eigenskill_objects PUBLIC EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+target_link_libraries(eigenskill_objects PUBLIC Eigen3::Eigen Threads::Threads)
+add_library(eigenskill SHARED $<TARGET_OBJECTS:eigenskill_objects>)
+add_library(eigenskill::eigenskill ALIAS eigenskill)
+target_include_directories(eigenskill PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(eigenskill PUBLIC cxx_std_20)
 target_compile_definitions(eigenskill PUBLIC EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE ${STB_LIBRARY})
 set_target_properties(eigenskill PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # ---- the simulated robot cell (MuJoCo 2.2 offscreen through OSMesa)
 # Debian's mujocoConfig.cmake names a qhull include folder that the package does not ship,
-# so the library and header are found directly.
+# so the library and header are found directly. Neither MuJoCo nor OSMesa is linked: the cell
+# opens them with dlopen when the first one is made (src/sim/runtime.hpp), so commands and
+# programs that do not simulate start without loading them.
 find_library(MUJOCO_LIBRARY mujoco REQUIRED)
 find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
-pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
-add_library(eigenskill_sim SHARED src/sim/sim.cpp src/sim/scenarios.cpp)
-add_library(eigenskill::sim ALIAS eigenskill_sim)
-set_target_properties(eigenskill_sim PROPERTIES EXPORT_NAME sim VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
-target_link_libraries(eigenskill_sim PUBLIC eigenskill PRIVATE ${MUJOCO_LIBRARY} PkgConfig::OSMESA)
-target_include_directories(eigenskill_sim PRIVATE ${MUJOCO_INCLUDE_DIR})
-target_compile_definitions(eigenskill_sim PRIVATE
+pkg_check_modules(OSMESA REQUIRED osmesa)
+find_library(OSMESA_LIBRARY NAMES ${OSMESA_LIBRARIES} HINTS ${OSMESA_LIBRARY_DIRS} REQUIRED)
+get_filename_component(MUJOCO_LIBRARY_REAL ${MUJOCO_LIBRARY} REALPATH)
+get_filename_component(OSMESA_LIBRARY_REAL ${OSMESA_LIBRARY} REALPATH)
+add_library(eigenskill_sim_objects OBJECT src/sim/sim.cpp src/sim/scenarios.cpp src/sim/runtime.cpp)
+target_link_libraries(eigenskill_sim_objects PUBLIC eigenskill_objects)
+target_include_directories(eigenskill_sim_objects PRIVATE ${MUJOCO_INCLUDE_DIR} ${OSMESA_INCLUDE_DIRS})
+target_compile_definitions(eigenskill_sim_objects PRIVATE
+  EIGENSKILL_MUJOCO_LIBRARY="${MUJOCO_LIBRARY_REAL}" EIGENSKILL_OSMESA_LIBRARY="${OSMESA_LIBRARY_REAL}"
   EIGENSKILL_SCENE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/scenes"
   EIGENSKILL_INSTALLED_SCENE_DIR="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/scenes")
+add_library(eigenskill_sim SHARED $<TARGET_OBJECTS:eigenskill_sim_objects>)
+add_library(eigenskill::sim ALIAS eigenskill_sim)
+set_target_properties(eigenskill_sim PROPERTIES EXPORT_NAME sim VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(eigenskill_sim PUBLIC eigenskill PRIVATE ${CMAKE_DL_LIBS})
 
 # ---- the paper's experiments (Table 1, grasp, Fig. 3) and the report
-add_library(eigenskill_experiments SHARED
+add_library(eigenskill_experiments_objects OBJECT
   src/experiments/workspace.cpp src/experiments/trial.cpp src/experiments/fig3.cpp src/experiments/table1.cpp
   src/experiments/grasp.cpp src/experiments/json.cpp)
+target_link_libraries(eigenskill_experiments_objects PUBLIC eigenskill_objects PRIVATE nlohmann_json::nlohmann_json)
+add_library(eigenskill_experiments SHARED $<TARGET_OBJECTS:eigenskill_experiments_objects>)
 add_library(eigenskill::experiments ALIAS eigenskill_experiments)
 set_target_properties(eigenskill_experiments PROPERTIES EXPORT_NAME experiments VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR})
-target_link_libraries(eigenskill_experiments PUBLIC eigenskill_sim PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(eigenskill_experiments PUBLIC eigenskill_sim)
 
-add_library(eigenskill_report SHARED src/report/report.cpp)
+add_library(eigenskill_report_objects OBJECT src/report/report.cpp)
+target_link_libraries(eigenskill_report_objects PUBLIC eigenskill_objects PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(eigenskill_report_objects PRIVATE
+  EIGENSKILL_REPORT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/scripts/report.py"
+  EIGENSKILL_INSTALLED_REPORT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/report.py")
+add_library(eigenskill_report SHARED $<TARGET_OBJECTS:eigenskill_report_objects>)
 add_library(eigenskill::report ALIAS eigenskill_report)
 set_target_properties(eigenskill_report PROPERTIES EXPORT_NAME report VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR})
-target_link_libraries(eigenskill_report PUBLIC eigenskill PRIVATE nlohmann_json::nlohmann_json)
-target_compile_definitions(eigenskill_report PRIVATE
-  EIGENSKILL_REPORT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/scripts/report.py"
-  EIGENSKILL_INSTALLED_REPORT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/report.py")
+target_link_libraries(eigenskill_report PUBLIC eigenskill)
 
 # ---- the command
 add_executable(eigenskill_cli
   src/cli/main.cpp src/cli/common.cpp src/cli/sim.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
   src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp)
 set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill)
-target_link_libraries(eigenskill_cli PRIVATE eigenskill eigenskill_sim eigenskill_experiments eigenskill_report
+# The command links the library's objects directly: one executable with no libraries of ours to
+# load and relocate at start-up (a one-shot `eigenskill predict` is dominated by start-up).
+target_sources(eigenskill_cli PRIVATE $<TARGET_OBJECTS:eigenskill_objects> $<TARGET_OBJECTS:eigenskill_sim_objects>
+               $<TARGET_OBJECTS:eigenskill_experiments_objects> $<TARGET_OBJECTS:eigenskill_report_objects>)
+target_include_directories(eigenskill_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_definitions(eigenskill_cli PRIVATE EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+target_link_libraries(eigenskill_cli PRIVATE Eigen3::Eigen Threads::Threads ${STB_LIBRARY} ${CMAKE_DL_LIBS}
                       CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
 

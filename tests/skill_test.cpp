@@ -300,3 +300,22 @@ TEST_F(Fixture, StreamingFitMatchesTheInMemoryFit) {
   const Dataset test = Dataset::open((*dir / "test").string());
   EXPECT_NEAR(a.evaluate(test).rms.norm(), b.evaluate(test).rms.norm(), 1e-3);
 }
+
+TEST(ModelFile, Crc32MatchesTheStandardAndABytewiseReference) {
+  const std::string check = "123456789";  // the CRC-32 check value (zlib.crc32)
+  EXPECT_EQ(crc32(reinterpret_cast<const std::uint8_t*>(check.data()), check.size()), 0xCBF43926u);
+  auto bytewise = [](const std::vector<std::uint8_t>& d) {
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (std::uint8_t b : d) {
+      c ^= b;
+      for (int k = 0; k < 8; ++k) c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+    }
+    return ~c;
+  };
+  std::mt19937_64 rng(8);
+  for (std::size_t n : {0, 1, 7, 8, 15, 16, 63, 64, 65, 127, 128, 129, 200, 1000, 4099}) {
+    std::vector<std::uint8_t> d(n);
+    for (auto& b : d) b = static_cast<std::uint8_t>(rng());
+    EXPECT_EQ(crc32(d.data(), d.size()), bytewise(d)) << n << " bytes";
+  }
+}

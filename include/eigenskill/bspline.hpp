@@ -69,6 +69,8 @@ class BsplineController {
   // One knot vector per input (1..8 inputs), `outputs` >= 1. Refused before allocation when the
   // control vertices would need more than `memory_cap_bytes`.
   BsplineController(std::vector<KnotVector> knots, int outputs, std::size_t memory_cap_bytes = std::size_t{1} << 30);
+  // With given control vertices (rules × outputs, model loading): no zeroed grid is allocated first.
+  BsplineController(std::vector<KnotVector> knots, Eigen::MatrixXd control_vertices);
 
   int inputs() const { return static_cast<int>(knots_.size()); }
   int outputs() const { return static_cast<int>(vertices_.cols()); }
@@ -101,6 +103,7 @@ class BsplineController {
   static std::size_t bytes_needed(const std::vector<int>& counts, int outputs);
 
  private:
+  Eigen::Index layout(int outputs, std::size_t cap);  // validates the grid, sets the strides, returns the rules
   std::vector<KnotVector> knots_;
   std::array<Eigen::Index, kMaxInputs> strides_{};
   Eigen::MatrixXd vertices_;  // rules × outputs (column-major: one column per output)

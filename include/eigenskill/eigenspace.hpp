@@ -84,15 +84,20 @@ class BasicEigenspace {
   static BasicEigenspace fit(const Eigen::Ref<const RowMatrix>& X, const EigenspaceOptions& options);
   static BasicEigenspace fit_stream(PatternStream<T>& source, const EigenspaceOptions& options,
                                     Eigen::Index batch_rows = 64);
-  // Rebuilds a fitted eigenspace (model loading); spectrum may be empty (then = eigenvalues).
-  static BasicEigenspace from_parts(Vector mean, Matrix eigenvectors, Vector eigenvalues, double total_variance,
-                                    EigenspaceSummary summary, Eigen::Index samples, Eigen::VectorXd spectrum = {});
+  // Rebuilds a fitted eigenspace (model loading) from basis = [a_1 … a_n | m] (m × (n+1)); the
+  // spectrum may be empty (then = eigenvalues).
+  static BasicEigenspace from_parts(Matrix basis, Vector eigenvalues, double total_variance, EigenspaceSummary summary,
+                                    Eigen::Index samples, Eigen::VectorXd spectrum = {});
 
-  Eigen::Index dim() const { return mean_.size(); }                  // m
-  Eigen::Index components() const { return eigenvectors_.cols(); }  // n
+  using Columns = Eigen::Block<const Matrix, Eigen::Dynamic, Eigen::Dynamic, true>;
+  using Column = Eigen::Block<const Matrix, Eigen::Dynamic, 1, true>;
+
+  Eigen::Index dim() const { return basis_.rows(); }                // m
+  Eigen::Index components() const { return basis_.cols() - 1; }     // n
   Eigen::Index samples() const { return samples_; }                 // k
-  const Vector& mean() const { return mean_; }                      // m
-  const Matrix& eigenvectors() const { return eigenvectors_; }      // m×n, columns a_i, orthonormal
+  Column mean() const { return basis_.col(components()); }          // m
+  Columns eigenvectors() const { return basis_.leftCols(components()); }  // m×n, columns a_i, orthonormal
+  const Matrix& basis() const { return basis_; }                    // [a_1 … a_n | m], one allocation
   const Vector& eigenvalues() const { return eigenvalues_; }        // covariance eigenvalues (÷ k−1), descending
   double total_variance() const { return total_variance_; }         // trace of the covariance
   // Every covariance eigenvalue the solver found, descending (>= n of them; the exact and Jacobi
@@ -112,14 +117,13 @@ class BasicEigenspace {
   T residual(const Eigen::Ref<const Vector>& x) const;
 
  private:
-  void finish(Eigen::Index k);
+  // Takes the solver's orthonormal A and the mean: sign convention, basis, Aᵀm.
+  void finish(Matrix vectors, const Vector& mean, Eigen::Index k);
   void finish_basis();
-  Vector mean_;
-  Matrix eigenvectors_;
+  Matrix basis_ = Matrix(0, 1);  // [A | m]: one matrix-vector product gives Aᵀx and mᵀx
   Vector eigenvalues_;
   Eigen::VectorXd spectrum_;
-  Matrix basis_;  // [A | m]: one matrix-vector product gives Aᵀx and mᵀx
-  Vector atm_;    // Aᵀ m
+  Vector atm_;  // Aᵀ m
   double total_variance_ = 0, mean_norm2_ = 0;
   EigenspaceSummary summary_;
   Eigen::Index samples_ = 0;

@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -193,7 +194,7 @@ class BsplineSkillController final : public Controller {
 
 // Model file I/O, exposed for tests of its error paths.
 std::vector<std::uint8_t> serialise(const SkillModel& model);
-SkillModel deserialise(const std::vector<std::uint8_t>& bytes, const std::string& name);
+SkillModel deserialise(std::span<const std::uint8_t> bytes, const std::string& name);
 std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
 
 }  // namespace eigenskill

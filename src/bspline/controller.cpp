@@ -16,8 +16,7 @@ std::size_t BsplineController::bytes_needed(const std::vector<int>& counts, int 
              : static_cast<std::size_t>(bytes);
 }
 
-BsplineController::BsplineController(std::vector<KnotVector> knots, int outputs, std::size_t cap)
-    : knots_(std::move(knots)) {
+Eigen::Index BsplineController::layout(int outputs, std::size_t cap) {
   const int n = static_cast<int>(knots_.size());
   if (n < 1 || n > kMaxInputs)
     throw OptionError("BsplineController.knots", std::to_string(n) + " inputs; need 1.." + std::to_string(kMaxInputs));
@@ -39,7 +38,20 @@ BsplineController::BsplineController(std::vector<KnotVector> knots, int outputs,
     strides_[static_cast<std::size_t>(j)] = stride;
     stride *= counts[static_cast<std::size_t>(j)];
   }
-  vertices_.setZero(stride, outputs);
+  return stride;
+}
+
+BsplineController::BsplineController(std::vector<KnotVector> knots, int outputs, std::size_t cap)
+    : knots_(std::move(knots)) {
+  vertices_.setZero(layout(outputs, cap), outputs);
+}
+
+BsplineController::BsplineController(std::vector<KnotVector> knots, Eigen::MatrixXd vertices) : knots_(std::move(knots)) {
+  const Eigen::Index rules = layout(static_cast<int>(vertices.cols()), std::numeric_limits<std::size_t>::max());
+  if (vertices.rows() != rules)
+    throw Error("controller: " + std::to_string(vertices.rows()) + " control vertices for a grid of " +
+                std::to_string(rules) + " rules");
+  vertices_ = std::move(vertices);
 }
 
 void BsplineController::set_knots(std::vector<KnotVector> knots) {

@@ -66,15 +66,17 @@ bool refused(PredictStatus s);
 // so a library message can name what the user typed.
 std::string flag_for(const std::string& field);
 
-// One registration function per subcommand (each in its own file).
-void register_sim(CLI::App& app);
-void register_train(CLI::App& app);
-void register_predict(CLI::App& app);
-void register_evaluate(CLI::App& app);
-void register_inspect(CLI::App& app);
-void register_servo(CLI::App& app);
-void register_experiment(CLI::App& app);
-void register_report(CLI::App& app);
+// One registration function per subcommand (each in its own file): it adds the options and the
+// callback to the subcommand main() made. Only the subcommand being run is registered, so a
+// one-shot command does not pay for building every other's options.
+void register_sim(CLI::App* s);
+void register_train(CLI::App* s);
+void register_predict(CLI::App* s);
+void register_evaluate(CLI::App* s);
+void register_inspect(CLI::App* s);
+void register_servo(CLI::App* s);
+void register_experiment(CLI::App* s);
+void register_report(CLI::App* s);
 
 // The exit code a subcommand asks for (set by its callback; 0 by default).
 int& exit_code();

@@ -37,9 +37,8 @@ void run(const EvaluateArgs& a) {
 }
 }  // namespace
 
-void register_evaluate(CLI::App& app) {
+void register_evaluate(CLI::App* s) {
   auto a = std::make_shared<EvaluateArgs>();
-  auto* s = app.add_subcommand("evaluate", "held-out RMS and max error per output");
   s->add_option("--model", a->model, "model file")->required();
   s->add_option("--data", a->data, "dataset folder or CSV file")->required();
   s->add_flag("--json", a->json, "JSON output");

@@ -35,9 +35,8 @@ void run(const ExperimentArgs& a) {
 }
 }  // namespace
 
-void register_experiment(CLI::App& app) {
+void register_experiment(CLI::App* s) {
   auto a = std::make_shared<ExperimentArgs>();
-  auto* s = app.add_subcommand("experiment", "the paper's experiments end to end: fig3, table1, grasp");
   s->add_option("name", a->which, "fig3, table1 or grasp")->required()->check(CLI::IsMember({"fig3", "table1", "grasp"}));
   s->add_flag("--json", a->json, "JSON output");
   s->add_option("--out", a->out, "folder for the results (JSON, CSV, datasets, models); default: a private temporary folder");

@@ -79,9 +79,8 @@ void run(const InspectArgs& a) {
 }
 }  // namespace
 
-void register_inspect(CLI::App& app) {
+void register_inspect(CLI::App* s) {
   auto a = std::make_shared<InspectArgs>();
-  auto* s = app.add_subcommand("inspect", "eigenvalues, explained variance, grid, knots, fuzzy rules and how the model was fitted");
   s->add_option("--model", a->model, "model file")->required();
   s->add_flag("--rules", a->rules, "print the fuzzy rules (IF p1 IS X1_i AND … THEN …)");
   s->add_option("--max-rules", a->max_rules, "at most this many rules (-1: all)")->capture_default_str();

@@ -14,14 +14,31 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet,-q", cli::quiet(), "no progress bars or informational lines");
   app.require_subcommand(1);
   app.fallthrough();  // --quiet also after the subcommand
-  cli::register_sim(app);
-  cli::register_train(app);
-  cli::register_predict(app);
-  cli::register_evaluate(app);
-  cli::register_inspect(app);
-  cli::register_servo(app);
-  cli::register_experiment(app);
-  cli::register_report(app);
+  struct Subcommand {
+    const char* name;
+    const char* description;
+    void (*add)(CLI::App*);
+  };
+  const Subcommand subcommands[] = {
+      {"sim", "the simulated robot cell (MuJoCo, offscreen): collect a dataset, view a frame", cli::register_sim},
+      {"train", "fit the cascade preprocess → eigenspace → controller on a dataset", cli::register_train},
+      {"predict", "motion correction for each frame, with diagnostics; exit 3 when a frame is refused", cli::register_predict},
+      {"evaluate", "held-out RMS and max error per output", cli::register_evaluate},
+      {"inspect", "eigenvalues, explained variance, grid, knots, fuzzy rules and how the model was fitted",
+       cli::register_inspect},
+      {"servo", "closed loop in the simulated cell: sense → predict → move until the predicted correction is inside the tolerance",
+       cli::register_servo},
+      {"experiment", "the paper's experiments end to end: fig3, table1, grasp", cli::register_experiment},
+      {"report", "figures like the paper's and an index.html", cli::register_report},
+  };
+  // The subcommand being run: the first argument that is not a flag of the command itself.
+  std::string wanted;
+  for (int i = 1; i < argc && wanted.empty(); ++i)
+    if (argv[i][0] != '-') wanted = argv[i];
+  for (const auto& c : subcommands) {
+    CLI::App* s = app.add_subcommand(c.name, c.description);
+    if (wanted == c.name) c.add(s);
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {

@@ -59,11 +59,8 @@ void run(const PredictArgs& a) {
 }
 }  // namespace
 
-void register_predict(CLI::App& app) {
+void register_predict(CLI::App* s) {
   auto a = std::make_shared<PredictArgs>();
-  auto* s = app.add_subcommand("predict",
-                               "motion correction for each frame, with diagnostics; exit 3 when a frame is refused "
-                               "(unfamiliar, bad input) or unreadable");
   s->add_option("--model", a->model, "model file")->required();
   s->add_option("images", a->images, "image files (one frame each; several per frame for multi-image models)");
   s->add_option("--values", a->values, "numeric inputs of the frame (numeric models, or sensor inputs)");

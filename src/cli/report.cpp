@@ -4,9 +4,8 @@
 
 namespace eigenskill::cli {
 
-void register_report(CLI::App& app) {
+void register_report(CLI::App* s) {
   auto a = std::make_shared<report::ReportOptions>();
-  auto* s = app.add_subcommand("report", "figures like the paper's and an index.html");
   s->add_option("--out", a->out, "report folder")->required();
   s->add_option("--model", a->models, "model file(s): summary, spectrum, eigenimages, manifolds, control surfaces");
   s->add_option("--experiments", a->experiments, "folder(s) written by 'experiment … --out' or 'servo --trace'");

@@ -90,11 +90,8 @@ void run(const ServoArgs& a) {
 }
 }  // namespace
 
-void register_servo(CLI::App& app) {
+void register_servo(CLI::App* s) {
   auto a = std::make_shared<ServoArgs>();
-  auto* s = app.add_subcommand(
-      "servo",
-      "closed loop in the simulated cell: sense → predict → move until the predicted correction is inside the tolerance");
   s->add_option("--model", a->model, "model file")->required();
   a->cell.add_to(s, true);
   s->add_option("--trials", a->trials, "random start displacements")->capture_default_str();

@@ -42,8 +42,7 @@ void view(const ViewArgs& a) {
 }
 }  // namespace
 
-void register_sim(CLI::App& app) {
-  auto* sim = app.add_subcommand("sim", "the simulated robot cell (MuJoCo, offscreen)");
+void register_sim(CLI::App* sim) {
   sim->require_subcommand(1);
   auto c = std::make_shared<CollectArgs>();
   auto* collect_cmd =

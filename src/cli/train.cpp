@@ -157,10 +157,9 @@ void run(const TrainArgs& a) {
 }
 }  // namespace
 
-void register_train(CLI::App& app) {
+void register_train(CLI::App* s) {
   auto a = std::make_shared<TrainArgs>();
-  auto* s = app.add_subcommand("train", "fit the cascade preprocess → eigenspace → controller on a dataset");
-  add_options(s, *a);
+    add_options(s, *a);
   s->callback([a] { run(*a); });
 }
 

@@ -65,27 +65,24 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
   if (!out.vectors.allFinite() || !out.spectrum.allFinite())
     throw NumericalError("eigenspace: the " + to_string(s) + " solver produced NaN or Inf");
   BasicEigenspace e;
-  e.mean_ = stats.mean.template cast<T>();
   e.total_variance_ = stats.total_variance;
-  e.eigenvectors_ = std::move(out.vectors);
   e.eigenvalues_ = out.values.template cast<T>();
   e.spectrum_ = std::move(out.spectrum);
   e.summary_ = std::move(out.summary);
-  e.finish(k);
+  e.finish(std::move(out.vectors), stats.mean.template cast<T>(), k);
   return e;
 }
 
 template <typename T>
-BasicEigenspace<T> BasicEigenspace<T>::from_parts(Vector mean, Matrix vecs, Vector vals, double total_variance,
-                                                  EigenspaceSummary summary, Index samples, Eigen::VectorXd spectrum) {
-  if (vecs.rows() != mean.size() || vals.size() != vecs.cols())
-    throw Error("eigenspace: mean, eigenvectors and eigenvalues have inconsistent sizes");
-  if (!mean.allFinite() || !vecs.allFinite() || !vals.allFinite() || !spectrum.allFinite() || !std::isfinite(total_variance))
+BasicEigenspace<T> BasicEigenspace<T>::from_parts(Matrix basis, Vector vals, double total_variance, EigenspaceSummary summary,
+                                                  Index samples, Eigen::VectorXd spectrum) {
+  if (basis.cols() < 1 || vals.size() != basis.cols() - 1)
+    throw Error("eigenspace: the basis and the eigenvalues have inconsistent sizes");
+  if (!basis.allFinite() || !vals.allFinite() || !spectrum.allFinite() || !std::isfinite(total_variance))
     throw Error("eigenspace: NaN or Inf in the mean, eigenvectors, eigenvalues or variance");
-  if (vecs.cols() > kMaxComponents) throw Error("eigenspace: more than " + std::to_string(kMaxComponents) + " components");
+  if (basis.cols() - 1 > kMaxComponents) throw Error("eigenspace: more than " + std::to_string(kMaxComponents) + " components");
   BasicEigenspace e;
-  e.mean_ = std::move(mean);
-  e.eigenvectors_ = std::move(vecs);
+  e.basis_ = std::move(basis);
   e.eigenvalues_ = std::move(vals);
   e.spectrum_ = spectrum.size() ? std::move(spectrum) : e.eigenvalues_.template cast<double>().eval();
   e.total_variance_ = total_variance;
@@ -96,23 +93,23 @@ BasicEigenspace<T> BasicEigenspace<T>::from_parts(Vector mean, Matrix vecs, Vect
 }
 
 template <typename T>
-void BasicEigenspace<T>::finish(Index k) {
+void BasicEigenspace<T>::finish(Matrix vectors, const Vector& mean, Index k) {
   samples_ = k;
-  for (Index j = 0; j < eigenvectors_.cols(); ++j) {  // sign convention: largest |component| positive
+  for (Index j = 0; j < vectors.cols(); ++j) {  // sign convention: largest |component| positive
     Index imax = 0;
-    eigenvectors_.col(j).cwiseAbs().maxCoeff(&imax);
-    if (eigenvectors_(imax, j) < 0) eigenvectors_.col(j) = -eigenvectors_.col(j);
+    vectors.col(j).cwiseAbs().maxCoeff(&imax);
+    if (vectors(imax, j) < 0) vectors.col(j) = -vectors.col(j);
   }
+  basis_.resize(mean.size(), vectors.cols() + 1);
+  basis_.leftCols(vectors.cols()) = vectors;
+  basis_.col(vectors.cols()) = mean;
   finish_basis();
 }
 
 template <typename T>
 void BasicEigenspace<T>::finish_basis() {
-  basis_.resize(mean_.size(), eigenvectors_.cols() + 1);
-  basis_.leftCols(eigenvectors_.cols()) = eigenvectors_;
-  basis_.col(eigenvectors_.cols()) = mean_;
-  atm_ = eigenvectors_.transpose() * mean_;
-  mean_norm2_ = mean_.template cast<double>().squaredNorm();
+  atm_ = eigenvectors().transpose() * mean();
+  mean_norm2_ = mean().template cast<double>().squaredNorm();
 }
 
 template <typename T>
@@ -159,7 +156,7 @@ typename BasicEigenspace<T>::Matrix BasicEigenspace<T>::project_all(const Eigen:
   if (X.cols() != dim())
     throw Error("eigenspace: patterns of " + std::to_string(X.cols()) + " values, the eigenspace has " +
                 std::to_string(dim()));
-  Matrix P = X * eigenvectors_;
+  Matrix P = X * eigenvectors();
   P.rowwise() -= atm_.transpose();
   return P;
 }
@@ -169,13 +166,13 @@ typename BasicEigenspace<T>::Vector BasicEigenspace<T>::reconstruct(const Eigen:
   if (p.size() != components())
     throw Error("eigenspace: " + std::to_string(p.size()) + " components, the eigenspace has " +
                 std::to_string(components()));
-  return mean_ + eigenvectors_ * p;
+  return mean() + eigenvectors() * p;
 }
 
 template <typename T>
 T BasicEigenspace<T>::residual(const Eigen::Ref<const Vector>& x) const {
   const Vector p = project(x);
-  return static_cast<T>(((x - mean_) - eigenvectors_ * p).template cast<double>().norm());
+  return static_cast<T>(((x - mean()) - eigenvectors() * p).template cast<double>().norm());
 }
 
 template class BasicEigenspace<float>;

@@ -59,9 +59,8 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_stream(PatternStream<T>& src, const E
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
   if (es.info() != Eigen::Success) throw NumericalError("eigenspace: the Rayleigh–Ritz eigen solver did not converge");
   BasicEigenspace e;
-  e.mean_ = mean.cast<T>();
-  e.eigenvectors_ = (Qprev * es.eigenvectors().rightCols(n).rowwise().reverse()).cast<T>();
-  detail::orthonormalise(e.eigenvectors_);
+  Matrix A = (Qprev * es.eigenvectors().rightCols(n).rowwise().reverse()).cast<T>();
+  detail::orthonormalise(A);
   e.spectrum_ = es.eigenvalues().reverse().cwiseMax(0.0) / static_cast<double>(k - 1);
   e.eigenvalues_ = e.spectrum_.head(n).cast<T>();
   e.total_variance_ = (sumsq - static_cast<double>(k) * mean.squaredNorm()) / static_cast<double>(k - 1);
@@ -69,7 +68,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_stream(PatternStream<T>& src, const E
                 "block power iteration with " + std::to_string(l) + " vectors, " +
                     std::to_string(opt.power_iterations + 1) + " passes over the stream",
                 opt.power_iterations + 1};
-  e.finish(k);
+  e.finish(std::move(A), mean.cast<T>(), k);
   return e;
 }
 

@@ -1,6 +1,4 @@
 // The MuJoCo cell: model loading, offscreen rendering through OSMesa, poses, wrist F/T.
-#include <GL/osmesa.h>
-#include <mujoco/mujoco.h>
 
 #include <cmath>
 #include <filesystem>
@@ -8,6 +6,7 @@
 
 #include "eigenskill/sim.hpp"
 #include "../util/names.hpp"
+#include "runtime.hpp"
 #include "sim_internal.hpp"
 
 namespace eigenskill::sim {
@@ -34,18 +33,18 @@ struct GlContext {
   std::vector<unsigned char> buffer;
   int w = 0, h = 0;
   ~GlContext() {
-    if (ctx) OSMesaDestroyContext(ctx);
+    if (ctx) runtime().OSMesaDestroyContext(ctx);
   }
   void ensure(int width, int height) {
     if (ctx && width <= w && height <= h) return;
     if (!ctx) {
-      ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 8, nullptr);
+      ctx = runtime().OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 8, nullptr);
       if (!ctx) throw SimError("sim: cannot create an OSMesa context (is libosmesa6 installed?)");
     }
     w = std::max(w, width);
     h = std::max(h, height);
     buffer.assign(static_cast<std::size_t>(w) * h * 4, 0);
-    if (!OSMesaMakeCurrent(ctx, buffer.data(), GL_UNSIGNED_BYTE, w, h))
+    if (!runtime().OSMesaMakeCurrent(ctx, buffer.data(), GL_UNSIGNED_BYTE, w, h))
       throw SimError("sim: OSMesaMakeCurrent failed");
   }
 };
@@ -55,7 +54,7 @@ GlContext& gl() {
 }
 
 int find(const mjModel* m, mjtObj type, const std::string& name, const char* what, const std::string& scene) {
-  const int id = mj_name2id(m, type, name.c_str());
+  const int id = runtime().mj_name2id(m, type, name.c_str());
   if (id < 0) throw SimError("sim: scene '" + scene + "' has no " + what + " named '" + name + "'");
   return id;
 }
@@ -65,9 +64,9 @@ World::World(const std::string& scene, int width, int height, bool shadows, std:
     : scene_(scene), rng_(seed) {
   char err[1000] = "";
   if (!std::filesystem::exists(scene)) throw SimError("sim: scene file '" + scene + "' not found");
-  m_ = mj_loadXML(scene.c_str(), nullptr, err, sizeof err);
+  m_ = runtime().mj_loadXML(scene.c_str(), nullptr, err, sizeof err);
   if (!m_) throw SimError("sim: cannot load scene '" + scene + "': " + err);
-  d_ = mj_makeData(m_);
+  d_ = runtime().mj_makeData(m_);
   if (width > 0) m_->vis.global.offwidth = width;
   if (height > 0) m_->vis.global.offheight = height;
   width_ = m_->vis.global.offwidth;
@@ -76,25 +75,25 @@ World::World(const std::string& scene, int width, int height, bool shadows, std:
     throw SimError("sim: image size " + std::to_string(width_) + "x" + std::to_string(height_) +
                              " is outside 8..4096");
   gl().ensure(width_, height_);
-  mjv_defaultScene(&scn_);
-  mjv_defaultCamera(&cam_);
-  mjv_defaultOption(&opt_);
-  mjr_defaultContext(&con_);
-  mjv_makeScene(m_, &scn_, 2000);
-  mjr_makeContext(m_, &con_, mjFONTSCALE_100);
-  mjr_setBuffer(mjFB_OFFSCREEN, &con_);
+  runtime().mjv_defaultScene(&scn_);
+  runtime().mjv_defaultCamera(&cam_);
+  runtime().mjv_defaultOption(&opt_);
+  runtime().mjr_defaultContext(&con_);
+  runtime().mjv_makeScene(m_, &scn_, 2000);
+  runtime().mjr_makeContext(m_, &con_, mjFONTSCALE_100);
+  runtime().mjr_setBuffer(mjFB_OFFSCREEN, &con_);
   if (con_.currentBuffer != mjFB_OFFSCREEN) throw SimError("sim: offscreen rendering is not available");
   scn_.flags[mjRND_SHADOW] = shadows ? 1 : 0;
   cam_.type = mjCAMERA_FIXED;
   light_diffuse_.assign(m_->light_diffuse, m_->light_diffuse + 3 * m_->nlight);
-  mj_forward(m_, d_);
+  runtime().mj_forward(m_, d_);
 }
 
 World::~World() {
-  mjr_freeContext(&con_);
-  mjv_freeScene(&scn_);
-  mj_deleteData(d_);
-  mj_deleteModel(m_);
+  runtime().mjr_freeContext(&con_);
+  runtime().mjv_freeScene(&scn_);
+  runtime().mj_deleteData(d_);
+  runtime().mj_deleteModel(m_);
 }
 
 int World::mocap(const std::string& body) const {
@@ -124,10 +123,10 @@ void World::set_mocap(int id, double x, double y, double z, double theta) {
 }
 
 void World::step(int n) {
-  for (int i = 0; i < n; ++i) mj_step(m_, d_);
+  for (int i = 0; i < n; ++i) runtime().mj_step(m_, d_);
 }
 
-void World::forward() { mj_forward(m_, d_); }
+void World::forward() { runtime().mj_forward(m_, d_); }
 
 Image8 World::render(const std::string& camera, bool gray, double noise, double light_jitter) {
   cam_.fixedcamid = find(m_, mjOBJ_CAMERA, camera, "camera", scene_);
@@ -137,10 +136,10 @@ Image8 World::render(const std::string& camera, bool gray, double noise, double 
     for (int i = 0; i < 3 * m_->nlight; ++i) m_->light_diffuse[i] = static_cast<float>(light_diffuse_[static_cast<std::size_t>(i)] * s);
   }
   mjrRect vp = {0, 0, width_, height_};
-  mjv_updateScene(m_, d_, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
-  mjr_render(vp, &scn_, &con_);
+  runtime().mjv_updateScene(m_, d_, &opt_, nullptr, &cam_, mjCAT_ALL, &scn_);
+  runtime().mjr_render(vp, &scn_, &con_);
   std::vector<unsigned char> rgb(static_cast<std::size_t>(width_) * height_ * 3);
-  mjr_readPixels(rgb.data(), nullptr, vp, &con_);
+  runtime().mjr_readPixels(rgb.data(), nullptr, vp, &con_);
   Image8 img(width_, height_, gray ? 1 : 3);
   std::normal_distribution<double> nd;
   for (int y = 0; y < height_; ++y) {

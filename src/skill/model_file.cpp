@@ -103,7 +103,7 @@ struct ArrayRef {
 
 class Reader {
  public:
-  Reader(const std::vector<std::uint8_t>& b, std::string name) : b_(b), name_(std::move(name)) {
+  Reader(std::span<const std::uint8_t> b, std::string name) : b_(b), name_(std::move(name)) {
     if (b.size() < kPrefix + 4) fail("truncated (" + std::to_string(b.size()) + " bytes)");
     if (std::memcmp(b.data(), kMagic, 8) != 0) fail("not an eigenskill model (wrong magic)");
     std::uint32_t tag;
@@ -182,10 +182,9 @@ class Reader {
     return v;
   }
   int count(const std::string& k, int hi) const { return static_cast<int>(integer(k, 0, hi)); }
-  // An array of the given shape (rows or cols < 0: any); values must be finite.
+  // The descriptor of an array of the given shape (rows or cols < 0: any) and element type.
   template <typename T>
-  Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> matrix(const std::string& nm, std::int64_t rows = -1,
-                                                          std::int64_t cols = -1) const {
+  const ArrayRef& array(const std::string& nm, std::int64_t rows, std::int64_t cols) const {
     const auto it = arrays_.find(nm);
     if (it == arrays_.end()) fail("missing array '" + nm + "'");
     const auto& r = it->second;
@@ -194,10 +193,24 @@ class Reader {
     if ((rows >= 0 && r.rows != rows) || (cols >= 0 && r.cols != cols))
       fail("array '" + nm + "' is " + std::to_string(r.rows) + "x" + std::to_string(r.cols) + ", expected " +
            (rows >= 0 ? std::to_string(rows) : "any") + "x" + (cols >= 0 ? std::to_string(cols) : "any"));
-    Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> m(r.rows, r.cols);
-    if (m.size() > 0) std::memcpy(m.data(), b_.data() + r.offset, static_cast<std::size_t>(m.size()) * sizeof(T));
+    return r;
+  }
+  // Copies an array of exactly rows × cols values (column-major) to dst; values must be finite.
+  template <typename T>
+  void copy_into(const std::string& nm, std::int64_t rows, std::int64_t cols, T* dst) const {
+    const auto& r = array<T>(nm, rows, cols);
+    const auto count = static_cast<std::size_t>(r.rows * r.cols);
+    if (count) std::memcpy(dst, b_.data() + r.offset, count * sizeof(T));
     if constexpr (!std::is_same_v<T, std::uint8_t>)
-      if (!m.allFinite()) fail("array '" + nm + "' contains NaN or Inf");
+      if (!Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, 1>>(dst, static_cast<Eigen::Index>(count)).allFinite())
+        fail("array '" + nm + "' contains NaN or Inf");
+  }
+  template <typename T>
+  Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> matrix(const std::string& nm, std::int64_t rows = -1,
+                                                          std::int64_t cols = -1) const {
+    const auto& r = array<T>(nm, rows, cols);
+    Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> m(r.rows, r.cols);
+    copy_into<T>(nm, r.rows, r.cols, m.data());
     return m;
   }
   template <typename T>
@@ -210,7 +223,7 @@ class Reader {
   }
 
  private:
-  const std::vector<std::uint8_t>& b_;
+  std::span<const std::uint8_t> b_;
   std::string name_;
   std::uint32_t version_ = 0;
   std::map<std::string, std::string> kv_;
@@ -225,21 +238,6 @@ Termination termination_of(const Reader& r, const std::string& k) {
   r.fail("field '" + k + "': '" + r.str(k) + "' is not a termination (converged, iteration_limit, completed)");
 }
 }  // namespace
-
-std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
-  static const auto table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (std::size_t i = 0; i < size; ++i) c = table[(c ^ data[i]) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
 
 class ModelFile {
  public:
@@ -332,7 +330,7 @@ class ModelFile {
     return w.bytes();
   }
 
-  static SkillModel read(const std::vector<std::uint8_t>& bytes, const std::string& name) {
+  static SkillModel read(std::span<const std::uint8_t> bytes, const std::string& name) {
     const Reader r(bytes, name);
     if (r.str("format") != "eigenskill-model") r.fail("field 'format' is not eigenskill-model");
     SkillModel m;
@@ -432,12 +430,13 @@ class ModelFile {
       s.message = r.str("eigenspace.message");
       s.passes = static_cast<int>(r.integer("eigenspace.passes", 0, 1'000'000));
     }
-    Eigen::VectorXf mean = r.vector<float>("mean", dim);
-    Eigen::MatrixXf vecs = r.matrix<float>("eigenvectors", dim, n);
+    Eigen::MatrixXf basis(dim, n + 1);  // [A | m], read straight into place
+    r.copy_into<float>("eigenvectors", dim, n, basis.data());
+    r.copy_into<float>("mean", dim, 1, basis.data() + dim * n);
     Eigen::VectorXf vals = r.vector<float>("eigenvalues", n);
     Eigen::VectorXd spectrum = r.has_array("spectrum") ? r.vector<double>("spectrum") : Eigen::VectorXd();
     if (spectrum.size() && spectrum.size() < n) r.fail("array 'spectrum' has fewer values than the eigenspace's components");
-    m.eigenspace_ = Eigenspace::from_parts(std::move(mean), std::move(vecs), std::move(vals),
+    m.eigenspace_ = Eigenspace::from_parts(std::move(basis), std::move(vals),
                                            r.number_in("eigenspace.total_variance", 0, 1e300), std::move(s),
                                            static_cast<Eigen::Index>(r.integer("eigenspace.samples", 2, 1LL << 40)),
                                            std::move(spectrum));
@@ -457,13 +456,12 @@ class ModelFile {
             r.fail("the knot grid has too many rules");
         }
         // The control vertices must exist in the file before the grid is allocated.
-        const Eigen::MatrixXd V = r.matrix<double>("control_vertices", -1, q);
-        if (static_cast<std::uint64_t>(V.rows()) != rules)
-          r.fail("array 'control_vertices' has " + std::to_string(V.rows()) + " rows, the knot grid " +
+        const auto& vr = r.array<double>("control_vertices", -1, q);
+        if (static_cast<std::uint64_t>(vr.rows) != rules)
+          r.fail("array 'control_vertices' has " + std::to_string(vr.rows) + " rows, the knot grid " +
                  std::to_string(rules) + " rules");
-        BsplineController c(std::move(knots), static_cast<int>(q), std::numeric_limits<std::size_t>::max());
-        c.control_vertices() = V;
-        m.controller_ = std::make_unique<BsplineSkillController>(std::move(c));
+        m.controller_ = std::make_unique<BsplineSkillController>(
+            BsplineController(std::move(knots), r.matrix<double>("control_vertices", vr.rows, q)));
         return;
       }
       case ControllerKind::knn: {
@@ -499,9 +497,7 @@ class ModelFile {
 };
 
 std::vector<std::uint8_t> serialise(const SkillModel& model) { return ModelFile::write(model); }
-SkillModel deserialise(const std::vector<std::uint8_t>& bytes, const std::string& name) {
-  return ModelFile::read(bytes, name);
-}
+SkillModel deserialise(std::span<const std::uint8_t> bytes, const std::string& name) { return ModelFile::read(bytes, name); }
 
 void SkillModel::save(const std::string& path) const {
   if (!controller_) throw ModelFileError("model file '" + path + "': nothing to save (the model is not trained)");
@@ -510,7 +506,8 @@ void SkillModel::save(const std::string& path) const {
 }
 
 SkillModel SkillModel::load(const std::string& path) {
-  return deserialise(util::read_file<ModelFileError>(path, "model file", kMaxFileBytes), path);
+  const util::MappedFile file = util::MappedFile::open<ModelFileError>(path, "model file", kMaxFileBytes);
+  return deserialise(file.bytes(), path);
 }
 
 }  // namespace eigenskill

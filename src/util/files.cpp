@@ -2,6 +2,7 @@
 #include "files.hpp"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -23,9 +24,10 @@ struct Fd {
 };
 }  // namespace
 
+namespace {
+// Opens path read-only and checks it is a regular file of at most max_bytes; returns fd and size.
 template <typename E>
-std::vector<std::uint8_t> read_file(const std::string& path, const std::string& what, std::uint64_t max_bytes) {
-  Fd f;
+std::uint64_t open_regular(const std::string& path, const std::string& what, std::uint64_t max_bytes, Fd& f) {
   f.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);  // O_NONBLOCK: a FIFO must not block the open
   if (f.fd < 0) throw E(what + " '" + path + "': cannot open (" + reason() + ")");
   struct stat st{};
@@ -35,6 +37,28 @@ std::vector<std::uint8_t> read_file(const std::string& path, const std::string& 
   const auto size = static_cast<std::uint64_t>(st.st_size);
   if (size > max_bytes)
     throw E(what + " '" + path + "': " + std::to_string(size) + " bytes, over the limit of " + std::to_string(max_bytes));
+  return size;
+}
+}  // namespace
+
+template <typename E>
+MappedFile MappedFile::open(const std::string& path, const std::string& what, std::uint64_t max_bytes) {
+  Fd f;
+  const std::uint64_t size = open_regular<E>(path, what, max_bytes, f);
+  if (size == 0) return MappedFile(nullptr, 0);
+  void* p = ::mmap(nullptr, static_cast<std::size_t>(size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, f.fd, 0);
+  if (p == MAP_FAILED) throw E(what + " '" + path + "': cannot map the file (" + reason() + ")");
+  return MappedFile(p, static_cast<std::size_t>(size));
+}
+
+MappedFile::~MappedFile() {
+  if (data_) ::munmap(data_, size_);
+}
+
+template <typename E>
+std::vector<std::uint8_t> read_file(const std::string& path, const std::string& what, std::uint64_t max_bytes) {
+  Fd f;
+  const std::uint64_t size = open_regular<E>(path, what, max_bytes, f);
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
   std::size_t got = 0;
   while (got < bytes.size()) {
@@ -94,7 +118,8 @@ bool same_file(const std::string& a, const std::string& b) {
 #define EIGENSKILL_FILES_FOR(E)                                                                                    \
   template std::vector<std::uint8_t> read_file<E>(const std::string&, const std::string&, std::uint64_t);        \
   template void check_writable_target<E>(const std::string&, const std::string&);                                \
-  template void write_file_atomic<E>(const std::string&, const void*, std::size_t, const std::string&);
+  template void write_file_atomic<E>(const std::string&, const void*, std::size_t, const std::string&);            \
+  template MappedFile MappedFile::open<E>(const std::string&, const std::string&, std::uint64_t);
 EIGENSKILL_FILES_FOR(Error)
 EIGENSKILL_FILES_FOR(ImageError)
 EIGENSKILL_FILES_FOR(DatasetError)

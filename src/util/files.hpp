@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,24 @@ void check_writable_target(const std::string& path, const std::string& what);
 // Writes bytes to path atomically (mkstemp in the same folder, fsync, rename).
 template <typename E>
 void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what);
+
+// A regular file mapped read-only (and pre-faulted): a model file is parsed where it lies.
+class MappedFile {
+ public:
+  template <typename E>
+  static MappedFile open(const std::string& path, const std::string& what, std::uint64_t max_bytes);
+  MappedFile(MappedFile&& o) noexcept : data_(o.data_), size_(o.size_) { o.data_ = nullptr, o.size_ = 0; }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  MappedFile& operator=(MappedFile&&) = delete;
+  ~MappedFile();
+  std::span<const std::uint8_t> bytes() const { return {static_cast<const std::uint8_t*>(data_), size_}; }
+
+ private:
+  MappedFile(void* data, std::size_t size) : data_(data), size_(size) {}
+  void* data_ = nullptr;
+  std::size_t size_ = 0;
+};
 
 // True when a and b name the same existing file (device and inode).
 bool same_file(const std::string& a, const std::string& b);
