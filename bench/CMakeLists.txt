@@ -10,3 +10,6 @@ if(OPENCV_CORE AND OPENCV_INCLUDE)
   target_include_directories(eigenskill_bench_opencv SYSTEM PRIVATE ${OPENCV_INCLUDE})
   target_link_libraries(eigenskill_bench_opencv PRIVATE ${OPENCV_CORE} benchmark::benchmark Eigen3::Eigen)
 endif()
+# The served round trip as a client sees it (run: serve_roundtrip build/eigenskill).
+add_executable(serve_roundtrip serve_roundtrip.cpp)
+target_link_libraries(serve_roundtrip PRIVATE eigenskill)

@@ -26,6 +26,12 @@ foreach(case help bad_usage numeric_csv fig3 model_numpy table1_quick servo_gras
 endforeach()
 set_tests_properties(cli.table1_quick cli.servo_grasp PROPERTIES LABELS slow)
 
+# The long-running predictor over stdin and sockets, and the fast-start path.
+foreach(case stdin socket fast_start)
+  add_test(NAME serve.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve_test.py ${PROJECT_BINARY_DIR} ${case})
+  set_tests_properties(serve.${case} PROPERTIES TIMEOUT 300)
+endforeach()
+
 # Install into a temporary prefix and build an example against it with find_package(eigenskill).
 add_test(NAME install.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(install.find_package PROPERTIES TIMEOUT 600 LABELS slow)

@@ -78,15 +78,16 @@ Eigen::VectorXd parse_vector(const std::string& s, Eigen::Index n, const std::st
 
 bool refused(PredictStatus s) { return s == PredictStatus::unfamiliar_pattern || s == PredictStatus::bad_input; }
 
-nlohmann::json prediction_json(const SkillModel& m, const Prediction& p) {
-  nlohmann::json j;
+nlohmann::ordered_json prediction_json(const SkillModel& m, const Prediction& p) {
+  nlohmann::ordered_json j;
   j["status"] = to_string(p.status);
   if (p.status == PredictStatus::bad_input) j["reason"] = to_string(p.pattern);
-  j["action"] = nlohmann::json::object();
+  j["action"] = nlohmann::ordered_json::object();
   for (std::size_t o = 0; o < m.output_columns().size(); ++o)
-    j["action"][m.output_columns()[o]] = p.status == PredictStatus::bad_input ? nlohmann::json(nullptr)
-                                                                               : nlohmann::json(p.action[static_cast<Eigen::Index>(o)]);
-  j["components"] = to_json(p.components);
+    j["action"][m.output_columns()[o]] = p.status == PredictStatus::bad_input
+                                             ? nlohmann::ordered_json(nullptr)
+                                             : nlohmann::ordered_json(p.action[static_cast<Eigen::Index>(o)]);
+  j["components"] = std::vector<double>(p.components.data(), p.components.data() + p.components.size());
   if (m.has_eigenspace()) {
     j["residual"] = p.residual;
     j["unfamiliar_threshold"] = m.unfamiliar_threshold();

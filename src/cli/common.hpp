@@ -58,7 +58,7 @@ Eigen::VectorXd parse_vector(const std::string& s, Eigen::Index n, const std::st
 inline nlohmann::json to_json(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
 // One frame's prediction as `predict --json` and `serve` print it.
-nlohmann::json prediction_json(const SkillModel& m, const Prediction& p);
+nlohmann::ordered_json prediction_json(const SkillModel& m, const Prediction& p);  // outputs in the model's order
 // The process exit code for a set of statuses: refusals give kExitRefused.
 bool refused(PredictStatus s);
 
@@ -77,6 +77,7 @@ void register_inspect(CLI::App* s);
 void register_servo(CLI::App* s);
 void register_experiment(CLI::App* s);
 void register_report(CLI::App* s);
+void register_serve(CLI::App* s);
 
 // The exit code a subcommand asks for (set by its callback; 0 by default).
 int& exit_code();

@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
       {"sim", "the simulated robot cell (MuJoCo, offscreen): collect a dataset, view a frame", cli::register_sim},
       {"train", "fit the cascade preprocess → eigenspace → controller on a dataset", cli::register_train},
       {"predict", "motion correction for each frame, with diagnostics; exit 3 when a frame is refused", cli::register_predict},
+      {"serve", "keep a model loaded: one request per line (stdin or a local socket), one JSON line per answer",
+       cli::register_serve},
       {"evaluate", "held-out RMS and max error per output", cli::register_evaluate},
       {"inspect", "eigenvalues, explained variance, grid, knots, fuzzy rules and how the model was fitted",
        cli::register_inspect},

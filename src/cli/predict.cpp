@@ -19,11 +19,11 @@ void run(const PredictArgs& a) {
     throw UsageError("predict: the model takes " + std::to_string(nimg) + " image(s) per frame; got " +
                      std::to_string(a.images.size()));
   const std::vector<double> vals = split_numbers(a.values, "--values");
-  nlohmann::json out = nlohmann::json::array();
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
   const std::size_t frames = nimg ? a.images.size() / nimg : 1;
   bool any_refused = false;
   for (std::size_t f = 0; f < frames; ++f) {
-    nlohmann::json j;
+    nlohmann::ordered_json j;
     if (nimg) j["image"] = a.images[f * nimg];
     Frame frame;
     try {
@@ -37,7 +37,8 @@ void run(const PredictArgs& a) {
     }
     frame.values = vals;
     m.predict(frame, p);
-    j.update(prediction_json(m, p));
+    const nlohmann::ordered_json answer = prediction_json(m, p);
+    for (const auto& [k, v] : answer.items()) j[k] = v;
     any_refused |= refused(p.status);
     out.push_back(j);
   }
