@@ -108,3 +108,30 @@ TEST(Preprocess, BadOptionsAreRefused) {
   EXPECT_THROW(p.fit(Frame{{Image8(8, 8, 1, 3)}, {}}, Eigen::MatrixXd(1, 0)), OptionError);
   EXPECT_THROW(image_filter_from_string("sharpen"), OptionError);
 }
+
+// A view of someone else's buffer — strided, or float — gives the same pattern as the owned image.
+TEST(Preprocess, ViewsOfStridedAndFloatBuffersGiveTheSamePattern) {
+  const Image8 img = texture(20, 15, 1, -1, 0.2);
+  Preprocessor p{PreprocessOptions{}};
+  p.fit(Frame{{img}, {}}, Eigen::MatrixXd(1, 0));
+  std::vector<float> want(static_cast<std::size_t>(p.dim())), got(want.size());
+  ASSERT_EQ(p.apply(Frame{{img}, {}}, want), PatternStatus::ok);
+  // every other column of a buffer twice as wide, with padded rows
+  std::vector<std::uint8_t> wide(static_cast<std::size_t>(15 * 48), 7);
+  for (int y = 0; y < 15; ++y)
+    for (int x = 0; x < 20; ++x) wide[static_cast<std::size_t>(y * 48 + 2 * x)] = img.at(x, y);
+  ImageView strided = ImageView::contiguous(wide.data(), 20, 15, 1);
+  strided.row_stride = 48;
+  strided.pixel_stride = 2;
+  ASSERT_EQ(p.apply(FrameView{std::span<const ImageView>(&strided, 1), {}}, got), PatternStatus::ok);
+  EXPECT_EQ(got, want);
+  // float samples of the same values
+  std::vector<float> f(img.pixels.begin(), img.pixels.end());
+  const ImageView fv = ImageView::contiguous(f.data(), 20, 15, 1);
+  ASSERT_EQ(p.apply(FrameView{std::span<const ImageView>(&fv, 1), {}}, got), PatternStatus::ok);
+  EXPECT_EQ(got, want);
+  f[17] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(p.apply(FrameView{std::span<const ImageView>(&fv, 1), {}}, got), PatternStatus::not_finite);
+  std::fill(f.begin(), f.end(), 0.0f);
+  EXPECT_EQ(p.apply(FrameView{std::span<const ImageView>(&fv, 1), {}}, got), PatternStatus::no_energy);
+}

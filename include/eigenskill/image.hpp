@@ -35,6 +35,37 @@ struct BasicImage {
 using Image8 = BasicImage<std::uint8_t>;
 using ImageF = BasicImage<float>;
 
+// A read-only view of pixels someone else owns — a camera buffer, a numpy array: 8-bit or float
+// samples, any row and pixel stride (in bytes), the channels of a pixel next to each other.
+// The online path reads frames through views, so a caller's buffer is never copied.
+struct ImageView {
+  enum class Sample : std::uint8_t { u8, f32 };
+  const void* data = nullptr;
+  Sample sample = Sample::u8;
+  int width = 0, height = 0, channels = 0;
+  std::ptrdiff_t row_stride = 0, pixel_stride = 0;
+
+  ImageView() = default;
+  ImageView(const Image8& img)  // NOLINT(google-explicit-constructor): an owning image views as itself
+      : data(img.pixels.data()), width(img.width), height(img.height), channels(img.channels),
+        row_stride(static_cast<std::ptrdiff_t>(img.width) * img.channels), pixel_stride(img.channels) {}
+  // Contiguous rows of width × channels samples.
+  static ImageView contiguous(const std::uint8_t* data, int width, int height, int channels) {
+    return {data, Sample::u8, width, height, channels, static_cast<std::ptrdiff_t>(width) * channels, channels};
+  }
+  static ImageView contiguous(const float* data, int width, int height, int channels) {
+    return {data, Sample::f32, width, height, channels,
+            static_cast<std::ptrdiff_t>(width) * channels * static_cast<std::ptrdiff_t>(sizeof(float)),
+            channels * static_cast<std::ptrdiff_t>(sizeof(float))};
+  }
+  const std::uint8_t* row(int y) const { return static_cast<const std::uint8_t*>(data) + y * row_stride; }
+  bool valid() const { return data && width > 0 && height > 0 && (channels == 1 || channels == 3); }
+
+ private:
+  ImageView(const void* d, Sample s, int w, int h, int c, std::ptrdiff_t rs, std::ptrdiff_t ps)
+      : data(d), sample(s), width(w), height(h), channels(c), row_stride(rs), pixel_stride(ps) {}
+};
+
 // A rectangle in pixel coordinates: x, y of the top-left corner, width, height.
 struct Roi {
   int x = 0, y = 0, width = 0, height = 0;

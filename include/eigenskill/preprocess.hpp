@@ -86,6 +86,7 @@ class Preprocessor {
   const std::vector<Block>& blocks() const { return blocks_; }
 
   // The online call: never throws, never allocates. `out` must have dim() elements.
+  PatternStatus apply(const FrameView& frame, std::span<float> out) const noexcept;
   PatternStatus apply(const Frame& frame, std::span<float> out) const noexcept;
   // Offline convenience: throws Error with the status in the message.
   Eigen::VectorXf apply(const Frame& frame) const;

@@ -133,8 +133,10 @@ class SkillModel {
   // message naming the input and the fix.
   static SkillModel fit(const Dataset& data, const SkillOptions& options, const ProgressFn& progress = {});
 
-  // Online: never throws, never allocates (after make_prediction()).
+  // Online: never throws, never allocates (after make_prediction()). A FrameView reads the
+  // caller's buffers in place.
   Prediction make_prediction() const;
+  PredictStatus predict(const FrameView& frame, Prediction& out) const noexcept;
   PredictStatus predict(const Frame& frame, Prediction& out) const noexcept;
   // Frame loading helper matching the model's columns.
   Frame load_frame(const Dataset& data, std::size_t row) const;

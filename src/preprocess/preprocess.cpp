@@ -1,6 +1,7 @@
 // Energy normalisation (§3.1) and modality fusion (§6, Fig. 13).
 #include "eigenskill/preprocess.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "../util/names.hpp"
@@ -119,63 +120,81 @@ void Preprocessor::layout() {
 }
 
 namespace {
+template <typename S>
+const S* pixel(const ImageView& img, int x, int y) {
+  return reinterpret_cast<const S*>(img.row(y) + x * img.pixel_stride);
+}
+
 // Brightness (gray or colour) of the region into out, row-major, interleaved channels.
-void extract(const Image8& img, int x0, int y0, int w, int h, bool colour, float* out) {
+template <typename S>
+void extract(const ImageView& img, int x0, int y0, int w, int h, bool colour, float* out) {
   const int c = img.channels;
+  const bool packed = img.pixel_stride == static_cast<std::ptrdiff_t>(c * sizeof(S));
   for (int y = 0; y < h; ++y) {
-    const std::uint8_t* row = &img.pixels[(static_cast<std::size_t>(y0 + y) * img.width + x0) * c];
-    if (colour || c == 1) {
-      for (int i = 0; i < w * (colour ? c : 1); ++i) *out++ = row[i];
-    } else {
-      for (int x = 0; x < w; ++x, row += 3) *out++ = luma(row[0], row[1], row[2]);
+    const S* row = pixel<S>(img, x0, y0 + y);
+    if (packed && (colour || c == 1)) {  // the common case: contiguous samples
+      for (int i = 0; i < w * (colour ? c : 1); ++i) *out++ = static_cast<float>(row[i]);
+      continue;
+    }
+    for (int x = 0; x < w; ++x) {
+      const S* p = pixel<S>(img, x0 + x, y0 + y);
+      if (colour)
+        for (int k = 0; k < c; ++k) *out++ = static_cast<float>(p[k]);
+      else
+        *out++ = c == 1 ? static_cast<float>(p[0]) : luma(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
     }
   }
 }
 
-float gray_at(const Image8& img, int x, int y) {
+template <typename S>
+float gray_at(const ImageView& img, int x, int y) {
   x = x < 0 ? 0 : (x >= img.width ? img.width - 1 : x);
   y = y < 0 ? 0 : (y >= img.height ? img.height - 1 : y);
-  const std::uint8_t* p = &img.pixels[(static_cast<std::size_t>(y) * img.width + x) * img.channels];
-  return img.channels == 1 ? p[0] : luma(p[0], p[1], p[2]);
+  const S* p = pixel<S>(img, x, y);
+  return img.channels == 1 ? static_cast<float>(p[0])
+                           : luma(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
 }
 
 // Sobel gradient magnitude of the gray image over the region (borders replicated).
-void gradient(const Image8& img, int x0, int y0, int w, int h, float* out) {
+template <typename S>
+void gradient(const ImageView& img, int x0, int y0, int w, int h, float* out) {
   for (int y = y0; y < y0 + h; ++y)
     for (int x = x0; x < x0 + w; ++x) {
-      const float a = gray_at(img, x - 1, y - 1), b = gray_at(img, x, y - 1), c = gray_at(img, x + 1, y - 1);
-      const float d = gray_at(img, x - 1, y), f = gray_at(img, x + 1, y);
-      const float g = gray_at(img, x - 1, y + 1), hh = gray_at(img, x, y + 1), i = gray_at(img, x + 1, y + 1);
+      const float a = gray_at<S>(img, x - 1, y - 1), b = gray_at<S>(img, x, y - 1), c = gray_at<S>(img, x + 1, y - 1);
+      const float d = gray_at<S>(img, x - 1, y), f = gray_at<S>(img, x + 1, y);
+      const float g = gray_at<S>(img, x - 1, y + 1), hh = gray_at<S>(img, x, y + 1), i = gray_at<S>(img, x + 1, y + 1);
       const float gx = (c + 2 * f + i) - (a + 2 * d + g), gy = (g + 2 * hh + i) - (a + 2 * b + c);
       *out++ = std::sqrt(gx * gx + gy * gy);
     }
 }
 }  // namespace
 
-PatternStatus Preprocessor::apply(const Frame& frame, std::span<float> out) const noexcept {
+PatternStatus Preprocessor::apply(const FrameView& frame, std::span<float> out) const noexcept {
   if (static_cast<Eigen::Index>(out.size()) != dim_ || frame.images.size() < shapes_.size())
     return PatternStatus::missing_input;
   for (std::size_t i = 0; i < shapes_.size(); ++i) {
     const auto& img = frame.images[i];
-    if (img.width != shapes_[i][0] || img.height != shapes_[i][1]) return PatternStatus::wrong_size;
+    if (!img.data || img.width != shapes_[i][0] || img.height != shapes_[i][1]) return PatternStatus::wrong_size;
     if (img.channels != shapes_[i][2]) return PatternStatus::wrong_channels;
-    if (img.pixels.size() != static_cast<std::size_t>(img.width) * img.height * img.channels)
-      return PatternStatus::wrong_size;
   }
   const float c = options_.c;
   for (std::size_t k = 0; k < options_.images.size(); ++k) {
     const auto& m = options_.images[k];
     const auto& b = blocks_[k];
-    const auto& img = frame.images[static_cast<std::size_t>(m.source)];
+    const ImageView& img = frame.images[static_cast<std::size_t>(m.source)];
     const int x0 = m.roi ? m.roi->x : 0, y0 = m.roi ? m.roi->y : 0;
     float* dst = out.data() + b.offset;
+    const bool f32 = img.sample == ImageView::Sample::f32;
     if (m.filter == ImageFilter::gradient)
-      gradient(img, x0, y0, b.width, b.height, dst);
+      f32 ? gradient<float>(img, x0, y0, b.width, b.height, dst) : gradient<std::uint8_t>(img, x0, y0, b.width, b.height, dst);
     else
-      extract(img, x0, y0, b.width, b.height, m.colour, dst);
+      f32 ? extract<float>(img, x0, y0, b.width, b.height, m.colour, dst)
+          : extract<std::uint8_t>(img, x0, y0, b.width, b.height, m.colour, dst);
     std::span<float> block(dst, static_cast<std::size_t>(b.size));
     const float scale = m.weight * (options_.balance ? 1.0f / std::sqrt(static_cast<float>(b.size)) : 1.0f);
-    if (!normalise_energy(block, c * scale, block)) return PatternStatus::no_energy;
+    if (!normalise_energy(block, c * scale, block))  // all zero, or (float pixels) NaN/Inf
+      return std::all_of(block.begin(), block.end(), [](float v) { return std::isfinite(v); }) ? PatternStatus::no_energy
+                                                                                             : PatternStatus::not_finite;
   }
   const auto& idx = options_.numeric.indices;
   if (!idx.empty()) {
@@ -191,6 +210,17 @@ PatternStatus Preprocessor::apply(const Frame& frame, std::span<float> out) cons
     }
   }
   return PatternStatus::ok;
+}
+
+PatternStatus Preprocessor::apply(const Frame& frame, std::span<float> out) const noexcept {
+  if (frame.images.size() > static_cast<std::size_t>(kMaxFrameImages)) return PatternStatus::missing_input;
+  std::array<ImageView, kMaxFrameImages> views;
+  for (std::size_t i = 0; i < frame.images.size(); ++i) {
+    const Image8& img = frame.images[i];
+    if (img.pixels.size() != static_cast<std::size_t>(img.width) * img.height * img.channels) return PatternStatus::wrong_size;
+    views[i] = img;
+  }
+  return apply(FrameView{std::span<const ImageView>(views.data(), frame.images.size()), frame.values}, out);
 }
 
 Eigen::VectorXf Preprocessor::apply(const Frame& frame) const {

@@ -331,6 +331,23 @@ Prediction SkillModel::make_prediction() const {
 }
 
 PredictStatus SkillModel::predict(const Frame& frame, Prediction& out) const noexcept {
+  if (frame.images.size() > static_cast<std::size_t>(kMaxFrameImages)) {
+    out.pattern = PatternStatus::missing_input;
+    return out.status = PredictStatus::bad_input;
+  }
+  std::array<ImageView, kMaxFrameImages> views;
+  for (std::size_t i = 0; i < frame.images.size(); ++i) {
+    const Image8& img = frame.images[i];
+    if (img.pixels.size() != static_cast<std::size_t>(img.width) * img.height * img.channels) {
+      out.pattern = PatternStatus::wrong_size;
+      return out.status = PredictStatus::bad_input;
+    }
+    views[i] = img;
+  }
+  return predict(FrameView{std::span<const ImageView>(views.data(), frame.images.size()), frame.values}, out);
+}
+
+PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const noexcept {
   out.outside_mask = 0;
   out.residual = 0;
   out.pattern = PatternStatus::ok;
