@@ -57,6 +57,7 @@ add_library(eigenskill_objects OBJECT
   src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/dual_solver.cpp
   src/bspline/knot_adaptation.cpp src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp src/skill/crc32.cpp
+  src/skill/options_table.cpp
   src/servo/servo.cpp)
 target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
@@ -137,6 +138,31 @@ target_link_libraries(eigenskill_cli PRIVATE Eigen3::Eigen Threads::Threads ${ST
                       CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
 
+# ---- the Python module (pybind11 against Debian's /usr/bin/python3): build/python/eigenskill
+option(EIGENSKILL_PYTHON "Build the Python module" ON)
+if(EIGENSKILL_PYTHON)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "the interpreter the module is built for")
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG REQUIRED)
+  set(EIGENSKILL_PYTHON_DIR ${CMAKE_CURRENT_BINARY_DIR}/python/eigenskill)
+  pybind11_add_module(eigenskill_python NO_EXTRAS src/python/module.cpp)  # no LTO: GCC 12 warns falsely through it
+  set_target_properties(eigenskill_python PROPERTIES OUTPUT_NAME _eigenskill LIBRARY_OUTPUT_DIRECTORY ${EIGENSKILL_PYTHON_DIR}
+                        BUILD_RPATH ${CMAKE_CURRENT_BINARY_DIR}
+                        INSTALL_RPATH "$ORIGIN/../../../../${CMAKE_INSTALL_LIBDIR}")
+  target_link_libraries(eigenskill_python PRIVATE eigenskill eigenskill_sim)
+  target_compile_definitions(eigenskill_python PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
+  foreach(f __init__.py __init__.pyi py.typed)
+    configure_file(python/eigenskill/${f} ${EIGENSKILL_PYTHON_DIR}/${f} COPYONLY)
+  endforeach()
+  # cmake --install puts the package beside the interpreter's own site packages under the prefix
+  # (/usr/local/lib/python3.11/dist-packages for the default prefix, on Debian's sys.path).
+  set(EIGENSKILL_PYTHON_INSTALL_DIR "lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages"
+      CACHE STRING "where cmake --install puts the Python package, relative to the prefix")
+  install(TARGETS eigenskill_python LIBRARY DESTINATION ${EIGENSKILL_PYTHON_INSTALL_DIR}/eigenskill)
+  install(FILES python/eigenskill/__init__.py python/eigenskill/__init__.pyi python/eigenskill/py.typed
+          DESTINATION ${EIGENSKILL_PYTHON_INSTALL_DIR}/eigenskill)
+endif()
+
 # ---- install + export: find_package(eigenskill) gives eigenskill::eigenskill, ::sim, ::experiments, ::report
 install(TARGETS eigenskill eigenskill_sim eigenskill_experiments eigenskill_report EXPORT eigenskillTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
@@ -154,11 +180,14 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/eigenskillConfigVer
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/eigenskillConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/eigenskillConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/eigenskill)
 
+if(EIGENSKILL_TESTS)
+  enable_testing()  # before the examples, which are run as tests too
+endif()
 add_subdirectory(examples)
 if(EIGENSKILL_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 if(EIGENSKILL_BENCH AND NOT EIGENSKILL_SANITIZE)
   add_subdirectory(bench)
 endif()
+

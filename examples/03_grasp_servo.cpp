@@ -15,14 +15,15 @@ int main(int argc, char** argv) {
   const auto data = (std::filesystem::temp_directory_path() / "eigenskill_example_03").string();
   sim::ScenarioCell cell(sim::Scenario::grasp, {});
   sim::CollectOptions c;
-  c.grid = {5, 5, 5};
+  c.grid = {6, 6, 6};
+  c.range_scale = 0.25;  // ±3.75 mm, ±5° around the goal: 1.5 mm, 2° apart
   std::printf("recorded %zu frames\n", sim::collect(cell, c, data));
   SkillOptions o;
   o.eigenspace.components = 5;
   o.basis = {9, 7, 7, 5, 5};
   const SkillModel model = SkillModel::fit(Dataset::open(data), o);
   Eigen::VectorXd start(3);
-  start << 9, -7, 12;  // mm, mm, degrees from the goal
+  start << 3, -2.5, 4;  // mm, mm, degrees from the goal
   cell.set_displacement(start);
   ServoOptions so;
   so.tolerance = cell.spec().tolerance;

@@ -39,3 +39,10 @@ set_tests_properties(install.find_package PROPERTIES TIMEOUT 600 LABELS slow)
 # The HTML report in a real browser (headless Chromium).
 add_test(NAME report.browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(report.browser PROPERTIES TIMEOUT 300 LABELS slow)
+
+# The Python module (pytest from Debian's python3-pytest, against the build tree).
+if(EIGENSKILL_PYTHON)
+  add_test(NAME python.module COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.module PROPERTIES TIMEOUT 600
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;EIGENSKILL_BUILD=${PROJECT_BINARY_DIR}")
+endif()

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -21,6 +22,11 @@ class Dataset {
   // `path` is a folder holding labels.csv, or a .csv file. Throws DatasetError naming the file,
   // row and column of the first problem (bad header, non-numeric cell, wrong cell count).
   static Dataset open(const std::string& path);
+  // A dataset held in memory (Python's numpy arrays): frames[row][column] views images the
+  // caller keeps alive while the dataset is used; values is rows × numeric_columns.
+  static Dataset in_memory(std::vector<std::string> image_columns, std::vector<std::vector<ImageView>> frames,
+                           std::vector<std::string> numeric_columns, Eigen::MatrixXd values,
+                           std::vector<std::string> default_outputs = {}, std::map<std::string, std::string> units = {});
 
   const std::string& root() const { return root_; }  // folder the image names are relative to
   const std::string& csv() const { return csv_; }    // the labels file
@@ -43,6 +49,9 @@ class Dataset {
   // Loads one frame: its images (all the same size as frame 0's, else DatasetError) and the
   // named numeric sensor columns. Only this frame is held in memory.
   Frame load_frame(std::size_t row, const std::vector<std::string>& sensor_columns) const;
+  // Calls f with a view of one frame: in memory the caller's buffers, on disk the loaded images.
+  void with_frame(std::size_t row, const std::vector<std::string>& sensor_columns,
+                  const std::function<void(const FrameView&)>& f) const;
 
  private:
   std::string root_;
@@ -51,6 +60,7 @@ class Dataset {
   std::vector<std::string> image_columns_, numeric_columns_, default_outputs_;
   std::map<std::string, std::string> units_;
   std::vector<std::vector<std::string>> files_;  // [row][image column]
+  std::vector<std::vector<ImageView>> views_;    // in memory: [row][image column]
   Eigen::MatrixXd values_;                       // rows × numeric columns
   mutable std::vector<std::array<int, 3>> shapes_;  // per image column: w, h, c of frame 0
 };

@@ -73,6 +73,7 @@ class Preprocessor {
   // Learns the input shapes from a first frame and the numeric scaling from training values
   // (rows = frames, columns = Frame::values). Throws OptionError naming the problem.
   void fit(const Frame& first, const Eigen::MatrixXd& training_values);
+  void fit(const FrameView& first, const Eigen::MatrixXd& training_values);
 
   // Pattern length; valid after fit.
   Eigen::Index dim() const { return dim_; }

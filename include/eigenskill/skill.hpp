@@ -28,9 +28,15 @@ enum class ControllerKind {
 std::string to_string(ControllerKind k);
 ControllerKind controller_from_string(const std::string& s);  // throws OptionError
 
+// Everything SkillModel::fit can be told. The defaults are the command's and Python's: both set
+// these fields by name through skill_option_table() (train --NAME, SkillModel.fit(NAME=…)).
 struct SkillOptions {
   PreprocessOptions preprocess;
-  EigenspaceOptions eigenspace;  // components = 0: no PCA, the numeric inputs feed the controller directly
+  EigenspaceOptions eigenspace = [] {  // components = 0: no PCA, the numeric inputs feed the controller directly
+    EigenspaceOptions e;
+    e.components = 5;
+    return e;
+  }();
   bool streaming = false;        // fit the eigenspace from disk batch by batch (data larger than memory)
   ControllerKind controller = ControllerKind::bspline;
   int order = 3;                 // §4: order 3 basis functions on every component
@@ -42,6 +48,9 @@ struct SkillOptions {
     TrainingOptions t;
     t.smoothness = 1e-2;
     t.choose_smoothness = true;
+    t.rate = 0.5;          // gradient descent: the paper's online LMS, annealed
+    t.rate_decay = 0.01;
+    t.knot_passes = 3;
     return t;
   }();
   double knot_margin = 0.05;     // knot range = training range widened by this fraction each side
@@ -52,6 +61,19 @@ struct SkillOptions {
   std::vector<std::string> outputs;  // motion columns to learn; empty: the dataset's '# outputs:', else every numeric column not in inputs
   std::optional<OptionError> check() const;  // the first invalid field, if any
 };
+
+// The options of SkillOptions by name: the one list the command line and the Python module are
+// built from, so both take the same names with the same defaults.
+struct OptionInfo {
+  std::string name;           // e.g. "components", "rate_decay" (the command spells it --rate-decay)
+  std::string kind;           // int, float, text, flag, ints, names, roi, float-or-auto
+  std::string default_value;  // as text, from SkillOptions{}
+  std::string help;
+};
+const std::vector<OptionInfo>& skill_option_table();
+// Sets the named option from text ("5", "11,7,7", "true", "auto"); throws OptionError naming it.
+void set_skill_option(SkillOptions& options, const std::string& name, const std::string& value);
+std::string get_skill_option(const SkillOptions& options, const std::string& name);
 
 enum class PredictStatus {
   ok,

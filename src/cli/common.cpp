@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -121,7 +122,14 @@ std::string flag_for(const std::string& field) {
       {"Table1Options.trials", "--trials"}, {"GraspOptions.trials", "--trials"},
       {"ReportOptions.models", "--model"}, {"ReportOptions.holdout", "--holdout"}};
   const auto it = flags.find(field);
-  return it == flags.end() ? std::string() : it->second;
+  if (it != flags.end()) return it->second;
+  for (const auto& o : skill_option_table())  // a SkillOptions name: the train flag of that name
+    if (o.name == field) {
+      std::string flag = "--" + field;
+      std::replace(flag.begin(), flag.end(), '_', '-');
+      return flag;
+    }
+  return {};
 }
 
 }  // namespace eigenskill::cli

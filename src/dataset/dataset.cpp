@@ -122,9 +122,82 @@ Eigen::MatrixXd Dataset::numeric(const std::vector<std::string>& names) const {
   return m;
 }
 
+Dataset Dataset::in_memory(std::vector<std::string> image_columns, std::vector<std::vector<ImageView>> frames,
+                           std::vector<std::string> numeric_columns, Eigen::MatrixXd values,
+                           std::vector<std::string> default_outputs, std::map<std::string, std::string> units) {
+  Dataset d;
+  d.csv_ = d.root_ = "(in memory)";
+  d.rows_ = image_columns.empty() ? static_cast<std::size_t>(values.rows()) : frames.size();
+  if (d.rows_ == 0) throw DatasetError("dataset (in memory): no frames");
+  if (static_cast<std::size_t>(values.rows()) != d.rows_ || static_cast<std::size_t>(values.cols()) != numeric_columns.size())
+    throw DatasetError("dataset (in memory): " + std::to_string(values.rows()) + "x" + std::to_string(values.cols()) +
+                       " values for " + std::to_string(d.rows_) + " frames and " + std::to_string(numeric_columns.size()) +
+                       " numeric columns");
+  if (!values.allFinite()) throw DatasetError("dataset (in memory): the values contain NaN or Inf");
+  for (std::size_t j = 0; j < numeric_columns.size(); ++j)
+    for (std::size_t i = 0; i < j; ++i)
+      if (numeric_columns[i] == numeric_columns[j]) throw DatasetError("dataset (in memory): column '" + numeric_columns[j] + "' appears twice");
+  for (const auto& c : default_outputs)
+    if (std::find(numeric_columns.begin(), numeric_columns.end(), c) == numeric_columns.end())
+      throw DatasetError("dataset (in memory): output '" + c + "' is not a numeric column");
+  for (std::size_t r = 0; r < frames.size(); ++r) {
+    if (frames[r].size() != image_columns.size())
+      throw DatasetError("dataset (in memory): frame " + std::to_string(r) + " has " + std::to_string(frames[r].size()) +
+                         " images, the dataset " + std::to_string(image_columns.size()) + " image columns");
+    for (std::size_t c = 0; c < frames[r].size(); ++c) {
+      const ImageView& v = frames[r][c];
+      const ImageView& first = frames[0][c];
+      if (!v.valid()) throw DatasetError("dataset (in memory): frame " + std::to_string(r) + ": not an image (need width, height > 0, 1 or 3 channels)");
+      if (v.width != first.width || v.height != first.height || v.channels != first.channels)
+        throw DatasetError("dataset (in memory): frame " + std::to_string(r) + " is " + std::to_string(v.width) + "x" +
+                           std::to_string(v.height) + "x" + std::to_string(v.channels) + ", frame 0 is " +
+                           std::to_string(first.width) + "x" + std::to_string(first.height) + "x" + std::to_string(first.channels));
+    }
+  }
+  d.image_columns_ = std::move(image_columns);
+  d.numeric_columns_ = std::move(numeric_columns);
+  d.values_ = std::move(values);
+  d.default_outputs_ = std::move(default_outputs);
+  d.units_ = std::move(units);
+  d.views_ = std::move(frames);
+  d.shapes_.assign(d.image_columns_.size(), {0, 0, 0});
+  return d;
+}
+
+void Dataset::with_frame(std::size_t row, const std::vector<std::string>& sensor_columns,
+                         const std::function<void(const FrameView&)>& f) const {
+  std::vector<double> values;
+  for (const auto& name : sensor_columns) values.push_back(values_(static_cast<Eigen::Index>(row), numeric_index(name)));
+  if (!views_.empty() || image_columns_.empty()) {
+    if (row >= rows_) throw DatasetError(csv_ + ": frame " + std::to_string(row) + " out of range");
+    const auto& v = views_.empty() ? std::vector<ImageView>() : views_[row];
+    f(FrameView{v, values});
+    return;
+  }
+  const Frame frame = load_frame(row, {});
+  std::vector<ImageView> v(frame.images.begin(), frame.images.end());
+  f(FrameView{v, values});
+}
+
 Frame Dataset::load_frame(std::size_t row, const std::vector<std::string>& sensor_columns) const {
   if (row >= rows_) throw DatasetError(csv_ + ": frame " + std::to_string(row) + " out of range");
   Frame f;
+  if (!views_.empty()) {  // in memory: a copy of the viewed images
+    for (const ImageView& v : views_[row]) {
+      Image8 img(v.width, v.height, v.channels);
+      for (int y = 0; y < v.height; ++y)
+        for (int x = 0; x < v.width; ++x)
+          for (int c = 0; c < v.channels; ++c) {
+            const std::uint8_t* p = v.row(y) + x * v.pixel_stride;
+            img.at(x, y, c) = v.sample == ImageView::Sample::u8
+                                  ? p[c]
+                                  : static_cast<std::uint8_t>(std::clamp(std::lround(reinterpret_cast<const float*>(p)[c]), 0L, 255L));
+          }
+      f.images.push_back(std::move(img));
+    }
+    for (const auto& name : sensor_columns) f.values.push_back(values_(static_cast<Eigen::Index>(row), numeric_index(name)));
+    return f;
+  }
   for (std::size_t c = 0; c < image_columns_.size(); ++c) {
     const fs::path p = fs::path(root_) / files_[row][c];
     Image8 img;

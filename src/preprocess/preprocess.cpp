@@ -59,6 +59,11 @@ Preprocessor::Preprocessor(PreprocessOptions options) : options_(std::move(optio
 }
 
 void Preprocessor::fit(const Frame& first, const Eigen::MatrixXd& values) {
+  std::vector<ImageView> views(first.images.begin(), first.images.end());
+  fit(FrameView{views, first.values}, values);
+}
+
+void Preprocessor::fit(const FrameView& first, const Eigen::MatrixXd& values) {
   shapes_.clear();
   for (const auto& img : first.images) shapes_.push_back({img.width, img.height, img.channels});
   for (const auto& m : options_.images) {

@@ -95,8 +95,10 @@ class DatasetPatterns final : public PatternStream<float> {
   Index read(Eigen::Ref<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> b) override {
     Index r = 0;
     for (; r < b.rows() && next_ < d_.size(); ++r, ++next_) {
-      const Frame f = d_.load_frame(next_, inputs_);
-      const auto s = p_.apply(f, std::span<float>(b.row(r).data(), static_cast<std::size_t>(b.cols())));
+      PatternStatus s = PatternStatus::ok;
+      d_.with_frame(next_, inputs_, [&](const FrameView& f) {
+        s = p_.apply(f, std::span<float>(b.row(r).data(), static_cast<std::size_t>(b.cols())));
+      });
       if (s != PatternStatus::ok) throw DatasetError("dataset row " + std::to_string(next_ + 1) + ": " + to_string(s));
       if (progress_) progress_({"eigenspace pass " + std::to_string(pass_), next_ + 1, d_.size()});
     }
@@ -272,7 +274,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     opt.preprocess.numeric.indices.clear();
     for (std::size_t j = 0; j < opt.inputs.size(); ++j) opt.preprocess.numeric.indices.push_back(static_cast<int>(j));
     m.pre_ = Preprocessor(opt.preprocess);
-    m.pre_.fit(data.load_frame(0, opt.inputs), values);
+    data.with_frame(0, opt.inputs, [&](const FrameView& f) { m.pre_.fit(f, values); });
     Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> X;
     if (opt.streaming) {
       DatasetPatterns src(data, m.pre_, opt.inputs, progress);
@@ -280,8 +282,10 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     } else {
       X.resize(k, m.pre_.dim());
       for (Index i = 0; i < k; ++i) {
-        const Frame f = data.load_frame(static_cast<std::size_t>(i), opt.inputs);
-        const auto s = m.pre_.apply(f, std::span<float>(X.row(i).data(), static_cast<std::size_t>(X.cols())));
+        PatternStatus s = PatternStatus::ok;
+        data.with_frame(static_cast<std::size_t>(i), opt.inputs, [&](const FrameView& f) {
+          s = m.pre_.apply(f, std::span<float>(X.row(i).data(), static_cast<std::size_t>(X.cols())));
+        });
         if (s != PatternStatus::ok) throw DatasetError(data.root() + ": dataset row " + std::to_string(i + 1) + ": " + to_string(s));
         if (progress) progress({"load", static_cast<std::size_t>(i + 1), static_cast<std::size_t>(k)});
       }
@@ -294,8 +298,9 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     Eigen::VectorXf pattern(m.pre_.dim()), p(n);
     for (Index i = 0; i < k; ++i) {
       if (opt.streaming) {
-        m.pre_.apply(data.load_frame(static_cast<std::size_t>(i), opt.inputs),
-                     std::span<float>(pattern.data(), static_cast<std::size_t>(pattern.size())));
+        data.with_frame(static_cast<std::size_t>(i), opt.inputs, [&](const FrameView& f) {
+          m.pre_.apply(f, std::span<float>(pattern.data(), static_cast<std::size_t>(pattern.size())));
+        });
       } else {
         pattern = X.row(i).transpose();
       }
@@ -393,20 +398,17 @@ EvaluationSummary SkillModel::evaluate(const Dataset& data, const ProgressFn& pr
   EvaluationSummary r;
   r.outputs = options_.outputs;
   const Eigen::MatrixXd Y = data.numeric(options_.outputs);
-  const Eigen::MatrixXd inputs = data.numeric(options_.inputs);
   const auto q = static_cast<Index>(r.outputs.size());
   Eigen::VectorXd sum2 = Eigen::VectorXd::Zero(q);
   r.max_error = Eigen::VectorXd::Zero(q);
   Prediction pred = make_prediction();
   std::size_t used = 0;
+  if (data.image_columns().size() < image_columns_.size())
+    throw DatasetError("dataset '" + data.root() + "' has " + std::to_string(data.image_columns().size()) +
+                       " image columns, the model needs " + std::to_string(image_columns_.size()));
   for (std::size_t i = 0; i < data.size(); ++i) {
-    Frame g;
-    if (has_eigenspace()) {
-      g = load_frame(data, i);
-    } else {
-      for (Index j = 0; j < inputs.cols(); ++j) g.values.push_back(inputs(static_cast<Index>(i), j));
-    }
-    const auto s = predict(g, pred);
+    PredictStatus s = PredictStatus::bad_input;
+    data.with_frame(i, options_.inputs, [&](const FrameView& f) { s = predict(f, pred); });
     ++r.frames;
     if (progress) progress({"evaluate", i + 1, data.size()});
     if (s == PredictStatus::bad_input) {

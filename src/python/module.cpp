@@ -1,0 +1,566 @@
+// The Python module `eigenskill` (pybind11, Debian's python3 and numpy): the skill model, its
+// eigenspace and controller, the simulated cell and the servo loop. Images are numpy arrays of
+// shape (H, W) or (H, W, C), uint8 or float32, read in place (no copy) whatever their strides;
+// other dtypes are converted. Errors are Python exceptions with the library's messages, all
+// derived from eigenskill.Error. fit, batch predict and evaluate release the GIL.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <sstream>
+
+#include "eigenskill/servo.hpp"
+#include "eigenskill/sim.hpp"
+#include "eigenskill/skill.hpp"
+
+namespace py = pybind11;
+using namespace eigenskill;
+
+namespace {
+// ---- numpy images ⇄ ImageView
+// A view of a numpy image, and the array it views (kept alive while the view is used).
+struct PyImage {
+  py::array array;
+  ImageView view;
+};
+
+PyImage image_from(py::handle obj, const char* what = "image") {
+  py::array a = py::array::ensure(obj);
+  if (!a) throw OptionError(what, "expected a numpy array of shape (H, W) or (H, W, C)");
+  const auto kind = a.dtype().kind();
+  if (!(a.dtype().is(py::dtype::of<std::uint8_t>()) || a.dtype().is(py::dtype::of<float>()))) {
+    if (kind == 'f' || kind == 'u' || kind == 'i' || kind == 'b')
+      a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);  // a converted copy
+    else
+      throw OptionError(what, std::string("dtype '") + py::str(a.dtype()).cast<std::string>() + "' is not a pixel type (use uint8 or float32)");
+  }
+  if (a.ndim() != 2 && a.ndim() != 3)
+    throw OptionError(what, "shape " + py::str(py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()))).cast<std::string>() +
+                                " is not (H, W) or (H, W, C)");
+  const int channels = a.ndim() == 3 ? static_cast<int>(a.shape(2)) : 1;
+  if (channels != 1 && channels != 3) throw OptionError(what, "has " + std::to_string(channels) + " channels (use 1 or 3)");
+  if (a.ndim() == 3 && a.strides(2) != static_cast<py::ssize_t>(a.itemsize()))  // channels must sit together
+    a = py::array::ensure(a, py::array::c_style);
+  if (a.ndim() == 3 && a.strides(2) != static_cast<py::ssize_t>(a.itemsize()))
+    a = a.attr("copy")().cast<py::array>();
+  PyImage img{a, {}};
+  const bool f32 = a.dtype().is(py::dtype::of<float>());
+  img.view = f32 ? ImageView::contiguous(static_cast<const float*>(a.data()), static_cast<int>(a.shape(1)),
+                                         static_cast<int>(a.shape(0)), channels)
+                 : ImageView::contiguous(static_cast<const std::uint8_t*>(a.data()), static_cast<int>(a.shape(1)),
+                                         static_cast<int>(a.shape(0)), channels);
+  img.view.row_stride = a.strides(0);
+  img.view.pixel_stride = a.strides(1);
+  return img;
+}
+
+py::array to_numpy(const Image8& img) {
+  std::vector<py::ssize_t> shape = {img.height, img.width};
+  if (img.channels == 3) shape.push_back(3);
+  py::array_t<std::uint8_t> a(shape);
+  std::copy(img.pixels.begin(), img.pixels.end(), a.mutable_data());
+  return a;
+}
+
+// ---- the result of one prediction
+struct PyPrediction {
+  std::string status, reason;
+  Eigen::VectorXd action, components;
+  double residual = 0, unfamiliar_threshold = 0;
+  std::vector<int> outside;
+  std::vector<std::string> outputs;
+};
+
+PyPrediction result(const SkillModel& m, const Prediction& p) {
+  PyPrediction r;
+  r.status = to_string(p.status);
+  if (p.status == PredictStatus::bad_input) r.reason = to_string(p.pattern);
+  r.action = p.action;
+  r.components = p.components;
+  r.residual = p.residual;
+  r.unfamiliar_threshold = m.unfamiliar_threshold();
+  for (int b = 0; b < 32; ++b)
+    if (p.outside_mask >> b & 1u) r.outside.push_back(b);
+  r.outputs = m.output_columns();
+  return r;
+}
+
+// The images of one frame: a single array, a list of arrays, or a Frame from the simulated cell.
+std::vector<PyImage> frame_images(py::handle images) {
+  std::vector<PyImage> out;
+  if (images.is_none()) return out;
+  if (py::isinstance<py::list>(images) || py::isinstance<py::tuple>(images)) {
+    for (auto item : images) out.push_back(image_from(item));
+  } else {
+    out.push_back(image_from(images));
+  }
+  return out;
+}
+
+PyPrediction predict(const SkillModel& m, py::handle images, const std::optional<std::vector<double>>& values) {
+  std::vector<PyImage> imgs = frame_images(images);
+  if (imgs.size() > static_cast<std::size_t>(kMaxFrameImages)) throw OptionError("images", "too many images for one frame");
+  std::array<ImageView, kMaxFrameImages> views;
+  for (std::size_t i = 0; i < imgs.size(); ++i) views[i] = imgs[i].view;
+  Prediction p = m.make_prediction();
+  const std::vector<double> v = values.value_or(std::vector<double>());
+  m.predict(FrameView{std::span<const ImageView>(views.data(), imgs.size()), v}, p);
+  return result(m, p);
+}
+
+// Many frames at once: images (N, H, W[, C]) — or a list of such arrays for multi-image
+// models — and values (N, r); the loop runs without the GIL.
+py::dict predict_batch(const SkillModel& m, py::handle images, const std::optional<Eigen::MatrixXd>& values) {
+  std::vector<py::array> stacks;
+  if (!images.is_none()) {
+    if (py::isinstance<py::list>(images) || py::isinstance<py::tuple>(images))
+      for (auto a : images) stacks.push_back(py::array::ensure(a));
+    else
+      stacks.push_back(py::array::ensure(images));
+  }
+  py::ssize_t n = values ? values->rows() : 0;
+  std::vector<std::vector<PyImage>> per_stack;
+  for (auto& s : stacks) {
+    if (!s || (s.ndim() != 3 && s.ndim() != 4)) throw OptionError("images", "expected an array of shape (N, H, W) or (N, H, W, C)");
+    if (n && s.shape(0) != n) throw OptionError("images", "as many frames as rows of values are needed");
+    n = s.shape(0);
+    std::vector<PyImage> frames;
+    for (py::ssize_t i = 0; i < n; ++i) frames.push_back(image_from(s[py::int_(i)]));
+    per_stack.push_back(std::move(frames));
+  }
+  const auto q = static_cast<Eigen::Index>(m.output_columns().size());
+  const Eigen::Index k = m.controller().inputs();
+  Eigen::MatrixXd action(n, q), components(n, k);
+  Eigen::VectorXd residual(n);
+  std::vector<std::string> status(static_cast<std::size_t>(n));
+  {
+    py::gil_scoped_release free;
+    Prediction p = m.make_prediction();
+    std::array<ImageView, kMaxFrameImages> views;
+    std::vector<double> v;
+    for (py::ssize_t i = 0; i < n; ++i) {
+      for (std::size_t s = 0; s < per_stack.size(); ++s) views[s] = per_stack[s][static_cast<std::size_t>(i)].view;
+      if (values) {
+        v.resize(static_cast<std::size_t>(values->cols()));
+        for (Eigen::Index j = 0; j < values->cols(); ++j) v[static_cast<std::size_t>(j)] = (*values)(i, j);
+      }
+      m.predict(FrameView{std::span<const ImageView>(views.data(), per_stack.size()), v}, p);
+      action.row(i) = p.action.transpose();
+      components.row(i) = p.components.transpose();
+      residual[i] = p.residual;
+      status[static_cast<std::size_t>(i)] = to_string(p.status);
+    }
+  }
+  py::dict d;
+  d["status"] = status;
+  d["action"] = action;
+  d["components"] = components;
+  d["residual"] = residual;
+  d["outputs"] = m.output_columns();
+  return d;
+}
+
+// ---- SkillModel.fit from a folder or from numpy arrays
+SkillModel fit(py::object data, py::object images, py::object outputs, py::object inputs, py::object output_names,
+               py::object input_names, py::object units, py::kwargs options) {
+  SkillOptions o;
+  for (auto [k, v] : options) {
+    const std::string name = k.cast<std::string>();
+    std::string text;
+    if (py::isinstance<py::bool_>(v))
+      text = v.cast<bool>() ? "true" : "false";
+    else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
+      for (auto x : v) text += (text.empty() ? "" : ",") + py::str(x).cast<std::string>();
+    } else if (v.is_none()) {
+      continue;
+    } else {
+      text = py::str(v).cast<std::string>();
+    }
+    set_skill_option(o, name, text);
+  }
+  auto names_of = [](py::object names, py::ssize_t count, const char* stem) {
+    std::vector<std::string> out;
+    if (!names.is_none()) return names.cast<std::vector<std::string>>();
+    for (py::ssize_t i = 0; i < count; ++i) out.push_back(stem + std::to_string(i + 1));
+    return out;
+  };
+  if (!data.is_none()) {  // a dataset folder; inputs / outputs then name its columns
+    if (!images.is_none()) throw OptionError("data", "give a dataset folder or arrays, not both");
+    if (!inputs.is_none()) o.inputs = inputs.cast<std::vector<std::string>>();
+    if (!outputs.is_none()) o.outputs = outputs.cast<std::vector<std::string>>();
+    const Dataset d = Dataset::open(py::str(data).cast<std::string>());
+    py::gil_scoped_release free;
+    return SkillModel::fit(d, o);
+  }
+  if (outputs.is_none()) throw OptionError("outputs", "give the motion values: an (N, q) array or a dict name → (N,) array");
+  // outputs: (N, q) array or {name: (N,)}
+  Eigen::MatrixXd Y;
+  std::vector<std::string> out_names;
+  if (py::isinstance<py::dict>(outputs)) {
+    for (auto [k, v] : outputs.cast<py::dict>()) {
+      const Eigen::VectorXd col = v.cast<Eigen::VectorXd>();
+      if (Y.size() == 0) Y.resize(col.size(), 0);
+      if (col.size() != Y.rows()) throw OptionError("outputs", "every output needs one value per frame");
+      Y.conservativeResize(Y.rows(), Y.cols() + 1);
+      Y.col(Y.cols() - 1) = col;
+      out_names.push_back(k.cast<std::string>());
+    }
+  } else {
+    py::array a = py::array_t<double, py::array::forcecast>::ensure(outputs);
+    if (!a) throw OptionError("outputs", "expected a numeric array");
+    Y = a.ndim() == 1 ? Eigen::MatrixXd(a.cast<Eigen::VectorXd>()) : a.cast<Eigen::MatrixXd>();
+    out_names = names_of(output_names, Y.cols(), "y");
+  }
+  if (static_cast<Eigen::Index>(out_names.size()) != Y.cols()) throw OptionError("output_names", "one name per output column");
+  Eigen::MatrixXd X;
+  std::vector<std::string> in_names;
+  if (!inputs.is_none()) {
+    py::array a = py::array_t<double, py::array::forcecast>::ensure(inputs);
+    if (!a) throw OptionError("inputs", "expected a numeric array");
+    X = a.ndim() == 1 ? Eigen::MatrixXd(a.cast<Eigen::VectorXd>()) : a.cast<Eigen::MatrixXd>();
+    if (X.rows() != Y.rows()) throw OptionError("inputs", "as many rows as outputs are needed");
+    in_names = names_of(input_names, X.cols(), "x");
+  }
+  std::vector<py::array> stacks;
+  if (!images.is_none()) {
+    if (py::isinstance<py::list>(images) || py::isinstance<py::tuple>(images))
+      for (auto s : images) stacks.push_back(py::array::ensure(s));
+    else
+      stacks.push_back(py::array::ensure(images));
+  }
+  std::vector<std::vector<ImageView>> frames;
+  std::vector<std::vector<PyImage>> keep;
+  for (auto& s : stacks) {
+    if (!s || (s.ndim() != 3 && s.ndim() != 4)) throw OptionError("images", "expected an array of shape (N, H, W) or (N, H, W, C)");
+    if (s.shape(0) != Y.rows()) throw OptionError("images", "one image per row of outputs is needed");
+    std::vector<PyImage> col;
+    for (py::ssize_t i = 0; i < s.shape(0); ++i) col.push_back(image_from(s[py::int_(i)]));
+    keep.push_back(std::move(col));
+  }
+  if (!keep.empty()) {
+    frames.resize(static_cast<std::size_t>(Y.rows()));
+    for (auto& f : frames) f.reserve(keep.size());
+    for (auto& col : keep)
+      for (std::size_t i = 0; i < col.size(); ++i) frames[i].push_back(col[i].view);
+  }
+  std::vector<std::string> image_columns;
+  for (std::size_t i = 0; i < keep.size(); ++i) image_columns.push_back(i == 0 ? "image" : "image" + std::to_string(i + 1));
+  Eigen::MatrixXd values(Y.rows(), X.cols() + Y.cols());
+  values << X, Y;
+  std::vector<std::string> columns = in_names;
+  columns.insert(columns.end(), out_names.begin(), out_names.end());
+  std::map<std::string, std::string> unit_map;
+  if (!units.is_none()) {
+    const auto u = units.cast<std::vector<std::string>>();
+    if (u.size() != out_names.size()) throw OptionError("units", "one unit per output");
+    for (std::size_t i = 0; i < u.size(); ++i) unit_map[out_names[i]] = u[i];
+  }
+  if (o.inputs.empty()) o.inputs = in_names;
+  if (o.outputs.empty()) o.outputs = out_names;
+  const Dataset d = Dataset::in_memory(image_columns, std::move(frames), columns, values, out_names, unit_map);
+  py::gil_scoped_release free;
+  return SkillModel::fit(d, o);
+}
+
+py::dict summary_dict(const SkillModel& m) {
+  const auto& s = m.fit_summary();
+  py::dict d;
+  d["frames"] = s.frames;
+  d["training_rms"] = s.training_rms;
+  d["validation_rms"] = s.validation_rms;
+  d["validation_folds"] = s.validation_folds;
+  d["method"] = s.controller.method;
+  d["termination"] = to_string(s.controller.termination);
+  d["message"] = s.controller.message;
+  d["smoothness"] = s.controller.smoothness;
+  d["eigenspace"] = s.eigenspace.brief();
+  return d;
+}
+
+// ---- a robot written in Python: any object with sense() and move(correction)
+class PyCell final : public Cell, public GroundTruth {
+ public:
+  explicit PyCell(py::object o) : o_(std::move(o)) {}
+  Frame sense() override {
+    py::object f = o_.attr("sense")();
+    Frame frame;
+    py::object images = py::hasattr(f, "images") ? f.attr("images") : f;
+    for (const PyImage& img : frame_images(images)) {
+      const ImageView& v = img.view;
+      Image8 out(v.width, v.height, v.channels);
+      for (int y = 0; y < v.height; ++y)
+        for (int x = 0; x < v.width; ++x)
+          for (int c = 0; c < v.channels; ++c) {
+            const std::uint8_t* p = v.row(y) + x * v.pixel_stride;
+            out.at(x, y, c) = v.sample == ImageView::Sample::u8
+                                  ? p[c]
+                                  : static_cast<std::uint8_t>(std::clamp(reinterpret_cast<const float*>(p)[c], 0.0f, 255.0f));
+          }
+      frame.images.push_back(std::move(out));
+    }
+    if (py::hasattr(f, "values")) frame.values = f.attr("values").cast<std::vector<double>>();
+    return frame;
+  }
+  void move(const Eigen::VectorXd& c) override { o_.attr("move")(c); }
+  std::optional<bool> confirm() override {
+    if (!py::hasattr(o_, "confirm")) return std::nullopt;
+    py::object r = o_.attr("confirm")();
+    return r.is_none() ? std::nullopt : std::optional<bool>(r.cast<bool>());
+  }
+  Eigen::VectorXd pose_error() const override { return o_.attr("pose_error")().cast<Eigen::VectorXd>(); }
+  bool has_truth() const { return py::hasattr(o_, "pose_error"); }
+
+ private:
+  py::object o_;
+};
+
+py::dict servo_dict(const ServoSummary& s) {
+  py::dict d;
+  d["reason"] = to_string(s.reason);
+  d["converged"] = s.converged();
+  d["steps"] = s.steps;
+  d["true_error"] = s.true_error.size() ? py::cast(s.true_error) : py::none();
+  py::list trace;
+  for (const auto& t : s.trace) {
+    py::dict step;
+    step["status"] = to_string(t.status);
+    step["action"] = t.action;
+    step["components"] = t.components;
+    step["residual"] = t.residual;
+    step["moved"] = t.moved;
+    step["confirmed"] = t.confirmed ? py::cast(*t.confirmed) : py::none();
+    step["true_error"] = t.true_error.size() ? py::cast(t.true_error) : py::none();
+    if (!t.frame.images.empty()) step["image"] = to_numpy(t.frame.images[0]);
+    trace.append(step);
+  }
+  d["trace"] = trace;
+  return d;
+}
+}  // namespace
+
+PYBIND11_MODULE(_eigenskill, mod) {
+  mod.doc() = "eigenskill: learn a sensor-based manipulation skill without hand-eye calibration — PCA of raw "
+              "sensor patterns and an adaptive B-spline fuzzy controller.";
+  auto error = py::register_exception<Error>(mod, "Error", PyExc_RuntimeError);
+  py::register_exception<OptionError>(mod, "OptionError", error.ptr());
+  py::register_exception<ImageError>(mod, "ImageError", error.ptr());
+  py::register_exception<DatasetError>(mod, "DatasetError", error.ptr());
+  py::register_exception<ModelFileError>(mod, "ModelFileError", error.ptr());
+  py::register_exception<NumericalError>(mod, "NumericalError", error.ptr());
+  py::register_exception<SimError>(mod, "SimError", error.ptr());
+
+  py::class_<PyPrediction>(mod, "Prediction", "The motion correction for one frame, with diagnostics.")
+      .def_readonly("status", &PyPrediction::status,
+                    "ok, outside_trained_region (clamped), unfamiliar_pattern (do not move) or bad_input")
+      .def_readonly("reason", &PyPrediction::reason, "why, when the status is bad_input")
+      .def_readonly("action", &PyPrediction::action, "the correction per output, in the model's order")
+      .def_readonly("components", &PyPrediction::components, "the principal components p_1 … p_n")
+      .def_readonly("residual", &PyPrediction::residual, "the distance from the eigenspace")
+      .def_readonly("unfamiliar_threshold", &PyPrediction::unfamiliar_threshold)
+      .def_readonly("outside", &PyPrediction::outside, "components outside the trained region")
+      .def_property_readonly(
+          "action_dict",
+          [](const PyPrediction& p) {
+            py::dict d;
+            for (std::size_t i = 0; i < p.outputs.size(); ++i) d[py::str(p.outputs[i])] = p.action[static_cast<Eigen::Index>(i)];
+            return d;
+          },
+          "the correction by output name")
+      .def_property_readonly("ok", [](const PyPrediction& p) { return p.status == "ok"; })
+      .def("__repr__", [](const PyPrediction& p) {
+        std::ostringstream s;
+        s << "Prediction(status=" << p.status << ", action=[" << p.action.transpose() << "], residual=" << p.residual << ")";
+        return s.str();
+      });
+
+  py::class_<Eigenspace>(mod, "Eigenspace", "The eigenspace of the normed, mean-free patterns (§2.2).")
+      .def_property_readonly("mean", [](const Eigenspace& e) { return Eigen::VectorXf(e.mean()); })
+      .def_property_readonly("eigenvectors", [](const Eigenspace& e) { return Eigen::MatrixXf(e.eigenvectors()); },
+                             "m × n, columns a_i, orthonormal")
+      .def_property_readonly("eigenvalues", [](const Eigenspace& e) { return Eigen::VectorXf(e.eigenvalues()); })
+      .def_property_readonly("spectrum", &Eigenspace::spectrum, "every eigenvalue the solver found")
+      .def_property_readonly("explained_variance_ratio", &Eigenspace::explained_variance_ratio)
+      .def_property_readonly("total_variance", &Eigenspace::total_variance)
+      .def_property_readonly("solver", &Eigenspace::solver)
+      .def_property_readonly("components", &Eigenspace::components)
+      .def_property_readonly("dim", &Eigenspace::dim)
+      .def(
+          "project", [](const Eigenspace& e, const Eigen::VectorXf& x) { return e.project(x); }, py::arg("pattern"),
+          "p = Aᵀ (x − m) of a preprocessed pattern")
+      .def(
+          "reconstruct", [](const Eigenspace& e, const Eigen::VectorXf& p) { return e.reconstruct(p); }, py::arg("components"))
+      .def(
+          "residual", [](const Eigenspace& e, const Eigen::VectorXf& x) { return e.residual(x); }, py::arg("pattern"));
+
+  py::class_<BsplineController>(mod, "BsplineController", "The B-spline fuzzy controller (§2.3, §4.3).")
+      .def_property_readonly("knots",
+                             [](const BsplineController& c) {
+                               std::vector<std::vector<double>> k;
+                               for (const auto& kv : c.knots()) k.push_back(kv.knots());
+                               return k;
+                             })
+      .def_property_readonly("orders",
+                             [](const BsplineController& c) {
+                               std::vector<int> o;
+                               for (const auto& kv : c.knots()) o.push_back(kv.order());
+                               return o;
+                             })
+      .def_property_readonly("grid",
+                             [](const BsplineController& c) {
+                               std::vector<int> g;
+                               for (const auto& kv : c.knots()) g.push_back(kv.count());
+                               return g;
+                             })
+      .def_property_readonly("control_vertices", [](const BsplineController& c) { return c.control_vertices(); },
+                             "rules × outputs; rule r has term indices with r = Σ i_j · stride_j, input 0 slowest")
+      .def_property_readonly("rules", &BsplineController::rules)
+      .def("term_indices", &BsplineController::term_indices, py::arg("rule"))
+      .def(
+          "evaluate", [](const BsplineController& c, const Eigen::VectorXd& p) { return c.evaluate(p); }, py::arg("components"))
+      .def(
+          "rules_text",
+          [](const BsplineController& c, const std::vector<std::string>& in, const std::vector<std::string>& out, long max_rules) {
+            return c.rules_text(in, out, max_rules);
+          },
+          py::arg("input_names") = std::vector<std::string>(), py::arg("output_names") = std::vector<std::string>(),
+          py::arg("max_rules") = 50, "the rules in the paper's form: IF p1 IS X1_i AND … THEN dx IS …");
+
+  py::class_<SkillModel>(mod, "SkillModel", "The skill: preprocess → eigenspace → B-spline controller (§3, Fig. 4).")
+      .def_static("load", &SkillModel::load, py::arg("path"), "read a model file")
+      .def_static("fit", &fit, py::arg("data") = py::none(), py::kw_only(), py::arg("images") = py::none(),
+                  py::arg("outputs") = py::none(), py::arg("inputs") = py::none(), py::arg("output_names") = py::none(),
+                  py::arg("input_names") = py::none(), py::arg("units") = py::none(),
+                  "train from a dataset folder (data=) or from numpy arrays: images (N, H, W[, C]) uint8/float, "
+                  "outputs (N, q) or {name: (N,)}, inputs (N, r); the options are the train command's (components=5, "
+                  "basis=[11, 7, 7], smoothness='auto', …; eigenskill.option_table() lists them)")
+      .def("save", &SkillModel::save, py::arg("path"))
+      .def("predict", &predict, py::arg("images") = py::none(), py::arg("values") = py::none(),
+           "the correction for one frame: an (H, W[, C]) array (a list for multi-image models) read in place")
+      .def("predict_batch", &predict_batch, py::arg("images") = py::none(), py::arg("values") = py::none(),
+           "many frames: images (N, H, W[, C]); returns a dict of arrays (status, action, components, residual)")
+      .def(
+          "evaluate",
+          [](const SkillModel& m, const std::string& data) {
+            const Dataset d = Dataset::open(data);
+            EvaluationSummary r;
+            {
+              py::gil_scoped_release free;
+              r = m.evaluate(d);
+            }
+            py::dict out;
+            for (std::size_t i = 0; i < r.outputs.size(); ++i)
+              out[py::str(r.outputs[i])] =
+                  py::dict(py::arg("rms") = r.rms[static_cast<Eigen::Index>(i)], py::arg("max") = r.max_error[static_cast<Eigen::Index>(i)]);
+            return py::dict(py::arg("frames") = r.frames, py::arg("outputs") = out,
+                            py::arg("unfamiliar_fraction") = r.frames ? static_cast<double>(r.unfamiliar) / r.frames : 0.0,
+                            py::arg("outside_fraction") = r.frames ? static_cast<double>(r.outside) / r.frames : 0.0,
+                            py::arg("bad_frames") = r.bad);
+          },
+          py::arg("data"), "held-out RMS and max error per output on a dataset folder")
+      .def_property_readonly("outputs", &SkillModel::output_columns)
+      .def_property_readonly("units", &SkillModel::output_units)
+      .def_property_readonly("inputs", &SkillModel::input_columns)
+      .def_property_readonly("image_columns", &SkillModel::image_columns)
+      .def_property_readonly("controller_kind", [](const SkillModel& m) { return to_string(m.controller().kind()); })
+      .def_property_readonly("unfamiliar_threshold", &SkillModel::unfamiliar_threshold)
+      .def_property_readonly("eigenspace", [](const SkillModel& m) -> py::object {
+        return m.has_eigenspace() ? py::cast(m.eigenspace(), py::return_value_policy::copy) : py::none();
+      })
+      .def_property_readonly("controller", [](const SkillModel& m) -> py::object {
+        return m.bspline() ? py::cast(*m.bspline(), py::return_value_policy::copy) : py::none();
+      })
+      .def_property_readonly("training_projections", &SkillModel::training_projections)
+      .def_property_readonly("training_outputs", &SkillModel::training_outputs)
+      .def_property_readonly("fit_summary", &summary_dict)
+      .def_property_readonly("report", &SkillModel::training_report);
+
+  mod.def(
+      "option_table",
+      [] {
+        py::list out;
+        for (const auto& o : skill_option_table())
+          out.append(py::dict(py::arg("name") = o.name, py::arg("kind") = o.kind, py::arg("default") = o.default_value,
+                              py::arg("help") = o.help));
+        return out;
+      },
+      "the options SkillModel.fit takes: name, kind, default, help");
+
+  // ---- the simulated cell
+  py::class_<Frame>(mod, "Frame", "One sensor pattern: the images and the sensor values of a time step.")
+      .def_property_readonly("images",
+                             [](const Frame& f) {
+                               py::list l;
+                               for (const auto& img : f.images) l.append(to_numpy(img));
+                               return l;
+                             })
+      .def_property_readonly("values", [](const Frame& f) { return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(f.values.data(), static_cast<Eigen::Index>(f.values.size()))); })
+      .def_property_readonly("image", [](const Frame& f) -> py::object {
+        if (f.images.empty()) return py::none();
+        return to_numpy(f.images[0]);
+      });
+
+  py::class_<sim::ScenarioCell>(mod, "Cell", "The simulated robot cell (MuJoCo, offscreen): scenario 'grasp' (§4) or 'hole' (§5).")
+      .def(py::init([](const std::string& scenario, const std::string& scene, const std::string& camera, const std::string& body,
+                       double noise, double light_jitter, double actuation_noise, double screw_turn, bool rgb, std::uint64_t seed) {
+             sim::CellOptions o;
+             o.scene = scene, o.camera = camera, o.body = body, o.camera_noise = noise, o.light_jitter = light_jitter;
+             o.actuation_noise = actuation_noise, o.screw_turn = screw_turn, o.gray = !rgb, o.seed = seed;
+             return std::make_unique<sim::ScenarioCell>(sim::scenario_from_string(scenario), o);
+           }),
+           py::arg("scenario") = "grasp", py::kw_only(), py::arg("scene") = "", py::arg("camera") = "", py::arg("body") = "",
+           py::arg("noise") = 0.0, py::arg("light_jitter") = 0.0, py::arg("actuation_noise") = 0.0, py::arg("screw_turn") = 20.0,
+           py::arg("rgb") = false, py::arg("seed") = 1)
+      .def("sense", &sim::ScenarioCell::sense, "one frame at the current pose (image + wrist F/T)")
+      .def("move", &sim::ScenarioCell::move, py::arg("correction"), "a relative move in the scenario's units")
+      .def("confirm", &sim::ScenarioCell::confirm, "hole: the force check of the insertion; grasp: None")
+      .def("pose_error", &sim::ScenarioCell::pose_error, "the true displacement from the goal (simulation only)")
+      .def("set_displacement", &sim::ScenarioCell::set_displacement, py::arg("displacement"))
+      .def_property_readonly("displacement", &sim::ScenarioCell::displacement)
+      .def("establish_contact", &sim::ScenarioCell::establish_contact, "hole: raise the screw until the force rises (§5.4)")
+      .def("screw_in_hole", &sim::ScenarioCell::screw_in_hole)
+      .def("wrist", &sim::ScenarioCell::wrist, "wrist force/torque fx fy fz [N], tx ty tz [N m]")
+      .def_property_readonly("scenario", [](const sim::ScenarioCell& c) { return sim::to_string(c.scenario()); })
+      .def_property_readonly("spec",
+                             [](const sim::ScenarioCell& c) {
+                               const auto& s = c.spec();
+                               return py::dict(py::arg("outputs") = s.outputs, py::arg("units") = s.units,
+                                               py::arg("range") = s.range, py::arg("tolerance") = s.tolerance,
+                                               py::arg("grid") = s.grid);
+                             })
+      .def(
+          "collect",
+          [](sim::ScenarioCell& c, const std::string& folder, std::vector<int> grid, int samples, double range_scale,
+             bool with_ft, std::uint64_t seed) {
+            sim::CollectOptions o;
+            o.grid = std::move(grid), o.samples = samples, o.range_scale = range_scale, o.with_ft = with_ft, o.seed = seed;
+            return sim::collect(c, o, folder);
+          },
+          py::arg("folder"), py::kw_only(), py::arg("grid") = std::vector<int>(), py::arg("samples") = 0,
+          py::arg("range_scale") = 1.0, py::arg("with_ft") = true, py::arg("seed") = 1,
+          "record a dataset by systematic perturbation around the goal (§4.2); returns the number of frames");
+
+  mod.def(
+      "run_servo",
+      [](const SkillModel& m, py::object cell, std::optional<Eigen::VectorXd> tolerance, int max_steps, double gain,
+         double stop_fraction, bool confirm, bool keep_frames) {
+        ServoOptions o;
+        o.max_steps = max_steps, o.gain = gain, o.stop_fraction = stop_fraction, o.confirm = confirm, o.keep_frames = keep_frames;
+        if (py::isinstance<sim::ScenarioCell>(cell)) {
+          auto& c = cell.cast<sim::ScenarioCell&>();
+          o.tolerance = tolerance.value_or(c.spec().tolerance);
+          return servo_dict(run_servo(m, c, o, &c));
+        }
+        PyCell c(cell);
+        if (!tolerance) throw OptionError("tolerance", "give the tolerance per output for a robot of your own");
+        o.tolerance = *tolerance;
+        return servo_dict(run_servo(m, c, o, c.has_truth() ? &c : nullptr));
+      },
+      py::arg("model"), py::arg("cell"), py::kw_only(), py::arg("tolerance") = py::none(), py::arg("max_steps") = 20,
+      py::arg("gain") = 1.0, py::arg("stop_fraction") = 1.0, py::arg("confirm") = true, py::arg("keep_frames") = false,
+      "the closed loop (§3.3): sense → predict → move until the predicted correction is inside the tolerance; "
+      "cell is an eigenskill.Cell or any object with sense() and move(correction) (optionally confirm(), pose_error())");
+  mod.attr("__version__") = EIGENSKILL_VERSION;
+}

@@ -1,0 +1,174 @@
+"""The Python module against independent truth: the command line (predict --json), the same data
+on disk, the library's own messages, and the simulated cell's true pose error.
+Run by ctest as /usr/bin/python3 -m pytest with PYTHONPATH=build/python and EIGENSKILL_BUILD=build."""
+import json
+import math
+import os
+import re
+import subprocess
+
+import numpy as np
+import pytest
+
+import eigenskill as es
+
+BUILD = os.environ["EIGENSKILL_BUILD"]
+E = os.path.join(BUILD, "eigenskill")
+STUB = os.path.join(os.path.dirname(es.__file__), "__init__.pyi")
+
+
+def blob(x, y, th, w=48, h=36):
+    """A textured blob shifted by (x, y) pixels and turned by th: a synthetic camera frame."""
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    u0, v0 = xx - w / 2 - x, yy - h / 2 - y
+    u, v = math.cos(th) * u0 + math.sin(th) * v0, -math.sin(th) * u0 + math.cos(th) * v0
+    val = 90 + 120 * np.exp(-0.5 * (u**2 / (w / 5) ** 2 + v**2 / (h / 9) ** 2)) + 6 * np.sin(0.3 * xx) * np.cos(0.25 * yy)
+    return np.clip(np.round(val), 1, 255).astype(np.uint8)
+
+
+def write_pgm(path, img):
+    with open(path, "wb") as f:
+        f.write(b"P5\n%d %d\n255\n" % (img.shape[1], img.shape[0]))
+        f.write(img.tobytes())
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    d = tmp_path_factory.mktemp("data")
+    rng = np.random.default_rng(1)
+    moves = rng.uniform(-1, 1, size=(150, 2))
+    images = np.stack([blob(4 * x, 4 * y, 0.0) for x, y in moves])
+    with open(d / "labels.csv", "w") as f:
+        f.write("# outputs: dx,dy\nimage,dx,dy\n")
+        for i, (img, (x, y)) in enumerate(zip(images, moves)):
+            write_pgm(d / f"f{i:03d}.pgm", img)
+            f.write(f"f{i:03d}.pgm,{-x!r},{-y!r}\n")
+    return d, images, -moves
+
+
+def test_fit_from_arrays_equals_fit_from_the_same_data_on_disk(data, tmp_path):
+    folder, images, labels = data
+    a = es.SkillModel.fit(str(folder), components=4, basis=[7, 7, 5, 5])
+    b = es.SkillModel.fit(images=images, outputs=labels, output_names=["dx", "dy"], components=4, basis=[7, 7, 5, 5])
+    a.save(str(tmp_path / "a.esk"))
+    b.save(str(tmp_path / "b.esk"))
+    assert (tmp_path / "a.esk").read_bytes() == (tmp_path / "b.esk").read_bytes()
+    # the same from a dict of outputs, and from float images of the same values
+    c = es.SkillModel.fit(images=images.astype(np.float32), outputs={"dx": labels[:, 0], "dy": labels[:, 1]},
+                          components=4, basis=[7, 7, 5, 5])
+    c.save(str(tmp_path / "c.esk"))
+    assert (tmp_path / "c.esk").read_bytes() == (tmp_path / "a.esk").read_bytes()
+
+
+def test_predict_equals_the_command_line_bit_for_bit(data, tmp_path):
+    folder, images, labels = data
+    m = es.SkillModel.fit(str(folder), components=4, basis=[7, 7, 5, 5])
+    m.save(str(tmp_path / "m.esk"))
+    frames = [str(folder / f"f{i:03d}.pgm") for i in (0, 7, 42, 149)]
+    cli = json.loads(subprocess.run([E, "predict", "--model", str(tmp_path / "m.esk"), "--json", *frames],
+                                    check=True, capture_output=True, text=True).stdout)
+    for i, want in zip((0, 7, 42, 149), cli):
+        p = m.predict(images[i])
+        assert p.status == want["status"]
+        assert p.action_dict == want["action"]  # exact: JSON carries every bit of a double
+        assert list(p.components) == want["components"]
+        assert p.residual == want["residual"] and p.unfamiliar_threshold == want["unfamiliar_threshold"]
+    # a non-contiguous view is read in place and gives the same answer
+    wide = np.zeros((36, 96), np.uint8)
+    wide[:, ::2] = images[7]
+    assert m.predict(wide[:, ::2]).action_dict == cli[1]["action"]
+    # the batch call agrees with frame-by-frame
+    batch = m.predict_batch(images[[0, 7, 42, 149]])
+    assert batch["status"] == [c["status"] for c in cli]
+    assert np.array_equal(batch["action"], np.array([[c["action"]["dx"], c["action"]["dy"]] for c in cli]))
+
+
+def test_wrong_shapes_and_dtypes_get_clear_errors(data):
+    folder, images, labels = data
+    m = es.SkillModel.fit(str(folder), components=3, basis=[7, 7, 5])
+    with pytest.raises(es.OptionError, match="4 channels"):
+        m.predict(np.zeros((36, 48, 4), np.uint8))
+    with pytest.raises(es.OptionError, match="shape"):
+        m.predict(np.zeros((2, 36, 48, 3, 1), np.uint8))
+    with pytest.raises(es.OptionError, match="dtype"):
+        m.predict(np.array([["a"]]))
+    p = m.predict(np.zeros((30, 48), np.uint8))  # the wrong size is a status, not an exception (the online call)
+    assert p.status == "bad_input" and "size" in p.reason
+    with pytest.raises(es.OptionError, match="components"):
+        es.SkillModel.fit(images=images, outputs=labels, components=99)
+    with pytest.raises(es.OptionError, match="rate_decay"):
+        es.SkillModel.fit(images=images, outputs=labels, rate_decay="fast")
+    with pytest.raises(es.OptionError, match="one image per row"):
+        es.SkillModel.fit(images=images[:10], outputs=labels)
+    with pytest.raises(es.ModelFileError, match="no-such.esk"):
+        es.SkillModel.load("no-such.esk")
+    assert issubclass(es.OptionError, es.Error) and issubclass(es.Error, RuntimeError)
+
+
+def test_eigenspace_and_controller_are_readable(data):
+    folder, images, labels = data
+    m = es.SkillModel.fit(str(folder), components=4, basis=[7, 7, 5, 5])
+    e = m.eigenspace
+    A = e.eigenvectors
+    assert A.shape == (48 * 36, 4) and np.allclose(A.T @ A, np.eye(4), atol=1e-5)
+    assert np.all(np.diff(e.eigenvalues) <= 0) and len(e.spectrum) >= 4
+    x = A @ np.array([1.0, -2.0, 0.5, 0.0], np.float32) + e.mean  # a point of the eigenspace
+    assert np.allclose(e.project(x), [1.0, -2.0, 0.5, 0.0], atol=1e-3) and e.residual(x) < 1e-3
+    c = m.controller
+    assert c.grid == [7, 7, 5, 5] and c.control_vertices.shape == (7 * 7 * 5 * 5, 2) and c.rules == 1225
+    assert "IF p1 IS X1_0" in c.rules_text(["p1", "p2", "p3", "p4"], m.outputs, 3)
+    assert m.fit_summary["validation_rms"].shape == (2,)
+
+
+def test_the_stub_lists_every_option_with_the_commands_default():
+    text = open(STUB).read()
+    fit = text[text.index("def fit("):text.index(') -> "SkillModel"', text.index("def fit("))]
+    stub = dict(re.findall(r"^\s+(\w+): [^=\n]+= ([^,\n]+),", fit, re.M))
+    for o in es.option_table():
+        if o["name"] in ("inputs", "outputs"):  # fit's data arguments name them for folders
+            continue
+        assert o["name"] in stub, f"{o['name']} missing from the stub"
+        want = {"": {"()", '""'}, "true": {"True"}, "false": {"False"}}.get(o["default"], {o["default"], f'"{o["default"]}"'})
+        assert stub[o["name"]] in want, (o["name"], stub[o["name"]], o["default"])
+
+
+def test_a_python_robot_loop_around_the_simulated_cell_converges(tmp_path):
+    cell = es.Cell("grasp")
+    cell.collect(str(tmp_path / "d"), grid=[5, 5, 5], range_scale=0.3)  # ±4.5 mm, ±6°
+    m = es.SkillModel.fit(str(tmp_path / "d"), components=5, basis=[9, 7, 7, 5, 5])
+    tol = np.array(cell.spec["tolerance"])
+    rng = np.random.default_rng(3)
+    ok = 0
+    for trial in range(6):
+        cell.set_displacement(rng.uniform(-1, 1, 3) * np.array([3.0, 3.0, 4.0]))
+        for step in range(20):  # the loop a user writes: sense, predict, stop or move
+            p = m.predict(cell.sense().image)
+            assert p.status in ("ok", "outside_trained_region"), p
+            if np.all(np.abs(p.action) <= tol):
+                break
+            cell.move(p.action)
+        ok += bool(np.all(np.abs(cell.pose_error()) <= tol))  # scored by the simulator's truth
+    assert ok >= 5
+    # the library's loop around the same cell, and around a robot written in Python
+    cell.set_displacement(np.array([2.0, -2.0, 3.0]))
+    r = es.run_servo(m, cell)
+    assert r["converged"] and np.all(np.abs(r["true_error"]) <= tol), r
+
+    class Robot:  # any object with sense() and move(): here the simulated cell behind a Python facade
+        def __init__(self):
+            self.moves = 0
+
+        def sense(self):
+            return cell.sense()
+
+        def move(self, correction):
+            self.moves += 1
+            cell.move(correction)
+
+        def pose_error(self):
+            return cell.pose_error()
+
+    robot = Robot()
+    cell.set_displacement(np.array([-2.5, 1.5, -3.0]))
+    r = es.run_servo(m, robot, tolerance=tol)
+    assert r["converged"] and robot.moves == r["steps"] and r["true_error"] is not None
