@@ -126,7 +126,7 @@ target_link_libraries(eigenskill_report PUBLIC eigenskill)
 # ---- the command
 add_executable(eigenskill_cli
   src/cli/main.cpp src/cli/common.cpp src/cli/sim.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
-  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp)
+  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/robot.cpp)
 set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill)
 # The command links the library's objects directly: one executable with no libraries of ours to
 # load and relocate at start-up (a one-shot `eigenskill predict` is dominated by start-up).

@@ -84,6 +84,11 @@ for m in manifest["models"]:
             rows.append([f"expected error {o} ({m['validation_folds']}-fold validation)", fmt(m["validation_rms"][i]) + u])
         if m.get("holdout"):
             rows.append([f"held-out RMS {o}", fmt(m["holdout"]["rms"][i]) + u])
+    for k, sc in enumerate(m.get("scenarios", [])):
+        box = ", ".join(f"±{w:.3g}" for w in sc["half_width"])
+        rms = ", ".join(fmt(v) for v in sc["validation_rms"]) if sc["validation_rms"] else "–"
+        rows.append([f"local scenario {k + 1} (§6): frames within {sc['fraction']:g} of the range",
+                     f"{sc['frames']} frames over {box} {'/'.join(units[o] for o in m['outputs'])}; expected error {rms}"])
     if m.get("holdout"):
         h = m["holdout"]
         rows.append(["held-out frames", f"{h['frames']} of {h['data']}"])

@@ -27,7 +27,7 @@ case "$CASE" in
 help)
   expect_exit 0 "eigenskill" "$E" --help
   expect_exit 0 "eigenskill 0" "$E" --version
-  for s in train predict evaluate inspect servo experiment report "sim collect" "sim view"; do
+  for s in train predict serve evaluate inspect servo experiment report "sim collect" "sim view"; do
     # shellcheck disable=SC2086
     expect_exit 0 "Usage" "$E" $s --help
   done ;;
@@ -107,13 +107,46 @@ rate=sum(c['success_rate'] for c in seven['cells'])/8
 assert rate >= 0.75, seven" || fail "table1: $(head -c 3000 "$T/t1.json")"
   [ -f "$T/t1/fig12_trace.csv" ] && [ -f "$T/t1/fig12_trace_strip.png" ] || fail "no Fig. 12 trace" ;;
 servo_grasp)
-  "$E" -q sim collect --scenario grasp --out "$T/g" >/dev/null || fail "collect"
-  "$E" -q train --data "$T/g" --components 5 --basis 11,7,7,5,5 --out "$T/g.esk" >/dev/null || fail "train"
-  "$E" servo --model "$T/g.esk" --scenario grasp --trials 5 --json >"$T/s.json" || fail "servo"
+  # the grasp skill with a local scenario near the goal (§6): the loop stops on its prediction
+  "$E" -q sim collect --scenario grasp --grid 7,7,7 --grid 6,6,6@0.25 --out "$T/g" >/dev/null || fail "collect"
+  "$E" -q train --data "$T/g" --components 5 --basis 11,7,7,5,5 --scenarios 0.25 --out "$T/g.esk" >/dev/null || fail "train"
+  "$E" inspect --model "$T/g.esk" --json >"$T/i.json" || fail "inspect"
+  py "
+import json; j=json.load(open('$T/i.json')); assert len(j['scenarios']) == 1 and j['scenarios'][0]['frames'] >= 216, j['scenarios']"
+  "$E" servo --model "$T/g.esk" --scenario grasp --trials 8 --json >"$T/s.json" || fail "servo"
   py "
 import json; j=json.load(open('$T/s.json'))
-assert j['success_rate'] >= 0.8, j" || fail "grasp servo: $(head -c 3000 "$T/s.json")"
+assert j['success_rate'] >= 0.875 and j['false_stops'] == 0, j
+for t in j['trials']:
+    assert t['stop'] in ('converged', 'step_limit', 'unfamiliar'), t" || fail "grasp servo: $(head -c 3000 "$T/s.json")"
   expect_exit 2 "not the hole scenario" "$E" servo --model "$T/g.esk" --scenario hole --trials 1 ;;
+robot_adapter)
+  # the robot path end to end: the example adapter drives the simulated cell over the line protocol
+  "$E" -q sim collect --scenario grasp --grid 6,6,6 --range-scale 0.25 --out "$T/g" >/dev/null || fail "collect"
+  "$E" -q train --data "$T/g" --basis 9,7,7,5,5 --out "$T/g.esk" >/dev/null || fail "train"
+  ADAPTER="PYTHONPATH=$1/python /usr/bin/python3 $SRC/examples/05_robot_adapter.py grasp 0.2"
+  "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --trials 4 --robot "$ADAPTER" --trace "$T/tr" --json >"$T/r.json" ||
+    fail "servo --robot: $(cat "$T/r.json")"
+  py "
+import json; j=json.load(open('$T/r.json'))
+assert j['scenario'] == 'robot' and len(j['trials']) == 4, j
+assert j['success_rate'] >= 0.75 and j['false_stops'] == 0, j
+for t in j['trials']:
+    assert t['true_error'] is not None and len(t['start']) == 3, t   # the adapter advertised truth
+" || fail "robot trials: $(head -c 2000 "$T/r.json")"
+  [ -f "$T/tr/trial_000.csv" ] && [ -f "$T/tr/trial_000_strip.png" ] && [ -f "$T/tr/servo.json" ] || fail "no robot traces"
+  # a robot program that fails or says nothing is reported, not waited for forever
+  expect_exit 2 "answered 'nonsense' to hello" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "echo nonsense"
+  expect_exit 2 "ended without answering" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "true"
+  expect_exit 2 "no answer to 'hello" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "sleep 5" --robot-timeout 0.5
+  expect_exit 2 "give --tolerance" "$E" servo --model "$T/g.esk" --robot "$ADAPTER"
+  # the same loop in a user's MJCF scene (here a copy of the built-in one under another name)
+  cp "$SRC/data/scenes/grasp.xml" "$T/my_scene.xml"
+  "$E" servo --model "$T/g.esk" --scene "$T/my_scene.xml" --camera handcam --body hand --range-scale 0.2 --trials 3 --json \
+    >"$T/s.json" || fail "servo --scene"
+  py "
+import json; j=json.load(open('$T/s.json')); assert j['success_rate'] >= 0.66 and j['false_stops'] == 0, j" ||
+    fail "user scene: $(head -c 2000 "$T/s.json")" ;;
 *) fail "unknown case $CASE" ;;
 esac
 echo "ok: $CASE"

@@ -49,6 +49,8 @@ class Dataset {
   // Loads one frame: its images (all the same size as frame 0's, else DatasetError) and the
   // named numeric sensor columns. Only this frame is held in memory.
   Frame load_frame(std::size_t row, const std::vector<std::string>& sensor_columns) const;
+  // The dataset of the given rows only (a local scenario's frames); shares the image files or views.
+  Dataset subset(const std::vector<std::size_t>& rows) const;
   // Calls f with a view of one frame: in memory the caller's buffers, on disk the loaded images.
   void with_frame(std::size_t row, const std::vector<std::string>& sensor_columns,
                   const std::function<void(const FrameView&)>& f) const;

@@ -98,6 +98,13 @@ struct CollectOptions {
   std::vector<int> grid;  // points per axis over ±range (empty: the spec's grid)
   int samples = 0;        // > 0: uniform random displacements instead of the grid
   double range_scale = 1.0;
+  // More grids recorded after the first, each over ±range_scale × range: dense data near the
+  // goal for a local scenario (§6; train --scenarios), e.g. {{6, 6, 6}, 0.25}.
+  struct Grid {
+    std::vector<int> counts;
+    double range_scale = 1.0;
+  };
+  std::vector<Grid> more_grids;
   bool with_ft = true;    // write the wrist F/T columns fx..tz
   std::uint64_t seed = 1;
   std::optional<OptionError> check(std::size_t axes) const;

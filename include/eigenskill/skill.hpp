@@ -57,6 +57,10 @@ struct SkillOptions {
   int knn_neighbours = 4;
   double unfamiliar_factor = 2.0;  // unfamiliar when residual > factor × 99th percentile of training residuals
   int validation_folds = 5;      // k-fold cross-validation of the controller (0: none)
+  // Local scenarios (§6): for each fraction f, a model of its own trained on the frames whose
+  // every label lies within f × the labels' extent — finer models near the goal, chosen online
+  // when the coarser model's correction falls well inside their range (e.g. {0.25}).
+  std::vector<double> scenarios;
   std::vector<std::string> inputs;   // numeric sensor columns fed in beside the images (e.g. fx..tz)
   std::vector<std::string> outputs;  // motion columns to learn; empty: the dataset's '# outputs:', else every numeric column not in inputs
   std::optional<OptionError> check() const;  // the first invalid field, if any
@@ -95,11 +99,13 @@ class Prediction {
   Eigen::VectorXd components;                 // principal components p_1..p_n
   double residual = 0;                        // distance from the eigenspace
   std::uint32_t outside_mask = 0;             // bit j: component j outside the trained region (clamped)
+  int scenario = 0;                           // the local scenario that answered (0: the whole range)
 
  private:
   friend class SkillModel;
   Eigen::VectorXf pattern_;     // the preprocessed frame
   Eigen::VectorXf projection_;  // the components in the eigenspace's precision
+  Eigen::VectorXd coarse_action_, coarse_components_;  // a coarser scenario's answer, kept while a finer one is tried
 };
 
 // The controller half of the cascade (a B-spline, knn or linear map from components to actions).
@@ -186,6 +192,14 @@ class SkillModel {
   const std::string& training_report() const { return training_report_; }  // fit_summary().full() when fitted
   std::uint64_t data_fingerprint() const { return fingerprint_; }
 
+  // The local scenarios (§6), coarse to fine; this model itself is scenario 0, the whole range.
+  struct Scenario {
+    double fraction = 1;         // of the labels' extent
+    Eigen::VectorXd half_width;  // per output: the scenario's range is ±half_width [output units]
+    std::shared_ptr<const SkillModel> model;
+  };
+  const std::vector<Scenario>& scenarios() const { return scenarios_; }
+
  private:
   friend class ModelFile;
   SkillOptions options_;
@@ -199,6 +213,8 @@ class SkillModel {
   FitSummary summary_;
   std::string training_report_;
   std::uint64_t fingerprint_ = 0;
+  std::vector<Scenario> scenarios_;
+  PredictStatus predict_here(const FrameView& frame, Prediction& out) const noexcept;  // this model alone
 };
 
 // The B-spline controller inside a skill model.

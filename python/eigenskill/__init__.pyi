@@ -82,6 +82,7 @@ class SkillModel:
         rate_decay: float = 0.01,
         batch: bool = False,
         smoothness: Union[str, float] = "auto",
+        scenarios: Sequence[float] = (),
         folds: int = 5,
         input_weight: float = 1,
         roi: str = "",

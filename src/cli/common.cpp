@@ -97,6 +97,7 @@ nlohmann::ordered_json prediction_json(const SkillModel& m, const Prediction& p)
   for (int b = 0; b < 32; ++b)
     if (p.outside_mask >> b & 1u) outside.push_back(b);
   j["outside"] = outside;  // components outside the trained region (clamped)
+  if (!m.scenarios().empty()) j["scenario"] = p.scenario;  // the local scenario that answered (0: whole range)
   return j;
 }
 

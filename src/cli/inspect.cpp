@@ -49,6 +49,16 @@ void run(const InspectArgs& a) {
     j["knots"] = knots;
     if (a.rules) j["rule_text"] = b->rules_text(in_names, m.output_columns(), a.max_rules);
   }
+  j["scenarios"] = nlohmann::json::array();
+  for (const auto& sc : m.scenarios()) {
+    const auto& ss = sc.model->fit_summary();
+    j["scenarios"].push_back({{"fraction", sc.fraction},
+                              {"half_width", to_json(sc.half_width)},
+                              {"frames", ss.frames},
+                              {"explained_variance", sc.model->has_eigenspace() ? sc.model->eigenspace().explained_variance_ratio().sum() : 0.0},
+                              {"training_rms", to_json(ss.training_rms)},
+                              {"validation_rms", to_json(ss.validation_rms)}});
+  }
   if (a.json) {
     fmt::print("{}\n", j.dump(2));
     return;
@@ -74,6 +84,14 @@ void run(const InspectArgs& a) {
       fmt::print("  {} order {} knots [{:.4g}]\n", in_names[i], k.order(), fmt::join(k.knots(), ", "));
     }
     if (a.rules) fmt::print("{}", b->rules_text(in_names, m.output_columns(), a.max_rules));
+  }
+  for (std::size_t i = 0; i < m.scenarios().size(); ++i) {
+    const auto& sc = m.scenarios()[i];
+    const auto& ss = sc.model->fit_summary();
+    fmt::print("local scenario {} (§6): frames within {:.3g} of the range, ±[{:.3g}] {}: {} frames, validation RMS [{:.3g}]\n",
+               i + 1, sc.fraction, fmt::join(sc.half_width.data(), sc.half_width.data() + sc.half_width.size(), ", "),
+               fmt::join(m.output_units(), "/"), ss.frames,
+               fmt::join(ss.validation_rms.data(), ss.validation_rms.data() + ss.validation_rms.size(), ", "));
   }
   fmt::print("{}", m.training_report());
 }

@@ -1,20 +1,24 @@
-// eigenskill servo: the closed loop in the simulated cell — sense → predict → move until the
-// predicted correction is inside the tolerance (§3.3). The true pose error only scores the stop.
+// eigenskill servo: the closed loop (§3.3) — sense → predict → move until the predicted
+// correction is inside the tolerance — in the simulated cell (built-in scenario or a user's MJCF
+// scene) or around any robot behind the line protocol of docs/robot-adapter.md (--robot CMD).
+// The loop decides from what the robot observes; a true pose error, where one is known, only
+// scores the stop.
 #include <filesystem>
 #include <fstream>
 #include <random>
 
 #include "cell_args.hpp"
 #include "eigenskill/experiments.hpp"
+#include "robot.hpp"
 
 namespace eigenskill::cli {
 namespace fs = std::filesystem;
 namespace {
 struct ServoArgs {
   CellArgs cell;
-  std::string model, start, tolerance, trace;
-  int trials = 10, max_steps = 20;
-  double range_scale = 0.8, gain = 1.0, stop_fraction = 1.0;
+  std::string model, start, tolerance, trace, robot;
+  int trials = 0, max_steps = 20;
+  double range_scale = 0.8, gain = 1.0, stop_fraction = 1.0, robot_timeout = 30;
   bool json = false, no_confirm = false;
 };
 
@@ -25,68 +29,121 @@ void check_model_fits(const SkillModel& m, const sim::ScenarioSpec& sp, const st
                      "); train on a dataset collected with --scenario " + scenario);
 }
 
-void run(const ServoArgs& a) {
-  const SkillModel m = SkillModel::load(a.model);
+ServoOptions servo_options(const ServoArgs& a, const Eigen::VectorXd& tolerance) {
+  ServoOptions o;
+  o.max_steps = a.max_steps;
+  o.gain = a.gain;
+  o.confirm = !a.no_confirm;
+  o.stop_fraction = a.stop_fraction;
+  o.tolerance = tolerance;
+  if (auto bad = o.check(tolerance.size())) throw *bad;
+  return o;
+}
+
+std::string trace_prefix(const ServoArgs& a, int i) {
+  return a.trace.empty() ? "" : (fs::path(a.trace) / fmt::format("trial_{:03d}", i)).string();
+}
+
+// Trials in the simulated cell, from random starts (or --start).
+std::vector<experiments::TrialSummary> in_simulation(const ServoArgs& a, const SkillModel& m, ServoOptions& so,
+                                                     std::vector<std::string>& units, std::string& rule) {
   auto cell = a.cell.make();
   const auto& sp = cell->spec();
   check_model_fits(m, sp, a.cell.scenario);
-  if (a.trials < 1) throw UsageError("--trials must be >= 1");
   experiments::TrialOptions to;
-  to.servo.max_steps = a.max_steps;
-  to.servo.gain = a.gain;
-  to.servo.confirm = !a.no_confirm;
-  to.servo.stop_fraction = a.stop_fraction;
-  to.servo.tolerance = a.tolerance.empty() ? sp.tolerance : parse_vector(a.tolerance, sp.tolerance.size(), "--tolerance");
-  if (auto bad = to.servo.check(sp.tolerance.size())) throw *bad;
+  to.servo = servo_options(a, a.tolerance.empty() ? sp.tolerance : parse_vector(a.tolerance, sp.tolerance.size(), "--tolerance"));
+  so = to.servo;
+  units = sp.units;
+  rule = std::string("predicted correction inside the tolerance") +
+         (cell->scenario() == sim::Scenario::hole && so.confirm ? ", confirmed by the force check" : "");
   std::mt19937_64 rng(a.cell.seed);
-  if (!a.trace.empty()) fs::create_directories(a.trace);
-  const int n = a.start.empty() ? a.trials : 1;
+  const int n = !a.start.empty() ? 1 : a.trials ? a.trials : 10;
   std::vector<experiments::TrialSummary> trials;
   Progress bar("servo");
   for (int i = 0; i < n; ++i) {
-    const Eigen::VectorXd start = a.start.empty() ? experiments::random_start(sp.range * a.range_scale, to.servo.tolerance, rng)
+    const Eigen::VectorXd start = a.start.empty() ? experiments::random_start(sp.range * a.range_scale, so.tolerance, rng)
                                                   : parse_vector(a.start, sp.range.size(), "--start");
-    to.trace = a.trace.empty() ? "" : (fs::path(a.trace) / fmt::format("trial_{:03d}", i)).string();
+    to.trace = trace_prefix(a, i);
     trials.push_back(experiments::run_trial(m, *cell, start, to));
     bar.update(static_cast<std::size_t>(i + 1), static_cast<std::size_t>(n));
   }
-  bar.done();
+  return trials;
+}
+
+// Trials around a robot program; it sets each trial up itself ("start N").
+std::vector<experiments::TrialSummary> with_robot(const ServoArgs& a, const SkillModel& m, ServoOptions& so,
+                                                  std::vector<std::string>& units, std::string& rule) {
+  if (a.tolerance.empty())
+    throw UsageError("servo --robot: give --tolerance, one value per output (" + fmt::format("{}", fmt::join(m.output_columns(), ",")) +
+                     ")");
+  so = servo_options(a, parse_vector(a.tolerance, static_cast<Eigen::Index>(m.output_columns().size()), "--tolerance"));
+  units = m.output_units();
+  RobotAdapter robot(a.robot, m, a.robot_timeout);
+  rule = "predicted correction inside the tolerance" + std::string(so.confirm ? " (confirmed where the robot can check)" : "");
+  std::vector<experiments::TrialSummary> trials;
+  const int n = a.trials ? a.trials : 1;
+  for (int i = 0; i < n; ++i) {
+    robot.start(i);
+    experiments::TrialSummary t;
+    ServoOptions o = so;
+    o.keep_frames = !a.trace.empty();
+    const GroundTruth* truth = robot.knows_truth() ? &robot : nullptr;
+    if (truth) t.start = robot.pose_error();
+    t.servo = run_servo(m, robot, o, truth);
+    t.false_stop = t.servo.false_stop(so.tolerance);
+    t.success = t.servo.converged() && (!truth || t.servo.truly_within(so.tolerance));
+    t.outcome = t.false_stop ? "false_stop" : to_string(t.servo.reason);
+    if (!a.trace.empty()) write_trace(t.servo, m.output_columns(), trace_prefix(a, i));
+    trials.push_back(std::move(t));
+  }
+  return trials;
+}
+
+std::string joined(const Eigen::VectorXd& v) {
+  return v.size() ? fmt::format("{:.2f}", fmt::join(v.data(), v.data() + v.size(), ", ")) : "–";
+}
+
+void run(const ServoArgs& a) {
+  const SkillModel m = SkillModel::load(a.model);
+  if (a.trials < 0) throw UsageError("--trials must be >= 1");
+  if (!a.trace.empty()) fs::create_directories(a.trace);
+  ServoOptions so;
+  std::vector<std::string> units;
+  std::string rule;
+  const auto trials = a.robot.empty() ? in_simulation(a, m, so, units, rule) : with_robot(a, m, so, units, rule);
   const auto st = experiments::stats(trials);
-  nlohmann::json j{{"scenario", a.cell.scenario},
+  nlohmann::json j{{"scenario", a.robot.empty() ? a.cell.scenario : "robot"},
                    {"model", a.model},
                    {"outputs", m.output_columns()},
-                   {"units", sp.units},
-                   {"tolerance", to_json(to.servo.tolerance)},
-                   {"stop_rule", "predicted correction inside the tolerance" +
-                                     std::string(cell->scenario() == sim::Scenario::hole && to.servo.confirm
-                                                     ? ", confirmed by the force check"
-                                                     : "")},
+                   {"units", units},
+                   {"tolerance", to_json(so.tolerance)},
+                   {"stop_rule", rule},
                    {"trials", nlohmann::json::array()},
                    {"success_rate", st.success_rate()},
                    {"mean_steps_successful", st.mean_steps},
                    {"converged", st.converged},
                    {"false_stops", st.false_stops}};
-  for (const auto& t : trials) j["trials"].push_back(nlohmann::json::parse(experiments::to_json(t)));
-  if (!a.trace.empty()) {
-    for (int i = 0; i < n; ++i) j["trials"][static_cast<std::size_t>(i)]["trace"] = fmt::format("trial_{:03d}", i);
-    std::ofstream(fs::path(a.trace) / "servo.json") << j.dump(2) << "\n";
+  for (std::size_t i = 0; i < trials.size(); ++i) {
+    auto t = nlohmann::json::parse(experiments::to_json(trials[i]));
+    if (!a.trace.empty()) t["trace"] = fmt::format("trial_{:03d}", i);
+    j["trials"].push_back(t);
   }
+  if (!a.trace.empty()) std::ofstream(fs::path(a.trace) / "servo.json") << j.dump(2) << "\n";
   if (a.json) {
     fmt::print("{}\n", j.dump(2));
     return;
   }
-  fmt::print("servo {} with {}: tolerance {} {}; stop: {}\n", a.cell.scenario, a.model,
-             fmt::join(std::vector<double>(to.servo.tolerance.data(), to.servo.tolerance.data() + to.servo.tolerance.size()), "/"),
-             fmt::join(sp.units, "/"), j["stop_rule"].get<std::string>());
+  fmt::print("servo {} with {}: tolerance {} {}; stop: {}\n", j["scenario"].get<std::string>(), a.model,
+             fmt::join(std::vector<double>(so.tolerance.data(), so.tolerance.data() + so.tolerance.size()), "/"),
+             fmt::join(units, "/"), rule);
   fmt::print("  {:>5} {:>28} {:>6} {:>28} {}\n", "trial", "start", "steps", "true error at the stop", "outcome");
   for (std::size_t i = 0; i < trials.size(); ++i) {
     const auto& t = trials[i];
-    const auto& e = t.servo.true_error;
-    fmt::print("  {:>5} {:>28} {:>6} {:>28} {}\n", i, fmt::format("{:.2f}", fmt::join(t.start.data(), t.start.data() + t.start.size(), ", ")),
-               t.servo.steps, fmt::format("{:.2f}", fmt::join(e.data(), e.data() + e.size(), ", ")),
+    fmt::print("  {:>5} {:>28} {:>6} {:>28} {}\n", i, joined(t.start), t.servo.steps, joined(t.servo.true_error),
                t.success ? "success" : t.outcome);
   }
-  fmt::print("  success {}/{}, mean correction steps {:.2f}, false stops {}\n", st.successes, n, st.mean_steps, st.false_stops);
+  fmt::print("  success {}/{}, mean correction steps {:.2f}, false stops {}\n", st.successes, trials.size(), st.mean_steps,
+             st.false_stops);
 }
 }  // namespace
 
@@ -94,17 +151,21 @@ void register_servo(CLI::App* s) {
   auto a = std::make_shared<ServoArgs>();
   s->add_option("--model", a->model, "model file")->required();
   a->cell.add_to(s, true);
-  s->add_option("--trials", a->trials, "random start displacements")->capture_default_str();
-  s->add_option("--start", a->start, "one start displacement instead, e.g. 3,-2 (mm)");
-  s->add_option("--range-scale", a->range_scale, "random starts within this × the training range")->capture_default_str();
+  s->add_option("--robot", a->robot,
+                "run the loop around your robot: the program CMD speaks the line protocol of docs/robot-adapter.md "
+                "(sense → image paths [+ values], move → done); e.g. --robot 'python3 my_adapter.py'");
+  s->add_option("--robot-timeout", a->robot_timeout, "seconds to wait for each answer of the robot program")->capture_default_str();
+  s->add_option("--trials", a->trials, "trials (simulation: random starts, default 10; robot: 'start N' each, default 1)");
+  s->add_option("--start", a->start, "simulation: one start displacement instead, e.g. 3,-2 (mm)");
+  s->add_option("--range-scale", a->range_scale, "simulation: random starts within this × the training range")->capture_default_str();
   s->add_option("--tolerance", a->tolerance,
-                "stop when every predicted correction is within this, per output (default grasp 0.5 mm,0.5 mm,0.5°; "
-                "hole 0.3 mm,0.3 mm); the same tolerance scores the true error");
-  s->add_option("--max-steps", a->max_steps, "step limit")->capture_default_str();
+                "the loop stops when every predicted correction is within this, per output (simulation default: grasp "
+                "0.5 mm,0.5 mm,0.5°, hole 0.3 mm,0.3 mm; required with --robot); the same tolerance scores the true error");
   s->add_option("--stop-fraction", a->stop_fraction, "stop when every predicted correction is within this × the tolerance")
       ->capture_default_str();
+  s->add_option("--max-steps", a->max_steps, "step limit")->capture_default_str();
   s->add_option("--gain", a->gain, "fraction of the predicted correction executed per step")->capture_default_str();
-  s->add_flag("--no-confirm", a->no_confirm, "hole: stop without the force check of the insertion");
+  s->add_flag("--no-confirm", a->no_confirm, "stop without the cell's own check (hole: the force check of the insertion)");
   s->add_option("--trace", a->trace, "folder for per-trial traces (CSV + image strips, Fig. 12) and servo.json");
   s->add_flag("--json", a->json, "JSON output");
   s->callback([a] { run(*a); });

@@ -5,7 +5,8 @@ namespace eigenskill::cli {
 namespace {
 struct CollectArgs {
   CellArgs cell;
-  std::string out, grid;
+  std::string out;
+  std::vector<std::string> grids;
   int samples = 0;
   double range_scale = 1;
   bool no_ft = false;
@@ -14,9 +15,21 @@ struct CollectArgs {
 void collect(const CollectArgs& a) {
   auto cell = a.cell.make();
   sim::CollectOptions co;
-  if (!a.grid.empty()) co.grid = split_ints(a.grid, "--grid");
   co.samples = a.samples;
   co.range_scale = a.range_scale;
+  for (std::size_t i = 0; i < a.grids.size(); ++i) {  // COUNTS[@SCALE]
+    const auto at = a.grids[i].find('@');
+    sim::CollectOptions::Grid g{split_ints(a.grids[i].substr(0, at), "--grid"), a.range_scale};
+    if (at != std::string::npos) {
+      const auto v = split_numbers(a.grids[i].substr(at + 1), "--grid");
+      if (v.size() != 1) throw UsageError("--grid " + a.grids[i] + ": expected COUNTS@SCALE, e.g. 6,6,6@0.25");
+      g.range_scale = v[0];
+    }
+    if (i == 0)
+      co.grid = g.counts, co.range_scale = g.range_scale;
+    else
+      co.more_grids.push_back(g);
+  }
   co.with_ft = !a.no_ft;
   co.seed = a.cell.seed;
   Progress bar("collect");
@@ -49,7 +62,9 @@ void register_sim(CLI::App* sim) {
       sim->add_subcommand("collect", "record a training dataset by systematic perturbation around the goal (§4.2)");
   c->cell.add_to(collect_cmd);
   collect_cmd->add_option("--out", c->out, "dataset folder to write")->required();
-  collect_cmd->add_option("--grid", c->grid, "points per axis, e.g. 7,7,7 (grasp: x,y,θ) or 20,20 (hole: x,y)");
+  collect_cmd->add_option("--grid", c->grids,
+                          "points per axis, e.g. 7,7,7 (grasp: x,y,θ) or 20,20 (hole: x,y); again with @SCALE for a denser "
+                          "grid near the goal (a local scenario, §6), e.g. --grid 7,7,7 --grid 6,6,6@0.25");
   collect_cmd->add_option("--samples", c->samples, "random displacements instead of the grid");
   collect_cmd->add_option("--range-scale", c->range_scale, "scale of the displacement range (grasp ±15 mm, ±20°; hole ±4 mm)")
       ->capture_default_str();

@@ -81,6 +81,11 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
     j["validation_rms"] = to_json(s.validation_rms);
     j["validation_folds"] = s.validation_folds;
   }
+  j["scenarios"] = nlohmann::json::array();
+  for (const auto& sc : m.scenarios())
+    j["scenarios"].push_back({{"fraction", sc.fraction},
+                              {"frames", sc.model->fit_summary().frames},
+                              {"validation_rms", to_json(sc.model->fit_summary().validation_rms)}});
   if (a.json_out) {
     fmt::print("{}\n", j.dump(2));
     return;
@@ -96,6 +101,12 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
     fmt::print("  {:<6} training RMS {:.4g}{}", m.output_columns()[i], s.training_rms[k], unit);
     if (s.validation_rms.size()) fmt::print(", {}-fold validation RMS {:.4g}{} (expected on new frames)", s.validation_folds, s.validation_rms[k], unit);
     fmt::print("\n");
+  }
+  for (const auto& sc : m.scenarios()) {
+    const auto& ss = sc.model->fit_summary();
+    fmt::print("  local scenario {:.3g} (±[{:.3g}]): {} frames, validation RMS [{:.4g}]\n", sc.fraction,
+               fmt::join(sc.half_width.data(), sc.half_width.data() + sc.half_width.size(), ", "), ss.frames,
+               fmt::join(ss.validation_rms.data(), ss.validation_rms.data() + ss.validation_rms.size(), ", "));
   }
 }
 }  // namespace

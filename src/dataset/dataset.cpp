@@ -164,6 +164,21 @@ Dataset Dataset::in_memory(std::vector<std::string> image_columns, std::vector<s
   return d;
 }
 
+Dataset Dataset::subset(const std::vector<std::size_t>& rows) const {
+  Dataset d = *this;
+  d.rows_ = rows.size();
+  d.values_.resize(static_cast<Eigen::Index>(rows.size()), values_.cols());
+  d.files_.clear();
+  d.views_.clear();
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (rows[i] >= rows_) throw DatasetError(csv_ + ": frame " + std::to_string(rows[i]) + " out of range");
+    d.values_.row(static_cast<Eigen::Index>(i)) = values_.row(static_cast<Eigen::Index>(rows[i]));
+    if (!files_.empty()) d.files_.push_back(files_[rows[i]]);
+    if (!views_.empty()) d.views_.push_back(views_[rows[i]]);
+  }
+  return d;
+}
+
 void Dataset::with_frame(std::size_t row, const std::vector<std::string>& sensor_columns,
                          const std::function<void(const FrameView&)>& f) const {
   std::vector<double> values;

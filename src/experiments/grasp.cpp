@@ -20,7 +20,10 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
   sim::ScenarioCell cell(sim::Scenario::grasp, co);
   const detail::Workspace ws(o.out, "grasp");
   GraspSummary s;
-  s.data = ws.collect(cell, o.quick ? std::vector<int>{5, 5, 5} : std::vector<int>{}, progress);
+  // the paper's 7×7×7 grid over the whole range, and a denser one near the goal for the local
+  // scenario (§6); every variant trains on the same frames
+  s.data = o.quick ? ws.collect(cell, {5, 5, 5}, progress, {{{5, 5, 5}, 0.25}})
+                   : ws.collect(cell, {}, progress, {{{6, 6, 6}, 0.25}});
   const Dataset data = Dataset::open(s.data);
   const int trials = o.quick ? std::min(o.trials, 3) : o.trials;
   s.training_images = static_cast<int>(data.size());
@@ -31,14 +34,18 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
   struct V {
     const char* name;
     ControllerKind kind;
+    std::vector<double> scenarios;
   };
-  const V all[] = {{"5 EV bspline 11x7x7x5x5", ControllerKind::bspline}, {"5 EV knn", ControllerKind::knn},
-                   {"5 EV linear", ControllerKind::linear}};
+  const V all[] = {{"5 EV bspline + local 0.25", ControllerKind::bspline, {0.25}},
+                   {"5 EV bspline, one model", ControllerKind::bspline, {}},
+                   {"5 EV knn", ControllerKind::knn, {}},
+                   {"5 EV linear", ControllerKind::linear, {}}};
   for (std::size_t vi = 0; vi < std::size(all); ++vi) {
     SkillOptions opt;
     opt.eigenspace.components = 5;
     opt.controller = all[vi].kind;
     opt.basis = {11, 7, 7, 5, 5};
+    opt.scenarios = all[vi].scenarios;
     if (progress) progress({std::string("grasp: train ") + all[vi].name, vi, std::size(all)});
     const SkillModel m = SkillModel::fit(data, opt);
     GraspVariant gv{all[vi].name, ws.kept() ? ws.path("grasp_model_" + std::to_string(vi) + ".esk") : "", {}, {}};
@@ -69,8 +76,9 @@ std::string GraspSummary::full_report() const {
     un += (i ? "/" : "") + units[static_cast<std::size_t>(i)];
   }
   std::snprintf(line, sizeof line,
-                "Grasp fine-positioning (§4): %d training images, tolerance %s (%s); the loop stops when the predicted\n"
-                "  correction is inside the tolerance; false stops = stopped with the true error outside it\n",
+                "Grasp fine-positioning (§4): %d training images (7x7x7 over the range + 6x6x6 near the goal), tolerance %s (%s);\n"
+                "  the loop stops when the predicted correction is inside the tolerance; false stops = stopped with the true\n"
+                "  error outside it\n",
                 training_images, tol.c_str(), un.c_str());
   r += line;
   std::snprintf(line, sizeof line, "  %-26s %34s %34s\n", "controller", "starts within the range", "starts up to 1.5× beyond");

@@ -19,8 +19,9 @@ class Workspace {
   Workspace& operator=(const Workspace&) = delete;
   std::string path(const std::string& file) const;  // a file inside the folder
   bool kept() const { return !temporary_; }          // false: the folder goes when the experiment ends
-  // Records the scenario's training data on `grid` (empty: the scenario's grid).
-  std::string collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress) const;
+  // Records the scenario's training data on `grid` (empty: the scenario's grid), and the more grids.
+  std::string collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress,
+                      const std::vector<sim::CollectOptions::Grid>& more = {}) const;
 
  private:
   std::string dir_;

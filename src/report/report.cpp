@@ -160,6 +160,15 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
     pc << "\n";
   }
   if (!pc) throw Error("report: cannot write " + (dir / "projections.csv").string());
+  j["scenarios"] = json::array();
+  for (const auto& sc : m.scenarios()) {
+    const auto& ss = sc.model->fit_summary();
+    j["scenarios"].push_back({{"fraction", sc.fraction},
+                              {"half_width", vec(sc.half_width)},
+                              {"frames", ss.frames},
+                              {"training_rms", vec(ss.training_rms)},
+                              {"validation_rms", vec(ss.validation_rms)}});
+  }
   if (!holdout.empty()) {
     const EvaluationSummary h = m.evaluate(Dataset::open(holdout));
     j["holdout"] = {{"data", holdout},

@@ -104,6 +104,18 @@ std::optional<OptionError> CollectOptions::check(std::size_t axes) const {
     total *= static_cast<std::size_t>(g);
   }
   if (total > 10'000'000) return OptionError("CollectOptions.grid", "more than 10,000,000 poses");
+  for (const auto& m : more_grids) {
+    if (m.counts.size() != axes)
+      return OptionError("CollectOptions.grid", std::to_string(m.counts.size()) + " counts; give one per axis (" +
+                                                    std::to_string(axes) + ")");
+    std::size_t n = 1;
+    for (int g : m.counts) {
+      if (g < 2 || g > 1000) return OptionError("CollectOptions.grid", "every count must be in 2..1000");
+      n *= static_cast<std::size_t>(g);
+    }
+    if (n > 10'000'000) return OptionError("CollectOptions.grid", "more than 10,000,000 poses");
+    if (!(m.range_scale > 0) || !std::isfinite(m.range_scale)) return OptionError("CollectOptions.grid", "a grid's range scale must be > 0");
+  }
   if (samples < 0 || samples > 10'000'000) return OptionError("CollectOptions.samples", "must be in 0..10000000");
   if (!(range_scale > 0) || !std::isfinite(range_scale)) return OptionError("CollectOptions.range_scale", "must be > 0");
   return std::nullopt;
@@ -246,18 +258,9 @@ std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::stri
   const auto& sp = cell.spec();
   const auto axes = static_cast<Eigen::Index>(sp.outputs.size());
   if (auto bad = o.check(static_cast<std::size_t>(axes))) throw *bad;
-  const std::vector<int> grid = o.grid.empty() ? sp.grid : o.grid;
   std::vector<Eigen::VectorXd> poses;
-  const Eigen::VectorXd r = sp.range * o.range_scale;
-  if (o.samples > 0) {
-    std::mt19937_64 rng(o.seed);
-    std::uniform_real_distribution<double> u(-1, 1);
-    for (int i = 0; i < o.samples; ++i) {
-      Eigen::VectorXd d(axes);
-      for (Eigen::Index a = 0; a < axes; ++a) d[a] = r[a] * u(rng);
-      poses.push_back(d);
-    }
-  } else {
+  // §4.2: a regular grid over ±r, the last axis varying fastest
+  auto add_grid = [&](const std::vector<int>& grid, const Eigen::VectorXd& r) {
     std::size_t total = 1;
     for (int g : grid) total *= static_cast<std::size_t>(g);
     for (std::size_t i = 0; i < total; ++i) {
@@ -270,7 +273,20 @@ std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::stri
       }
       poses.push_back(d);
     }
+  };
+  if (o.samples > 0) {
+    const Eigen::VectorXd r = sp.range * o.range_scale;
+    std::mt19937_64 rng(o.seed);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int i = 0; i < o.samples; ++i) {
+      Eigen::VectorXd d(axes);
+      for (Eigen::Index a = 0; a < axes; ++a) d[a] = r[a] * u(rng);
+      poses.push_back(d);
+    }
+  } else {
+    add_grid(o.grid.empty() ? sp.grid : o.grid, sp.range * o.range_scale);
   }
+  for (const auto& m : o.more_grids) add_grid(m.counts, sp.range * m.range_scale);
   std::vector<std::string> cols = sp.outputs;
   const std::vector<std::string> ft = {"fx", "fy", "fz", "tx", "ty", "tz"};
   if (o.with_ft) cols.insert(cols.end(), ft.begin(), ft.end());

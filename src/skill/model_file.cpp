@@ -327,6 +327,16 @@ class ModelFile {
     w.matrix("training_outputs", m.train_Y_);
     w.matrix("training_residuals", m.train_residuals_);
     w.text("training_report", m.training_report_);
+    // local scenarios (§6): each a whole model file of its own, nested
+    w.kv("scenarios", m.scenarios_.size());
+    for (std::size_t i = 0; i < m.scenarios_.size(); ++i) {
+      const auto& sc = m.scenarios_[i];
+      const std::string p = "scenario." + std::to_string(i + 1);
+      w.kv(p + ".fraction", sc.fraction);
+      w.matrix(p + ".half_width", sc.half_width);
+      const auto nested = write(*sc.model);
+      w.array(p + ".model", nested.data(), static_cast<Eigen::Index>(nested.size()), 1);
+    }
     return w.bytes();
   }
 
@@ -365,6 +375,7 @@ class ModelFile {
       m.train_residuals_ = r.vector<double>("training_residuals", n > 0 ? P.rows() : 0);
       m.training_report_ = r.text("training_report");
       read_summary(r, m, q);
+      read_scenarios(r, m, name);
     } catch (const OptionError& e) {
       r.fail(std::string("inconsistent content: ") + e.what());
     } catch (const ModelFileError&) {
@@ -376,6 +387,28 @@ class ModelFile {
   }
 
  private:
+  static void read_scenarios(const Reader& r, SkillModel& m, const std::string& name) {
+    if (r.version() < 2) return;
+    const int count = r.count("scenarios", name.find("(scenario") == std::string::npos ? 8 : 0);  // one level only
+    for (int i = 1; i <= count; ++i) {
+      const std::string p = "scenario." + std::to_string(i);
+      SkillModel::Scenario sc;
+      sc.fraction = r.number_in(p + ".fraction", 1e-9, 1 - 1e-9);
+      sc.half_width = r.vector<double>(p + ".half_width", static_cast<std::int64_t>(m.options_.outputs.size()));
+      const auto bytes = r.matrix<std::uint8_t>(p + ".model", -1, 1);
+      SkillModel sub = read(std::span<const std::uint8_t>(bytes.data(), static_cast<std::size_t>(bytes.size())),
+                            name + " (scenario " + std::to_string(i) + ")");
+      // the online call shares one Prediction between the scenarios: their shapes must agree
+      if (sub.options_.outputs != m.options_.outputs || sub.image_columns_ != m.image_columns_ ||
+          sub.options_.inputs != m.options_.inputs || sub.pre_.dim() != m.pre_.dim() ||
+          sub.eigenspace_.components() != m.eigenspace_.components() ||
+          sub.controller_->inputs() != m.controller_->inputs())
+        r.fail("scenario " + std::to_string(i) + " does not share the model's outputs, inputs and shapes");
+      sc.model = std::make_shared<const SkillModel>(std::move(sub));
+      m.scenarios_.push_back(std::move(sc));
+    }
+  }
+
   static void read_preprocessing(const Reader& r, SkillModel& m) {
     auto& o = m.options_;
     PreprocessOptions po;

@@ -96,6 +96,18 @@ const std::vector<Entry>& entries() {
          o.training.choose_smoothness = v == "auto";
          if (!o.training.choose_smoothness) o.training.smoothness = to_real("smoothness", v);
        }},
+      {{"scenarios", "floats", "",
+        "local scenarios (§6): for each fraction, a finer model on the frames within it of the labels' extent, "
+        "used near the goal, e.g. 0.25 (record dense data there: sim collect --grid 7,7,7 --grid 6,6,6@0.25)"},
+       [](const O& o) {
+         std::vector<std::string> v;
+         for (double f : o.scenarios) v.push_back(num(f));
+         return util::join(v);
+       },
+       [](O& o, const std::string& v) {
+         o.scenarios.clear();
+         for (const auto& x : names(v)) o.scenarios.push_back(to_real("scenarios", x));
+       }},
       {{"folds", "int", "", "k-fold cross-validation of the controller (0: none)"},
        [](const O& o) { return std::to_string(o.validation_folds); },
        [](O& o, const std::string& v) { o.validation_folds = to_int("folds", v); }},

@@ -43,6 +43,10 @@ std::optional<OptionError> SkillOptions::check() const {
   if (!(unfamiliar_factor > 0) || !std::isfinite(unfamiliar_factor)) return bad("unfamiliar_factor", "must be a finite number > 0");
   if (validation_folds < 0 || validation_folds == 1 || validation_folds > 100)
     return bad("validation_folds", "must be 0 (none) or in 2..100");
+  for (std::size_t i = 0; i < scenarios.size(); ++i)
+    if (!(scenarios[i] > 0 && scenarios[i] < 1) || (i && !(scenarios[i] < scenarios[i - 1])))
+      return bad("scenarios", "fractions in (0, 1), coarse to fine (decreasing), e.g. 0.25");
+  if (scenarios.size() > 8) return bad("scenarios", "at most 8 local scenarios");
   if (eigenspace.components > 0)
     if (auto e = eigenspace.check()) return e;
   if (auto e = training.check()) return e;
@@ -232,7 +236,7 @@ SkillModel::SkillModel(const SkillModel& o)
       eigenspace_(o.eigenspace_), controller_(o.controller_ ? o.controller_->clone() : nullptr),
       unfamiliar_threshold_(o.unfamiliar_threshold_), train_P_(o.train_P_), train_Y_(o.train_Y_),
       train_residuals_(o.train_residuals_), summary_(o.summary_), training_report_(o.training_report_),
-      fingerprint_(o.fingerprint_) {}
+      fingerprint_(o.fingerprint_), scenarios_(o.scenarios_) {}
 SkillModel& SkillModel::operator=(const SkillModel& o) {
   if (this != &o) *this = SkillModel(o);
   return *this;
@@ -323,6 +327,29 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   m.training_report_ = m.summary_.full();
   m.train_P_ = std::move(P);
   m.train_Y_ = Y;
+  // §6: finer models on the frames near the goal, each its own eigenspace and controller
+  const Eigen::VectorXd extent = Y.cwiseAbs().colwise().maxCoeff().transpose();
+  SkillOptions local = opt;
+  local.scenarios.clear();
+  for (const double f : opt.scenarios) {
+    std::vector<std::size_t> rows;
+    for (Index i = 0; i < Y.rows(); ++i)
+      if ((Y.row(i).transpose().cwiseAbs().array() <= f * extent.array() * (1 + 1e-9)).all()) rows.push_back(static_cast<std::size_t>(i));
+    const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(n, 1)));
+    if (rows.size() < need)
+      throw OptionError("SkillOptions.scenarios",
+                        "the scenario " + std::to_string(f) + " (labels within that fraction of their extent) has " +
+                            std::to_string(rows.size()) + " frames, fewer than " + std::to_string(need) +
+                            "; record more near the goal (e.g. sim collect --grid 7,7,7 --grid 6,6,6@0.25)");
+    if (progress) progress({"scenario " + std::to_string(f), 0, 1});
+    Scenario sc;
+    sc.fraction = f;
+    sc.half_width = f * extent;
+    sc.model = std::make_shared<const SkillModel>(SkillModel::fit(data.subset(rows), local));
+    m.training_report_ += "scenario " + std::to_string(f) + ": " + std::to_string(rows.size()) + " frames\n" +
+                          sc.model->training_report();
+    m.scenarios_.push_back(std::move(sc));
+  }
   return m;
 }
 
@@ -332,6 +359,8 @@ Prediction SkillModel::make_prediction() const {
   p.components.setZero(controller_ ? controller_->inputs() : 0);
   p.pattern_.setZero(has_eigenspace() ? pre_.dim() : 0);
   p.projection_.setZero(eigenspace_.components());
+  p.coarse_action_.setZero(p.action.size());
+  p.coarse_components_.setZero(p.components.size());
   return p;
 }
 
@@ -352,7 +381,33 @@ PredictStatus SkillModel::predict(const Frame& frame, Prediction& out) const noe
   return predict(FrameView{std::span<const ImageView>(views.data(), frame.images.size()), frame.values}, out);
 }
 
+// §6 local scenarios: the whole-range model answers first; where its correction lies well inside a
+// finer scenario's range (within 80% of it), the finer model answers instead — if it knows the
+// frame (status ok). Coarse to fine, each scenario inside the one before.
 PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const noexcept {
+  predict_here(frame, out);
+  out.scenario = 0;
+  for (std::size_t s = 0; s < scenarios_.size(); ++s) {
+    if (out.status != PredictStatus::ok && out.status != PredictStatus::outside_trained_region) break;
+    if (!(out.action.array().abs() <= 0.8 * scenarios_[s].half_width.array()).all()) break;
+    const PredictStatus keep = out.status;
+    const double residual = out.residual;
+    const std::uint32_t mask = out.outside_mask;
+    out.coarse_action_ = out.action;
+    out.coarse_components_ = out.components;
+    if (scenarios_[s].model->predict_here(frame, out) == PredictStatus::ok) {
+      out.scenario = static_cast<int>(s + 1);
+      continue;
+    }
+    out.action = out.coarse_action_;  // the finer model does not know the frame: keep the coarser answer
+    out.components = out.coarse_components_;
+    out.status = keep, out.residual = residual, out.outside_mask = mask, out.pattern = PatternStatus::ok;
+    break;
+  }
+  return out.status;
+}
+
+PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) const noexcept {
   out.outside_mask = 0;
   out.residual = 0;
   out.pattern = PatternStatus::ok;
