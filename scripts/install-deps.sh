@@ -3,8 +3,9 @@
 # usage: scripts/install-deps.sh [build|test|demo|browser]...
 set -euo pipefail
 build=(cmake g++ make pkg-config libeigen3-dev libcli11-dev nlohmann-json3-dev libfmt-dev libstb-dev
-       libmujoco-dev libosmesa6-dev libgtest-dev libgmock-dev libbenchmark-dev)
-test=(python3-numpy python3-scipy python3-sklearn python3-matplotlib)
+       libmujoco-dev libosmesa6-dev libgtest-dev libgmock-dev libbenchmark-dev
+       pybind11-dev python3-dev python3-numpy)
+test=(python3-scipy python3-sklearn python3-matplotlib python3-pytest libopenblas0-pthread)
 browser=(chromium)
 want=("${build[@]}")
 for group in "$@"; do
