@@ -57,7 +57,7 @@ add_library(eigenskill_objects OBJECT
   src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/dual_solver.cpp
   src/bspline/knot_adaptation.cpp src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp src/skill/crc32.cpp
-  src/skill/options_table.cpp
+  src/skill/options_table.cpp src/skill/novelty.cpp
   src/servo/servo.cpp)
 target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
@@ -104,7 +104,7 @@ target_link_libraries(eigenskill_sim PUBLIC eigenskill PRIVATE ${CMAKE_DL_LIBS})
 # ---- the paper's experiments (Table 1, grasp, Fig. 3) and the report
 add_library(eigenskill_experiments_objects OBJECT
   src/experiments/workspace.cpp src/experiments/trial.cpp src/experiments/fig3.cpp src/experiments/table1.cpp
-  src/experiments/grasp.cpp src/experiments/json.cpp)
+  src/experiments/grasp.cpp src/experiments/novelty.cpp src/experiments/json.cpp)
 target_link_libraries(eigenskill_experiments_objects PUBLIC eigenskill_objects PRIVATE nlohmann_json::nlohmann_json)
 add_library(eigenskill_experiments SHARED $<TARGET_OBJECTS:eigenskill_experiments_objects>)
 add_library(eigenskill::experiments ALIAS eigenskill_experiments)

@@ -179,7 +179,7 @@ SkillOptions skill_options() {
 
 void BM_SkillTrain400Frames(benchmark::State& st) {
   const Dataset d = Dataset::open(skill_dataset());
-  for (auto _ : st) benchmark::DoNotOptimize(SkillModel::fit(d, skill_options()).unfamiliar_threshold());
+  for (auto _ : st) benchmark::DoNotOptimize(SkillModel::fit(d, skill_options()).novelty().residual_threshold);
 }
 BENCHMARK(BM_SkillTrain400Frames)->Unit(benchmark::kMillisecond)->Iterations(3);
 

@@ -72,8 +72,13 @@ for m in manifest["models"]:
     rows = [["model file", m["file"]], ["controller", m["controller"]], ["training frames", m["frames"]]]
     if m["components"]:
         rows += [["pattern values m", m["dim"]], ["eigenvectors n", m["components"]],
-                 ["explained variance", f"{100 * m['explained_variance']:.1f}%"], ["eigenspace", m["solver"]],
-                 ["unfamiliar when the residual exceeds", fmt(m["unfamiliar_threshold"])]]
+                 ["explained variance", f"{100 * m['explained_variance']:.1f}%"], ["eigenspace", m["solver"]]]
+        nv = m["novelty"]
+        rows += [["novelty tests look in", f"{nv['components']} eigenvectors"],
+                 ["refused when farther from that eigenspace than", fmt(nv["residual_threshold"])],
+                 ["… or farther from every training projection than", fmt(nv["distance_threshold"])],
+                 ["expected false refusals (held-out training frames)",
+                  f"{100 * nv['false_refusal']:.2f}% ({nv['folds']}-fold)" if nv["folds"] else "– (calibrated on the training frames)"]]
     if m.get("grid"):
         rows.append(["B-spline grid", f"{m['grid']} = {m['rules']} rules"])
     rows.append(["controller fit", m["fit"]])
@@ -100,10 +105,12 @@ for m in manifest["models"]:
     if os.path.exists(sp):
         _, c = read_csv(sp)
         n = int(m["components"])
-        kept = c["kept"] > 0
+        kept, nov = c["kept"] == 1, c["kept"] == 2
         fig, ax = plt.subplots(1, 2, figsize=(10, 3.4))
-        ax[0].bar(c["index"][kept], c["eigenvalue"][kept], color="#3b6ea5", label=f"kept (n = {n})")
-        ax[0].bar(c["index"][~kept], c["eigenvalue"][~kept], color="#bbbbbb", label="not used")
+        ax[0].bar(c["index"][kept], c["eigenvalue"][kept], color="#3b6ea5", label=f"controller (n = {n})")
+        if nov.any():
+            ax[0].bar(c["index"][nov], c["eigenvalue"][nov], color="#8fb3d9", label="novelty tests only")
+        ax[0].bar(c["index"][c["kept"] == 0], c["eigenvalue"][c["kept"] == 0], color="#bbbbbb", label="not used")
         ax[0].axvline(n + 0.5, color="#c0392b", ls="--", lw=1, label="cut")
         ax[0].set_yscale("log")
         ax[0].set_xlabel("eigenvector index i")
@@ -130,6 +137,22 @@ for m in manifest["models"]:
         parts.append(figure(save(fig, f"{label}_eigenimages.png"),
                             f"{name}: the mean pattern and the eigenvectors a_1 … a_{len(files) - 1} as images, each "
                             "scaled to its own range (Fig. 1c)"))
+    nh = os.path.join(d, "novelty_held_out.csv")
+    if os.path.exists(nh) and m.get("novelty"):
+        _, c = read_csv(nh)
+        nv = m["novelty"]
+        fig, ax = plt.subplots(figsize=(5.4, 4.0))
+        ax.scatter(c["residual"], c["distance"], s=7, color="#3b6ea5", label="training frames, each held out")
+        ax.axvline(nv["residual_threshold"], color="#c0392b", ls="--", lw=1, label="residual threshold")
+        ax.axhline(nv["distance_threshold"], color="#e67e22", ls="--", lw=1, label="distance threshold")
+        ax.set_xlabel(f"distance from the {nv['components']}-eigenvector space (residual)")
+        ax.set_ylabel("distance to the nearest training projection")
+        ax.set_title("novelty calibration")
+        ax.legend(fontsize=8)
+        parts.append(figure(save(fig, f"{label}_novelty.png"),
+                            f"{name}: the novelty tests' calibration — each training frame measured in the eigenspace of "
+                            f"the folds without it ({nv['folds']}-fold); a new frame beyond either dashed line is refused "
+                            f"({100 * nv['false_refusal']:.2f}% of these are)", 560))
     pj = os.path.join(d, "projections.csv")
     if os.path.exists(pj):
         header, c = read_csv(pj)
@@ -312,6 +335,49 @@ for e in manifest["experiments"]:
                                  "Grasp fine-positioning: the self-viewing hand camera at each correction step (Fig. 5, 6)",
                                  f"{tag}_grasp_strip.png")
         sections.append(("Grasping with a self-viewing hand camera (§4)", body))
+    if "novelty.json" in results:
+        j = json.load(open(os.path.join(folder, "novelty.json")))
+        nv, sv = j["novelty"], j["servo"]
+        rows = [[c["name"], c["frames"], f"{100 * c['refusal_rate']:.1f}%", c["by_residual"], c["by_distance"],
+                 c["description"]] for c in j["classes"]]
+        body = (f"<p>{j['scenario']}, {j['training_images']} training images: a frame is refused when it lies farther than "
+                f"{nv['residual_threshold']:.4g} from the {nv['components']}-eigenvector space (residual) or farther than "
+                f"{nv['distance_threshold']:.4g} from every training projection in it (distance). The thresholds come "
+                f"from training frames held out by {nv['folds']}-fold cross-validation; {100 * nv['false_refusal']:.2f}% "
+                f"of those are refused — the stated false-refusal rate. Closed loops in the changed scenes: "
+                f"{sv['runs']} runs, {sv['moved']} moved at all, {sv['moved_on_refused']} moves on a refused frame.</p>")
+        fa = j.get("flipped_accepted", {})
+        if fa.get("frames"):
+            body += (f"<p>{fa['frames']} flipped frames were accepted; their corrections are those of the mirrored pose "
+                     f"(mean error {fa['error_from_mirrored_pose']:.3g} from it, {fa['error_from_true_pose']:.3g} from the true "
+                     "pose): the scene is mirror-symmetric, so a mirrored view is a genuine view of another pose.</p>")
+        body += table(["frames", "count", "refused", "by residual", "by distance", "what they show"], rows,
+                      "refusal at the model's thresholds")
+        s = np.array(j["scales"])
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+        for c in j["classes"]:
+            style = dict(color="#222", lw=2.2) if c["genuine"] else dict(lw=1.1)
+            ax[0].plot(s, 100 * np.array(c["refusal_curve"]), label=c["name"], **style)
+        ax[0].axvline(1, color="#c0392b", ls="--", lw=1, label="the model's thresholds")
+        ax[0].set_xscale("log")
+        ax[0].set_xlabel("threshold scale s (both thresholds × s)")
+        ax[0].set_ylabel("frames refused [%]")
+        ax[0].set_title("refusal over the threshold")
+        ax[0].legend(fontsize=7, ncol=2)
+        g = next(c for c in j["classes"] if c["genuine"])
+        worst = np.min([c["refusal_curve"] for c in j["classes"] if not c["genuine"]], axis=0)
+        ax[1].plot(100 * np.array(g["refusal_curve"]), 100 * worst, "-o", ms=3, color="#3b6ea5")
+        k = int(np.argmin(np.abs(s - 1)))
+        ax[1].plot([100 * g["refusal_curve"][k]], [100 * worst[k]], "o", ms=9, mfc="none", color="#c0392b",
+                   label="the model's thresholds")
+        ax[1].set_xlabel("genuine frames refused [%]")
+        ax[1].set_ylabel("unfamiliar frames refused, worst class [%]")
+        ax[1].set_title("trade-off")
+        ax[1].legend(fontsize=8, loc="lower right")
+        body += figure(save(fig, f"{tag}_novelty_tradeoff.png"),
+                       "Novelty: the share of each class refused as both thresholds are scaled (left), and the worst-refused "
+                       "unfamiliar class against the genuine frames refused (right); the circle marks the model's thresholds")
+        sections.append((f"Novelty detection — {j['scenario']}", body))
     if "servo.json" in results:
         j = json.load(open(os.path.join(folder, "servo.json")))
         rows = [[i, ", ".join(f"{s:.2f}" for s in t["start"]), t["steps"],

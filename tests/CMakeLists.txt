@@ -32,6 +32,12 @@ foreach(case stdin socket fast_start)
   set_tests_properties(serve.${case} PROPERTIES TIMEOUT 300)
 endforeach()
 
+# The novelty tests against frames no training frame resembles, in both scenarios.
+foreach(scenario grasp hole)
+  add_test(NAME novelty.${scenario} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/novelty_test.py ${PROJECT_BINARY_DIR} ${scenario})
+  set_tests_properties(novelty.${scenario} PROPERTIES TIMEOUT 600 LABELS slow)
+endforeach()
+
 # Install into a temporary prefix and build an example against it with find_package(eigenskill).
 add_test(NAME install.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(install.find_package PROPERTIES TIMEOUT 600 LABELS slow)

@@ -1,6 +1,8 @@
 // The cascade: fit → save → load → predict, controllers compared, diagnostics, model-file faults.
 #include "eigenskill/skill.hpp"
 
+#include <numeric>
+
 #include "eigenskill/servo.hpp"
 #include "helpers.hpp"
 
@@ -142,7 +144,8 @@ TEST_F(Fixture, UnfamiliarAndBadPatternsAreFlagged) {
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) other.at(x, y) = static_cast<std::uint8_t>(((x / 6 + y / 6) % 2) ? 230 : 20);
   EXPECT_EQ(m.predict(Frame{{other}, {}}, p), PredictStatus::unfamiliar_pattern);
-  EXPECT_GT(p.residual, m.unfamiliar_threshold());
+  EXPECT_TRUE(p.residual > m.novelty().residual_threshold || p.distance > m.novelty().distance_threshold);
+  EXPECT_NE(p.refused_by, NoveltyTest::none);
   EXPECT_EQ(m.predict(Frame{{texture(W, H, 1, 1, 0.1)}, {}}, p), PredictStatus::ok);
   EXPECT_EQ(m.predict(Frame{{Image8(W + 1, H, 1, 100)}, {}}, p), PredictStatus::bad_input);
   EXPECT_EQ(p.pattern, PatternStatus::wrong_size);
@@ -286,6 +289,97 @@ TEST_F(Fixture, ServoLoopStopsOnThePredictedCorrection) {
   bad.tolerance = Eigen::VectorXd::Constant(2, 0.1);
   TextureCell cell(Eigen::Vector3d::Zero());
   EXPECT_THROW(run_servo(m, cell, bad), OptionError);
+}
+
+TEST_F(Fixture, ServoLoopNeverMovesOnARefusedFrame) {
+  const SkillModel m = SkillModel::fit(Dataset::open((*dir / "train").string()), options(ControllerKind::bspline));
+  ServoOptions so;
+  so.tolerance = Eigen::Vector3d::Constant(1e-6);  // never reached: only the refusal can stop the loop early
+  // genuine frames for two moves, then the camera is covered (a uniform gray frame)
+  class CoveredLater final : public Cell {
+   public:
+    Frame sense() override {
+      if (sensed++ < 2) return Frame{{texture(W, H, 2.0, -1.0, 0.1)}, {}};
+      return Frame{{Image8(W, H, 1, 128)}, {}};
+    }
+    void move(const Eigen::VectorXd&) override { ++moves; }
+    int sensed = 0, moves = 0;
+  } cell;
+  const ServoSummary r = run_servo(m, cell, so);
+  EXPECT_EQ(r.reason, StopReason::unfamiliar);
+  EXPECT_EQ(cell.moves, 2);
+  ASSERT_EQ(r.trace.size(), 3u);
+  EXPECT_EQ(r.trace.back().status, PredictStatus::unfamiliar_pattern);
+  EXPECT_FALSE(r.trace.back().moved);
+  for (const auto& st : r.trace) EXPECT_EQ(st.moved, st.status != PredictStatus::unfamiliar_pattern);
+}
+
+TEST_F(Fixture, NoveltyTestsAreCalibratedOnHeldOutFrames) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  SkillOptions o = options(ControllerKind::bspline);
+  o.novelty_components = 12;
+  const SkillModel m = SkillModel::fit(train, o);
+  const Novelty& nv = m.novelty();
+  ASSERT_EQ(nv.components, 12);
+  EXPECT_EQ(m.eigenspace().components(), 12);
+  EXPECT_EQ(m.components(), 3);
+  EXPECT_EQ(nv.folds, 5);
+  // the controller sees the same first n eigenvectors as a fit with n alone
+  SkillOptions small = o;
+  small.novelty_components = 0;
+  const SkillModel s = SkillModel::fit(train, small);
+  EXPECT_EQ(s.eigenspace().components(), 3);
+  EXPECT_LE(largest_principal_angle(m.eigenspace().eigenvectors().leftCols(3).cast<double>(),
+                                    s.eigenspace().eigenvectors().cast<double>()), 1e-4);
+  // the stated false-refusal rate is the share of held-out frames beyond a threshold
+  const auto k = nv.held_out.rows();
+  ASSERT_EQ(k, static_cast<Eigen::Index>(train.size()));
+  int beyond = 0;
+  for (Eigen::Index i = 0; i < k; ++i)
+    beyond += nv.held_out(i, 0) > nv.residual_threshold || nv.held_out(i, 1) > nv.distance_threshold;
+  EXPECT_DOUBLE_EQ(nv.false_refusal, static_cast<double>(beyond) / k);
+  EXPECT_LE(nv.false_refusal, 0.02 + 2.0 / k);  // two tests at their (interpolated) 99th percentiles
+  // held out, a frame lies farther from the eigenspace than it does inside the fit that saw it
+  Prediction p = m.make_prediction();
+  std::vector<double> own;
+  for (std::size_t i = 0; i < train.size(); ++i) {
+    ASSERT_NE(m.predict(m.load_frame(train, i), p), PredictStatus::bad_input);
+    own.push_back(p.residual);
+    EXPECT_NEAR(p.distance, 0.0, 1e-3);  // a training frame is its own nearest training projection
+  }
+  EXPECT_GT(nv.held_out.col(0).mean(), std::accumulate(own.begin(), own.end(), 0.0) / own.size());
+  // online, the distance is the brute-force nearest training projection
+  const Frame f = Frame{{texture(W, H, 1.3, -2.1, 0.05)}, {}};
+  m.predict(f, p);
+  double best = INFINITY;
+  const Eigen::VectorXf q = [&] {
+    Eigen::VectorXf x(m.preprocessor().dim());
+    m.preprocessor().apply(f, std::span<float>(x.data(), static_cast<std::size_t>(x.size())));
+    return m.eigenspace().project(x);
+  }();
+  for (Eigen::Index i = 0; i < k; ++i) best = std::min(best, (nv.projections.row(i).transpose() - q.cast<double>()).norm());
+  EXPECT_NEAR(p.distance, best, 1e-6 * (1 + best));
+  EXPECT_EQ(p.status, PredictStatus::ok);
+}
+
+TEST_F(Fixture, AFrameInsideTheEigenspaceButFarFromTrainingIsRefusedByDistance) {
+  // The case: a frame the eigenspace describes exactly (no residual) that no training
+  // frame looks like — the mean plus a long step along the last novelty eigenvector, sized so the
+  // preprocessor's energy normalisation leaves it as it is. The residual test alone would act on it.
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const SkillModel m = SkillModel::fit(train, options(ControllerKind::bspline));
+  const auto& e = m.eigenspace();
+  Eigen::VectorXf x(m.preprocessor().dim());
+  m.preprocessor().apply(m.load_frame(train, 0), std::span<float>(x.data(), static_cast<std::size_t>(x.size())));
+  const double energy = x.squaredNorm(), am = e.eigenvectors().col(e.components() - 1).dot(e.mean());
+  const double step = -am + std::sqrt(am * am - e.mean().squaredNorm() + energy);  // ‖m + step·a‖² = energy
+  const Eigen::VectorXf frame = e.mean() + static_cast<float>(step) * e.eigenvectors().col(e.components() - 1);
+  const ImageView view = ImageView::contiguous(frame.data(), W, H, 1);
+  Prediction p = m.make_prediction();
+  EXPECT_EQ(m.predict(FrameView{std::span<const ImageView>(&view, 1), {}}, p), PredictStatus::unfamiliar_pattern);
+  EXPECT_LT(p.residual, m.novelty().residual_threshold);
+  EXPECT_EQ(p.refused_by, NoveltyTest::distance);
+  EXPECT_GT(p.distance, m.novelty().distance_threshold);
 }
 
 TEST_F(Fixture, StreamingFitMatchesTheInMemoryFit) {

@@ -3,6 +3,8 @@
 //   fig3    §2.3, Fig. 3: y = sin(2πx²) learnt by gradient descent with and without knot adaptation
 //   table1  §5.4, Table 1: hole search, correction steps for 3, 5 and 7 eigenvectors (+ baselines)
 //   grasp   §4: grasp fine-positioning with a self-viewing hand camera, B-spline vs knn vs linear
+//   novelty the novelty tests (docs/novelty.md): genuine held-out frames vs frames no training
+//           frame resembles (the wrong part, an empty scene, another colour, the camera covered, …)
 // The paper's own numbers are kept once, here, as data. table1 and grasp run in the simulated
 // cell (eigenskill/sim.hpp); every closed-loop trial stops on what the robot observes and is
 // scored with the simulator's true pose error.
@@ -151,14 +153,51 @@ struct GraspSummary {
 };
 GraspSummary grasp(const GraspOptions& options, const ProgressFn& progress = {});
 
+// ---- novelty (docs/novelty.md)
+struct NoveltyOptions {
+  sim::Scenario scenario = sim::Scenario::grasp;
+  int genuine = 200;           // held-out frames at random poses within the training range
+  int per_class = 100;         // frames per unfamiliar class
+  double camera_noise = 2;     // of the genuine frames [gray levels]
+  double light_jitter = 0.1;   // of the genuine frames
+  int servo_runs = 3;          // closed loops per unfamiliar scene: none may move on a refused frame
+  std::uint64_t seed = 1;
+  std::string out;             // empty: a private temporary folder
+  bool quick = false;          // a smaller grid and fewer frames (tests)
+  std::optional<OptionError> check() const;
+};
+struct NoveltyClass {
+  std::string name, description;
+  bool genuine = false;
+  std::vector<double> score;     // per frame: max(residual / its threshold, distance / its threshold); > 1 refused
+  int by_residual = 0, by_distance = 0;  // refusals by each test
+  double refusal_rate(double scale = 1) const;  // with both thresholds scaled by `scale`
+};
+struct NoveltySummary {
+  std::string scenario, model;
+  int training_images = 0;
+  Novelty novelty;                     // the model's calibrated tests (without the arrays)
+  std::vector<NoveltyClass> classes;   // genuine first
+  int servo_runs = 0, servo_moved = 0, servo_moved_on_refused = 0;  // closed loops in the unfamiliar scenes
+  // Flipped frames the tests accepted, and their mean correction error from the true pose and from
+  // the mirrored pose: in a mirror-symmetric scene a mirrored view is a genuine view of another pose.
+  int flipped_accepted = 0;
+  double flipped_error = 0, flipped_mirrored_error = 0;
+  std::vector<double> scales;          // the trade-off: threshold scale s → refusal rate of each class
+  std::string full_report() const;
+};
+NoveltySummary novelty(const NoveltyOptions& options, const ProgressFn& progress = {});
+
 // ---- JSON (what `eigenskill experiment --json` prints and `eigenskill report` reads)
 std::string to_json(const Fig3Summary& s);
 std::string to_json(const Table1Summary& s);
 std::string to_json(const GraspSummary& s);
+std::string to_json(const NoveltySummary& s);
 std::string to_json(const TrialSummary& t);
-// Writes fig3.json + fig3.csv, table1.json or grasp.json into `folder` (created if absent).
+// Writes fig3.json + fig3.csv, table1.json, grasp.json or novelty.json into `folder` (created if absent).
 void write(const Fig3Summary& s, const std::string& folder);
 void write(const Table1Summary& s, const std::string& folder);
 void write(const GraspSummary& s, const std::string& folder);
+void write(const NoveltySummary& s, const std::string& folder);  // novelty.json
 
 }  // namespace eigenskill::experiments

@@ -50,6 +50,7 @@ struct ScenarioSpec {
   std::vector<int> grid;             // default collect grid per axis
 };
 ScenarioSpec spec(Scenario s);
+std::string builtin_scene(Scenario s);  // the path of the scenario's built-in MJCF scene
 
 // A robot cell of one scenario. Displacements and moves are in the spec's units (mm, deg)
 // in the world frame; the move that returns to the goal is −displacement. Throws SimError for a

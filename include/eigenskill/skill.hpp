@@ -55,7 +55,14 @@ struct SkillOptions {
   }();
   double knot_margin = 0.05;     // knot range = training range widened by this fraction each side
   int knn_neighbours = 4;
-  double unfamiliar_factor = 2.0;  // unfamiliar when residual > factor × 99th percentile of training residuals
+  // Novelty detection (docs/novelty.md): a frame is unfamiliar when its distance from an
+  // eigenspace of novelty_components eigenvectors (the first n of them feed the controller), or
+  // its distance to the nearest training projection within it, exceeds unfamiliar_factor × the
+  // 99th percentile of the same distances of training frames held out by novelty_folds-fold
+  // cross-validation (each fold's eigenspace fitted without them).
+  int novelty_components = 20;   // N (raised to n when smaller; capped by the frames per fold)
+  int novelty_folds = 5;         // 0: calibrate on the training frames themselves (optimistic)
+  double unfamiliar_factor = 1.0;
   int validation_folds = 5;      // k-fold cross-validation of the controller (0: none)
   // Local scenarios (§6): for each fraction f, a model of its own trained on the frames whose
   // every label lies within f × the labels' extent — finer models near the goal, chosen online
@@ -82,10 +89,29 @@ std::string get_skill_option(const SkillOptions& options, const std::string& nam
 enum class PredictStatus {
   ok,
   outside_trained_region,  // a component fell outside the knot range: the output is clamped
-  unfamiliar_pattern,      // far from the eigenspace: unlike anything seen in training; do not move
+  unfamiliar_pattern,      // unlike anything seen in training (a novelty test refused it): do not move
   bad_input,               // wrong image size or channels, missing input, all-zero image, NaN/Inf
 };
 std::string to_string(PredictStatus s);
+
+// Which novelty test refused a frame.
+enum class NoveltyTest {
+  none,
+  residual,  // too far from the eigenspace (DFFS): the eigenvectors cannot describe the frame
+  distance,  // inside it but far from every training projection (DIFS): a combination never seen
+};
+std::string to_string(NoveltyTest t);
+
+// The calibrated novelty tests of a model (docs/novelty.md).
+struct Novelty {
+  int components = 0;             // N: the eigenvectors the tests look in (the first n feed the controller)
+  double residual_threshold = 0;  // refuse when the distance from that eigenspace exceeds this
+  double distance_threshold = 0;  // … or the distance to the nearest training projection in it (0: test off)
+  double false_refusal = 0;       // held-out training frames refused at these thresholds: the rate to expect on genuine frames
+  int folds = 0;                  // cross-validation folds of the calibration (0: on the training frames themselves)
+  Eigen::MatrixXd projections;    // k × N training projections (the distance test)
+  Eigen::MatrixXd held_out;       // k × 2: each training frame's residual and distance with its fold held out
+};
 
 class SkillModel;
 
@@ -97,14 +123,17 @@ class Prediction {
   PatternStatus pattern = PatternStatus::ok;  // why, when status is bad_input
   Eigen::VectorXd action;                     // motion correction per output
   Eigen::VectorXd components;                 // principal components p_1..p_n
-  double residual = 0;                        // distance from the eigenspace
+  double residual = 0;                        // distance from the novelty eigenspace (N eigenvectors)
+  double distance = 0;                        // distance to the nearest training projection in it
+  NoveltyTest refused_by = NoveltyTest::none;  // set when status is unfamiliar_pattern
   std::uint32_t outside_mask = 0;             // bit j: component j outside the trained region (clamped)
   int scenario = 0;                           // the local scenario that answered (0: the whole range)
 
  private:
   friend class SkillModel;
   Eigen::VectorXf pattern_;     // the preprocessed frame
-  Eigen::VectorXf projection_;  // the components in the eigenspace's precision
+  Eigen::VectorXf projection_;  // the N components in the eigenspace's precision
+  Eigen::VectorXd distance2_;   // squared distances to the training projections
   Eigen::VectorXd coarse_action_, coarse_components_;  // a coarser scenario's answer, kept while a finer one is tried
 };
 
@@ -177,6 +206,7 @@ class SkillModel {
   const SkillOptions& options() const { return options_; }
   const Preprocessor& preprocessor() const { return pre_; }
   bool has_eigenspace() const { return eigenspace_.components() > 0; }
+  // The eigenspace of N = novelty().components eigenvectors; the first n feed the controller.
   const Eigenspace& eigenspace() const { return eigenspace_; }
   const Controller& controller() const { return *controller_; }
   const BsplineController* bspline() const;  // null unless the controller is a B-spline
@@ -184,10 +214,11 @@ class SkillModel {
   const std::vector<std::string>& input_columns() const { return options_.inputs; }
   const std::vector<std::string>& output_columns() const { return options_.outputs; }
   const std::vector<std::string>& output_units() const { return output_units_; }  // "" where unknown
-  double unfamiliar_threshold() const { return unfamiliar_threshold_; }
+  int components() const { return controller_ ? controller_->inputs() : 0; }  // n: the controller's inputs
+  double explained_variance() const;  // of the patterns' variance, by the controller's n eigenvectors
+  const Novelty& novelty() const { return novelty_; }
   const Eigen::MatrixXd& training_projections() const { return train_P_; }  // k × n (for figures)
   const Eigen::MatrixXd& training_outputs() const { return train_Y_; }
-  const Eigen::VectorXd& training_residuals() const { return train_residuals_; }
   const FitSummary& fit_summary() const { return summary_; }
   const std::string& training_report() const { return training_report_; }  // fit_summary().full() when fitted
   std::uint64_t data_fingerprint() const { return fingerprint_; }
@@ -207,9 +238,8 @@ class SkillModel {
   Preprocessor pre_;
   Eigenspace eigenspace_;
   std::unique_ptr<Controller> controller_;
-  double unfamiliar_threshold_ = 0;
+  Novelty novelty_;
   Eigen::MatrixXd train_P_, train_Y_;
-  Eigen::VectorXd train_residuals_;
   FitSummary summary_;
   std::string training_report_;
   std::uint64_t fingerprint_ = 0;

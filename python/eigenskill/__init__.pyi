@@ -22,7 +22,8 @@ class Prediction:
     action: npt.NDArray[np.float64]
     components: npt.NDArray[np.float64]
     residual: float
-    unfamiliar_threshold: float
+    distance: float
+    refused_by: str  # residual | distance, when the status is unfamiliar_pattern
     outside: list[int]
     @property
     def action_dict(self) -> dict[str, float]: ...
@@ -92,7 +93,9 @@ class SkillModel:
         c: float = 1,
         knot_margin: float = 0.05,
         neighbours: int = 4,
-        unfamiliar_factor: float = 2,
+        unfamiliar_factor: float = 1,
+        novelty_components: int = 20,
+        novelty_folds: int = 5,
         power_iterations: int = 7,
         gha_epochs: int = 150,
         seed: int = 1,
@@ -106,7 +109,8 @@ class SkillModel:
     inputs: list[str]
     image_columns: list[str]
     controller_kind: str
-    unfamiliar_threshold: float
+    components: int  # n: the eigenvectors the controller uses (the eigenspace may hold more, for novelty)
+    novelty: dict[str, Any]
     eigenspace: Optional[Eigenspace]
     controller: Optional[BsplineController]
     training_projections: npt.NDArray[np.float64]

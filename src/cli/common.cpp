@@ -89,9 +89,13 @@ nlohmann::ordered_json prediction_json(const SkillModel& m, const Prediction& p)
                                              ? nlohmann::ordered_json(nullptr)
                                              : nlohmann::ordered_json(p.action[static_cast<Eigen::Index>(o)]);
   j["components"] = std::vector<double>(p.components.data(), p.components.data() + p.components.size());
-  if (m.has_eigenspace()) {
+  if (m.has_eigenspace()) {  // the novelty tests: value and threshold of each (docs/novelty.md)
+    const auto& nv = m.novelty();
     j["residual"] = p.residual;
-    j["unfamiliar_threshold"] = m.unfamiliar_threshold();
+    j["residual_threshold"] = nv.residual_threshold;
+    j["distance"] = p.distance;
+    j["distance_threshold"] = nv.distance_threshold;
+    if (p.status == PredictStatus::unfamiliar_pattern) j["refused_by"] = to_string(p.refused_by);
   }
   std::vector<int> outside;
   for (int b = 0; b < 32; ++b)

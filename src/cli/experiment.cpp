@@ -1,4 +1,5 @@
-// eigenskill experiment fig3 | table1 | grasp: the paper's experiments end to end.
+// eigenskill experiment fig3 | table1 | grasp | novelty: the paper's experiments end to end, and the
+// novelty tests against frames no training frame resembles.
 #include "common.hpp"
 #include "eigenskill/experiments.hpp"
 
@@ -8,6 +9,7 @@ struct ExperimentArgs {
   std::string which, out;
   experiments::Fig3Options fig3;
   int trials = 6;
+  std::string scenario = "grasp";
   std::uint64_t seed = 1;
   bool quick = false, json = false;
 };
@@ -24,6 +26,11 @@ void run(const ExperimentArgs& a) {
     o.trials = a.trials, o.seed = a.seed, o.out = a.out, o.quick = a.quick;
     const auto s = experiments::table1(o, bar.fn());
     json = experiments::to_json(s), text = s.full_report();
+  } else if (a.which == "novelty") {
+    experiments::NoveltyOptions o;
+    o.scenario = sim::scenario_from_string(a.scenario), o.seed = a.seed, o.out = a.out, o.quick = a.quick;
+    const auto s = experiments::novelty(o, bar.fn());
+    json = experiments::to_json(s), text = s.full_report();
   } else {
     experiments::GraspOptions o;
     o.trials = a.trials, o.seed = a.seed, o.out = a.out, o.quick = a.quick;
@@ -37,15 +44,18 @@ void run(const ExperimentArgs& a) {
 
 void register_experiment(CLI::App* s) {
   auto a = std::make_shared<ExperimentArgs>();
-  s->add_option("name", a->which, "fig3, table1 or grasp")->required()->check(CLI::IsMember({"fig3", "table1", "grasp"}));
+  s->add_option("name", a->which, "fig3, table1, grasp or novelty")
+      ->required()
+      ->check(CLI::IsMember({"fig3", "table1", "grasp", "novelty"}));
   s->add_flag("--json", a->json, "JSON output");
   s->add_option("--out", a->out, "folder for the results (JSON, CSV, datasets, models); default: a private temporary folder");
   s->add_option("--basis", a->fig3.basis, "fig3: basis functions")->capture_default_str();
   s->add_option("--epochs", a->fig3.epochs, "fig3: gradient-descent epochs")->capture_default_str();
   s->add_flag("--batch", a->fig3.batch, "fig3: batch gradient descent instead of online LMS");
   s->add_option("--trials", a->trials, "table1: trials per start direction; grasp: trials per start range")->capture_default_str();
-  s->add_option("--seed", a->seed, "table1/grasp: seed")->capture_default_str();
-  s->add_flag("--quick", a->quick, "table1/grasp: smaller training grids and fewer trials");
+  s->add_option("--scenario", a->scenario, "novelty: grasp or hole")->capture_default_str()->check(CLI::IsMember({"grasp", "hole"}));
+  s->add_option("--seed", a->seed, "table1/grasp/novelty: seed")->capture_default_str();
+  s->add_flag("--quick", a->quick, "table1/grasp/novelty: smaller training grids and fewer trials");
   s->callback([a] { run(*a); });
 }
 

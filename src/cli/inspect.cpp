@@ -30,8 +30,14 @@ void run(const InspectArgs& a) {
                        {"termination", to_string(e.summary().termination)},
                        {"eigenvalues", to_json(e.eigenvalues().cast<double>())},
                        {"spectrum", to_json(e.spectrum())},
-                       {"explained_variance_ratio", to_json(e.explained_variance_ratio())},
-                       {"unfamiliar_threshold", m.unfamiliar_threshold()}};
+                       {"explained_variance_ratio", to_json(e.explained_variance_ratio())}};
+    const auto& nv = m.novelty();
+    j["novelty"] = {{"components", nv.components},
+                    {"folds", nv.folds},
+                    {"residual_threshold", nv.residual_threshold},
+                    {"distance_threshold", nv.distance_threshold},
+                    {"false_refusal", nv.false_refusal},
+                    {"unfamiliar_factor", m.options().unfamiliar_factor}};
   }
   std::vector<std::string> in_names;
   for (int i = 0; i < m.controller().inputs(); ++i)
@@ -55,7 +61,7 @@ void run(const InspectArgs& a) {
     j["scenarios"].push_back({{"fraction", sc.fraction},
                               {"half_width", to_json(sc.half_width)},
                               {"frames", ss.frames},
-                              {"explained_variance", sc.model->has_eigenspace() ? sc.model->eigenspace().explained_variance_ratio().sum() : 0.0},
+                              {"explained_variance", sc.model->explained_variance()},
                               {"training_rms", to_json(ss.training_rms)},
                               {"validation_rms", to_json(ss.validation_rms)}});
   }
@@ -67,15 +73,25 @@ void run(const InspectArgs& a) {
              fmt::join(m.output_columns(), ","));
   if (m.has_eigenspace()) {
     const auto& e = m.eigenspace();
-    fmt::print("eigenspace: {} eigenvectors of {} values from {} patterns ({})\n", e.components(), e.dim(), e.samples(),
-               e.summary().brief());
+    fmt::print("eigenspace: {} eigenvectors of {} values from {} patterns ({}); the controller uses the first {}\n",
+               e.components(), e.dim(), e.samples(), e.summary().brief(), m.components());
     const Eigen::VectorXd cum = e.cumulative_explained_variance();
     const Eigen::Index show = std::min<Eigen::Index>(e.spectrum().size(), e.components() + 3);
     for (Eigen::Index i = 0; i < show; ++i)
-      fmt::print("  {}{:<2} eigenvalue {:>11.5g}  explained {:>5.1f}%  cumulative {:>5.1f}%\n", i < e.components() ? "a" : " ",
+      fmt::print("  {}{:<2} eigenvalue {:>11.5g}  explained {:>5.1f}%  cumulative {:>5.1f}%\n",
+                 i < m.components() ? "a" : i < e.components() ? "·" : " ",
                  i + 1, e.spectrum()[i], 100 * e.spectrum()[i] / std::max(e.total_variance(), 1e-300), 100 * cum[i]);
     if (show < e.spectrum().size()) fmt::print("  … {} more eigenvalues\n", e.spectrum().size() - show);
-    fmt::print("unfamiliar when the residual exceeds {:.4g}\n", m.unfamiliar_threshold());
+    const auto& nv = m.novelty();
+    fmt::print("novelty: refuse a frame farther than {:.4g} from the {}-eigenvector space or {:.4g} from every training "
+               "projection in it\n",
+               nv.residual_threshold, nv.components, nv.distance_threshold);
+    if (nv.folds)
+      fmt::print("  calibrated on training frames held out by {}-fold cross-validation ({} × their 99th percentile): "
+                 "{:.2f}% of them refused — the false-refusal rate to expect on genuine frames\n",
+                 nv.folds, m.options().unfamiliar_factor, 100 * nv.false_refusal);
+    else
+      fmt::print("  calibrated on the training frames themselves (optimistic: retrain with --novelty-folds 5)\n");
   }
   if (b) {
     fmt::print("B-spline grid {} = {} rules\n", j["grid"].get<std::string>(), b->rules());

@@ -52,7 +52,10 @@ void run(const PredictArgs& a) {
       fmt::print("  [{}", j["status"].get<std::string>());
       if (j.contains("reason")) fmt::print(": {}", j["reason"].get<std::string>());
       if (j.contains("residual") && j["status"] != "error")
-        fmt::print(", residual {:.3g} of {:.3g}", j["residual"].get<double>(), j["unfamiliar_threshold"].get<double>());
+        fmt::print(", residual {:.3g} of {:.3g}, distance {:.3g} of {:.3g}", j["residual"].get<double>(),
+                   j["residual_threshold"].get<double>(), j["distance"].get<double>(),
+                   j["distance_threshold"].get<double>());
+      if (j.contains("refused_by")) fmt::print("; refused by the {} test", j["refused_by"].get<std::string>());
       fmt::print("]\n");
     }
   }

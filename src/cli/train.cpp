@@ -69,8 +69,13 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
   j["controller"] = to_string(m.controller().kind());
   if (m.has_eigenspace()) {
     j["solver"] = m.eigenspace().solver();
-    j["components"] = m.eigenspace().components();
-    j["explained_variance"] = to_json(m.eigenspace().explained_variance_ratio());
+    j["components"] = m.components();
+    j["explained_variance"] = to_json(m.eigenspace().explained_variance_ratio().head(m.components()));
+    j["novelty"] = {{"components", m.novelty().components},
+                    {"residual_threshold", m.novelty().residual_threshold},
+                    {"distance_threshold", m.novelty().distance_threshold},
+                    {"false_refusal", m.novelty().false_refusal},
+                    {"folds", m.novelty().folds}};
     j["pattern_size"] = m.eigenspace().dim();
     j["eigenspace_termination"] = to_string(s.eigenspace.termination);
   }
@@ -91,9 +96,14 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
     return;
   }
   fmt::print("trained {} on {} frames → {}\n", to_string(m.controller().kind()), data.size(), a.out);
-  if (m.has_eigenspace())
-    fmt::print("  eigenspace: {} of {} values, {}; explained variance {:.1f}%\n", m.eigenspace().components(),
-               m.eigenspace().dim(), s.eigenspace.brief(), 100 * m.eigenspace().explained_variance_ratio().sum());
+  if (m.has_eigenspace()) {
+    fmt::print("  eigenspace: {} of {} values, {}; explained variance {:.1f}%\n", m.components(),
+               m.eigenspace().dim(), s.eigenspace.brief(), 100 * m.explained_variance());
+    fmt::print("  novelty: {} eigenvectors, calibrated on {}; {:.2f}% of held-out frames refused\n",
+               m.novelty().components,
+               m.novelty().folds ? std::to_string(m.novelty().folds) + "-fold held-out frames" : "the training frames",
+               100 * m.novelty().false_refusal);
+  }
   fmt::print("  controller: {} — {}\n", to_string(s.controller.termination), s.controller.message);
   for (std::size_t i = 0; i < m.output_columns().size(); ++i) {
     const auto k = static_cast<Eigen::Index>(i);

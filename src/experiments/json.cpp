@@ -120,11 +120,49 @@ json grasp_json(const GraspSummary& s) {
           {"tolerance", vec(s.tolerance)}, {"units", s.units}, {"variants", variants},
           {"trace", s.trace}};
 }
+
+json novelty_json(const NoveltySummary& s) {
+  json classes = json::array();
+  for (const auto& c : s.classes) {
+    json curve = json::array();
+    for (double sc : s.scales) curve.push_back(c.refusal_rate(sc));
+    json scores = json::array();
+    for (double v : c.score) scores.push_back(std::isfinite(v) ? json(v) : json(nullptr));  // null: bad input
+    classes.push_back({{"name", c.name},
+                       {"description", c.description},
+                       {"genuine", c.genuine},
+                       {"frames", c.score.size()},
+                       {"refusal_rate", c.refusal_rate()},
+                       {"by_residual", c.by_residual},
+                       {"by_distance", c.by_distance},
+                       {"refusal_curve", curve},
+                       {"scores", scores}});
+  }
+  const auto& nv = s.novelty;
+  return {{"experiment", "novelty"},
+          {"scenario", s.scenario},
+          {"model", s.model},
+          {"training_images", s.training_images},
+          {"novelty",
+           {{"components", nv.components},
+            {"folds", nv.folds},
+            {"residual_threshold", nv.residual_threshold},
+            {"distance_threshold", nv.distance_threshold},
+            {"false_refusal", nv.false_refusal}}},
+          {"classes", classes},
+          {"scales", s.scales},
+          {"servo", {{"runs", s.servo_runs}, {"moved", s.servo_moved}, {"moved_on_refused", s.servo_moved_on_refused}}},
+          {"flipped_accepted",
+           {{"frames", s.flipped_accepted},
+            {"error_from_true_pose", s.flipped_error},
+            {"error_from_mirrored_pose", s.flipped_mirrored_error}}}};
+}
 }  // namespace
 
 std::string to_json(const Fig3Summary& s) { return fig3_json(s).dump(2); }
 std::string to_json(const Table1Summary& s) { return table1_json(s).dump(2); }
 std::string to_json(const GraspSummary& s) { return grasp_json(s).dump(2); }
+std::string to_json(const NoveltySummary& s) { return novelty_json(s).dump(2); }
 std::string to_json(const TrialSummary& t) { return trial(t).dump(2); }
 
 void write(const Fig3Summary& s, const std::string& folder) {
@@ -139,5 +177,6 @@ void write(const Fig3Summary& s, const std::string& folder) {
 }
 void write(const Table1Summary& s, const std::string& folder) { save(table1_json(s), folder, "table1.json"); }
 void write(const GraspSummary& s, const std::string& folder) { save(grasp_json(s), folder, "grasp.json"); }
+void write(const NoveltySummary& s, const std::string& folder) { save(novelty_json(s), folder, "novelty.json"); }
 
 }  // namespace eigenskill::experiments

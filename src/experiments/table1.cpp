@@ -86,7 +86,7 @@ Table1Summary table1(const Table1Options& o, const ProgressFn& progress) {
     const SkillModel m = SkillModel::fit(data, v.options);
     Table1Variant tv{v.name, ws.kept() ? ws.path("model_" + std::to_string(vi) + ".esk") : "", 0, {}};
     if (ws.kept()) m.save(tv.model);
-    if (m.has_eigenspace()) tv.explained_variance = m.eigenspace().explained_variance_ratio().sum();
+    if (m.has_eigenspace()) tv.explained_variance = m.explained_variance();
     for (std::size_t di = 0; di < std::size(kDirections); ++di) {
       Table1Cell cellrow{kDirections[di].name, {}};
       for (int t = 0; t < trials; ++t) {

@@ -69,7 +69,8 @@ py::array to_numpy(const Image8& img) {
 struct PyPrediction {
   std::string status, reason;
   Eigen::VectorXd action, components;
-  double residual = 0, unfamiliar_threshold = 0;
+  double residual = 0, distance = 0;
+  std::string refused_by;
   std::vector<int> outside;
   std::vector<std::string> outputs;
 };
@@ -81,7 +82,8 @@ PyPrediction result(const SkillModel& m, const Prediction& p) {
   r.action = p.action;
   r.components = p.components;
   r.residual = p.residual;
-  r.unfamiliar_threshold = m.unfamiliar_threshold();
+  r.distance = p.distance;
+  if (p.status == PredictStatus::unfamiliar_pattern) r.refused_by = to_string(p.refused_by);
   for (int b = 0; b < 32; ++b)
     if (p.outside_mask >> b & 1u) r.outside.push_back(b);
   r.outputs = m.output_columns();
@@ -134,7 +136,7 @@ py::dict predict_batch(const SkillModel& m, py::handle images, const std::option
   const auto q = static_cast<Eigen::Index>(m.output_columns().size());
   const Eigen::Index k = m.controller().inputs();
   Eigen::MatrixXd action(n, q), components(n, k);
-  Eigen::VectorXd residual(n);
+  Eigen::VectorXd residual(n), distance(n);
   std::vector<std::string> status(static_cast<std::size_t>(n));
   {
     py::gil_scoped_release free;
@@ -151,6 +153,7 @@ py::dict predict_batch(const SkillModel& m, py::handle images, const std::option
       action.row(i) = p.action.transpose();
       components.row(i) = p.components.transpose();
       residual[i] = p.residual;
+      distance[i] = p.distance;
       status[static_cast<std::size_t>(i)] = to_string(p.status);
     }
   }
@@ -159,6 +162,7 @@ py::dict predict_batch(const SkillModel& m, py::handle images, const std::option
   d["action"] = action;
   d["components"] = components;
   d["residual"] = residual;
+  d["distance"] = distance;
   d["outputs"] = m.output_columns();
   return d;
 }
@@ -358,8 +362,9 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def_readonly("reason", &PyPrediction::reason, "why, when the status is bad_input")
       .def_readonly("action", &PyPrediction::action, "the correction per output, in the model's order")
       .def_readonly("components", &PyPrediction::components, "the principal components p_1 … p_n")
-      .def_readonly("residual", &PyPrediction::residual, "the distance from the eigenspace")
-      .def_readonly("unfamiliar_threshold", &PyPrediction::unfamiliar_threshold)
+      .def_readonly("residual", &PyPrediction::residual, "the distance from the novelty eigenspace (N eigenvectors)")
+      .def_readonly("distance", &PyPrediction::distance, "the distance to the nearest training projection in it")
+      .def_readonly("refused_by", &PyPrediction::refused_by, "residual or distance: the novelty test that refused the frame")
       .def_readonly("outside", &PyPrediction::outside, "components outside the trained region")
       .def_property_readonly(
           "action_dict",
@@ -440,7 +445,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def("predict", &predict, py::arg("images") = py::none(), py::arg("values") = py::none(),
            "the correction for one frame: an (H, W[, C]) array (a list for multi-image models) read in place")
       .def("predict_batch", &predict_batch, py::arg("images") = py::none(), py::arg("values") = py::none(),
-           "many frames: images (N, H, W[, C]); returns a dict of arrays (status, action, components, residual)")
+           "many frames: images (N, H, W[, C]); returns a dict of arrays (status, action, components, residual, distance)")
       .def(
           "evaluate",
           [](const SkillModel& m, const std::string& data) {
@@ -465,7 +470,18 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def_property_readonly("inputs", &SkillModel::input_columns)
       .def_property_readonly("image_columns", &SkillModel::image_columns)
       .def_property_readonly("controller_kind", [](const SkillModel& m) { return to_string(m.controller().kind()); })
-      .def_property_readonly("unfamiliar_threshold", &SkillModel::unfamiliar_threshold)
+      .def_property_readonly("components", &SkillModel::components,
+                             "n: the eigenvectors the controller uses (the eigenspace may hold more, for novelty)")
+      .def_property_readonly(
+          "novelty",
+          [](const SkillModel& m) {
+            const auto& nv = m.novelty();
+            return py::dict(py::arg("components") = nv.components, py::arg("folds") = nv.folds,
+                            py::arg("residual_threshold") = nv.residual_threshold,
+                            py::arg("distance_threshold") = nv.distance_threshold,
+                            py::arg("false_refusal") = nv.false_refusal, py::arg("held_out") = nv.held_out);
+          },
+          "the calibrated novelty tests: thresholds, the expected false-refusal rate, the held-out calibration distances")
       .def_property_readonly("eigenspace", [](const SkillModel& m) -> py::object {
         return m.has_eigenspace() ? py::cast(m.eigenspace(), py::return_value_policy::copy) : py::none();
       })

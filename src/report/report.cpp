@@ -112,7 +112,7 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
          {"units", m.output_units()},
          {"inputs", m.input_columns()},
          {"frames", s.frames ? s.frames : static_cast<std::size_t>(m.training_projections().rows())},
-         {"components", m.has_eigenspace() ? m.eigenspace().components() : 0},
+         {"components", m.has_eigenspace() ? m.components() : 0},
          {"training_rms", vec(s.training_rms)},
          {"validation_rms", vec(s.validation_rms)},
          {"validation_folds", s.validation_folds},
@@ -121,18 +121,28 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
     const auto& e = m.eigenspace();
     j["dim"] = e.dim();
     j["solver"] = e.summary().brief();
-    j["explained_variance"] = e.explained_variance_ratio().sum();
-    j["unfamiliar_threshold"] = m.unfamiliar_threshold();
+    j["explained_variance"] = m.explained_variance();
+    const auto& nv = m.novelty();
+    j["novelty"] = {{"components", nv.components},
+                    {"folds", nv.folds},
+                    {"residual_threshold", nv.residual_threshold},
+                    {"distance_threshold", nv.distance_threshold},
+                    {"false_refusal", nv.false_refusal}};
+    if (nv.held_out.rows()) {  // the calibration: each training frame's novelty distances when held out
+      std::ofstream nc(dir / "novelty_held_out.csv");
+      nc << "residual,distance\n";
+      for (Eigen::Index i = 0; i < nv.held_out.rows(); ++i) nc << nv.held_out(i, 0) << "," << nv.held_out(i, 1) << "\n";
+    }
     std::ofstream ev(dir / "spectrum.csv");
-    ev << "index,eigenvalue,explained,cumulative,kept\n";
+    ev << "index,eigenvalue,explained,cumulative,kept\n";  // kept: 1 controller, 2 novelty tests only
     const Eigen::VectorXd cum = e.cumulative_explained_variance();
     for (Eigen::Index i = 0; i < e.spectrum().size(); ++i)
       ev << i + 1 << "," << e.spectrum()[i] << "," << e.spectrum()[i] / std::max(e.total_variance(), 1e-300) << ","
-         << cum[i] << "," << (i < e.components() ? 1 : 0) << "\n";
+         << cum[i] << "," << (i < m.components() ? 1 : i < e.components() ? 2 : 0) << "\n";
     if (!m.preprocessor().options().images.empty()) {
       write_eigenimage(m, e.mean(), dir / "mean.png");
       json files = json::array();
-      for (Eigen::Index i = 0; i < e.components(); ++i) {
+      for (Eigen::Index i = 0; i < m.components(); ++i) {
         const std::string f = "eigenvector_" + std::to_string(i + 1) + ".png";
         write_eigenimage(m, e.eigenvectors().col(i), dir / f);
         files.push_back(f);
@@ -184,7 +194,7 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
 // The result files an experiment folder may hold; a folder with none is refused.
 std::vector<std::string> results_in(const std::string& folder) {
   std::vector<std::string> kinds;
-  for (const char* f : {"fig3.json", "table1.json", "grasp.json", "servo.json"})
+  for (const char* f : {"fig3.json", "table1.json", "grasp.json", "novelty.json", "servo.json"})
     if (fs::exists(fs::path(folder) / f)) kinds.emplace_back(f);
   return kinds;
 }
@@ -218,7 +228,7 @@ std::string write_report(const ReportOptions& o) {
     if (!fs::is_directory(e)) throw Error("report: experiment folder '" + e + "' not found");
     const auto kinds = results_in(e);
     if (kinds.empty())
-      throw Error("report: '" + e + "' holds no results (fig3.json, table1.json, grasp.json or servo.json); give a folder "
+      throw Error("report: '" + e + "' holds no results (fig3.json, table1.json, grasp.json, novelty.json or servo.json); give a folder "
                   "written by 'experiment … --out' or 'servo --trace'");
     manifest["experiments"].push_back({{"folder", fs::absolute(e).string()}, {"results", kinds}});
   }

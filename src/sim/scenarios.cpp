@@ -46,6 +46,8 @@ struct ScenarioCell::Impl {
   std::mt19937_64 noise_rng;
 };
 
+std::string builtin_scene(Scenario s) { return scene_path(to_string(s) + ".xml"); }
+
 ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
     : impl_(std::make_unique<Impl>()), scenario_(s), spec_(sim::spec(s)) {
   auto& I = *impl_;
@@ -55,7 +57,7 @@ ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
   if (I.opt.force_sensor.empty()) I.opt.force_sensor = "wrist_force";
   if (I.opt.torque_sensor.empty()) I.opt.torque_sensor = "wrist_torque";
   if (auto bad = I.opt.check()) throw *bad;
-  const std::string scene = I.opt.scene.empty() ? scene_path(to_string(s) + ".xml") : I.opt.scene;
+  const std::string scene = I.opt.scene.empty() ? builtin_scene(s) : I.opt.scene;
   I.world = std::make_unique<World>(scene, I.opt.width, I.opt.height, I.opt.shadows, I.opt.seed);
   I.noise_rng.seed(I.opt.seed ^ 0x9E3779B97F4A7C15ull);
   I.moved = I.world->mocap(I.opt.body);

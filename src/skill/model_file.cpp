@@ -21,7 +21,7 @@ static_assert(std::endian::native == std::endian::little, "eigenskill model file
 
 namespace {
 constexpr char kMagic[8] = {'E', 'S', 'K', 'M', 'O', 'D', 'E', 'L'};
-constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kVersion = 3;  // 3: the novelty tests (N eigenvectors, two thresholds)
 constexpr std::uint32_t kEndianTag = 0x01020304;
 constexpr std::size_t kPrefix = 8 + 4 + 4 + 8;  // magic, version, endian tag, header length
 constexpr std::uint64_t kMaxFileBytes = std::uint64_t{1} << 34;  // 16 GiB
@@ -250,7 +250,6 @@ class ModelFile {
     w.kv("outputs", list(o.outputs));
     w.kv("output_units", list(m.output_units_));
     w.kv("fingerprint", std::to_string(m.fingerprint_));
-    w.kv("unfamiliar_threshold", m.unfamiliar_threshold_);
     w.kv("unfamiliar_factor", o.unfamiliar_factor);
     w.kv("knot_margin", o.knot_margin);
     w.kv("order", o.order);
@@ -325,7 +324,15 @@ class ModelFile {
     w.matrix("validation_rms", s.validation_rms);
     w.matrix("training_projections", m.train_P_);
     w.matrix("training_outputs", m.train_Y_);
-    w.matrix("training_residuals", m.train_residuals_);
+    // the novelty tests (docs/novelty.md)
+    const auto& nv = m.novelty_;
+    w.kv("novelty.components", nv.components);
+    w.kv("novelty.folds", nv.folds);
+    w.kv("novelty.residual_threshold", nv.residual_threshold);
+    w.kv("novelty.distance_threshold", nv.distance_threshold);
+    w.kv("novelty.false_refusal", nv.false_refusal);
+    w.matrix("novelty_projections", nv.projections);
+    w.matrix("novelty_held_out", nv.held_out);
     w.text("training_report", m.training_report_);
     // local scenarios (§6): each a whole model file of its own, nested
     w.kv("scenarios", m.scenarios_.size());
@@ -362,17 +369,14 @@ class ModelFile {
       o.controller = controller_from_string(r.str("controller"));
       const Eigen::Index n = o.eigenspace.components, q = static_cast<Eigen::Index>(o.outputs.size());
       read_preprocessing(r, m);
-      if (n > 0) {
-        m.unfamiliar_threshold_ = r.number_in("unfamiliar_threshold", 1e-300, 1e300);
-        read_eigenspace(r, m);
-      }
+      if (n > 0) read_eigenspace(r, m);
       const Eigen::Index inputs = n > 0 ? n : static_cast<Eigen::Index>(o.inputs.size());
       if (inputs < 1 || inputs > kMaxInputs) r.fail("the controller would have " + std::to_string(inputs) + " inputs (1..8)");
       read_controller(r, m, inputs, q);
       const Eigen::MatrixXd P = r.matrix<double>("training_projections", -1, inputs);
       m.train_Y_ = r.matrix<double>("training_outputs", P.rows(), q);
       m.train_P_ = P;
-      m.train_residuals_ = r.vector<double>("training_residuals", n > 0 ? P.rows() : 0);
+      if (n > 0) read_novelty(r, m, P.rows());
       m.training_report_ = r.text("training_report");
       read_summary(r, m, q);
       read_scenarios(r, m, name);
@@ -401,7 +405,6 @@ class ModelFile {
       // the online call shares one Prediction between the scenarios: their shapes must agree
       if (sub.options_.outputs != m.options_.outputs || sub.image_columns_ != m.image_columns_ ||
           sub.options_.inputs != m.options_.inputs || sub.pre_.dim() != m.pre_.dim() ||
-          sub.eigenspace_.components() != m.eigenspace_.components() ||
           sub.controller_->inputs() != m.controller_->inputs())
         r.fail("scenario " + std::to_string(i) + " does not share the model's outputs, inputs and shapes");
       sc.model = std::make_shared<const SkillModel>(std::move(sub));
@@ -454,8 +457,27 @@ class ModelFile {
                                       r.vector<double>("numeric_scale", numeric));
   }
 
+  // The novelty tests; a version 2 file has the residual test alone, in the controller's eigenspace.
+  static void read_novelty(const Reader& r, SkillModel& m, Eigen::Index k) {
+    auto& nv = m.novelty_;
+    nv.components = static_cast<int>(m.eigenspace_.components());
+    if (r.version() < 3) {
+      nv.residual_threshold = r.number_in("unfamiliar_threshold", 1e-300, 1e300);
+      return;
+    }
+    nv.folds = static_cast<int>(r.integer("novelty.folds", 0, 100));
+    nv.residual_threshold = r.number_in("novelty.residual_threshold", 1e-300, 1e300);
+    nv.distance_threshold = r.number_in("novelty.distance_threshold", 0, 1e300);
+    nv.false_refusal = r.number_in("novelty.false_refusal", 0, 1);
+    nv.projections = r.matrix<double>("novelty_projections", k, nv.components);
+    nv.held_out = r.matrix<double>("novelty_held_out", k, 2);
+    m.options_.novelty_components = nv.components;
+    m.options_.novelty_folds = nv.folds;
+  }
+
   static void read_eigenspace(const Reader& r, SkillModel& m) {
-    const Eigen::Index dim = m.pre_.dim(), n = m.options_.eigenspace.components;
+    const Eigen::Index dim = m.pre_.dim(), n_controller = m.options_.eigenspace.components;
+    const Eigen::Index n = r.version() >= 3 ? r.integer("novelty.components", n_controller, kMaxComponents) : n_controller;
     EigenspaceSummary s;
     s.solver = r.str("eigenspace.solver");
     if (r.version() >= 2) {

@@ -7,6 +7,7 @@
 
 #include "../util/names.hpp"
 #include "controllers.hpp"
+#include "novelty.hpp"
 
 namespace eigenskill {
 using Eigen::Index;
@@ -27,6 +28,9 @@ ControllerKind controller_from_string(const std::string& s) {
   return util::parse_name(kControllerNames, s, "SkillOptions.controller");
 }
 std::string to_string(PredictStatus s) { return util::name_of(kStatusNames, s); }
+std::string to_string(NoveltyTest t) {
+  return t == NoveltyTest::residual ? "residual" : t == NoveltyTest::distance ? "distance" : "none";
+}
 
 std::optional<OptionError> SkillOptions::check() const {
   auto bad = [](const char* field, const std::string& why) { return OptionError(std::string("SkillOptions.") + field, why); };
@@ -41,6 +45,10 @@ std::optional<OptionError> SkillOptions::check() const {
   if (!(knot_margin >= 0 && knot_margin <= 10)) return bad("knot_margin", "must be in 0..10");
   if (knn_neighbours < 1 || knn_neighbours > 32) return bad("knn_neighbours", "must be in 1..32");
   if (!(unfamiliar_factor > 0) || !std::isfinite(unfamiliar_factor)) return bad("unfamiliar_factor", "must be a finite number > 0");
+  if (novelty_components < 0 || novelty_components > kMaxComponents)
+    return bad("novelty_components", "must be in 0.." + std::to_string(kMaxComponents) + " (0: the controller's n)");
+  if (novelty_folds < 0 || novelty_folds == 1 || novelty_folds > 100)
+    return bad("novelty_folds", "must be 0 (calibrate on the training frames) or in 2..100");
   if (validation_folds < 0 || validation_folds == 1 || validation_folds > 100)
     return bad("validation_folds", "must be 0 (none) or in 2..100");
   for (std::size_t i = 0; i < scenarios.size(); ++i)
@@ -77,15 +85,6 @@ std::uint64_t fnv1a(std::uint64_t h, const void* data, std::size_t n) {
   return h;
 }
 
-double quantile(Eigen::VectorXd v, double q) {
-  if (v.size() == 0) return 0;
-  std::sort(v.data(), v.data() + v.size());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<Index>(pos);
-  const auto hi = std::min<Index>(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
 // Frames of a dataset, preprocessed, as a pattern stream (streaming eigenspace fit).
 class DatasetPatterns final : public PatternStream<float> {
  public:
@@ -116,6 +115,27 @@ class DatasetPatterns final : public PatternStream<float> {
   const ProgressFn& progress_;
   std::size_t next_ = 0;
   int pass_ = 0;
+};
+
+using RowPatterns = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Some rows of a pattern source as a stream (a novelty fold of a streaming fit).
+class RowsStream final : public PatternStream<float> {
+ public:
+  RowsStream(const detail::PatternSource& s, const std::vector<Index>& rows, Index dim) : s_(s), rows_(rows), dim_(dim) {}
+  Index dim() const override { return dim_; }
+  void rewind() override { next_ = 0; }
+  Index read(Eigen::Ref<RowPatterns> b) override {
+    Index r = 0;
+    for (; r < b.rows() && next_ < rows_.size(); ++r, ++next_) s_(rows_[next_], b.row(r).data());
+    return r;
+  }
+
+ private:
+  const detail::PatternSource& s_;
+  const std::vector<Index>& rows_;
+  Index dim_;
+  std::size_t next_ = 0;
 };
 
 // The outputs to learn: as given, else the dataset's '# outputs:' line, else every numeric column
@@ -234,12 +254,15 @@ SkillModel& SkillModel::operator=(SkillModel&&) noexcept = default;
 SkillModel::SkillModel(const SkillModel& o)
     : options_(o.options_), image_columns_(o.image_columns_), output_units_(o.output_units_), pre_(o.pre_),
       eigenspace_(o.eigenspace_), controller_(o.controller_ ? o.controller_->clone() : nullptr),
-      unfamiliar_threshold_(o.unfamiliar_threshold_), train_P_(o.train_P_), train_Y_(o.train_Y_),
-      train_residuals_(o.train_residuals_), summary_(o.summary_), training_report_(o.training_report_),
+      novelty_(o.novelty_), train_P_(o.train_P_), train_Y_(o.train_Y_), summary_(o.summary_), training_report_(o.training_report_),
       fingerprint_(o.fingerprint_), scenarios_(o.scenarios_) {}
 SkillModel& SkillModel::operator=(const SkillModel& o) {
   if (this != &o) *this = SkillModel(o);
   return *this;
+}
+
+double SkillModel::explained_variance() const {
+  return has_eigenspace() ? eigenspace_.explained_variance_ratio().head(components()).sum() : 0.0;
 }
 
 const BsplineController* SkillModel::bspline() const {
@@ -279,10 +302,21 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     for (std::size_t j = 0; j < opt.inputs.size(); ++j) opt.preprocess.numeric.indices.push_back(static_cast<int>(j));
     m.pre_ = Preprocessor(opt.preprocess);
     data.with_frame(0, opt.inputs, [&](const FrameView& f) { m.pre_.fit(f, values); });
-    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> X;
+    // N >= n eigenvectors: the first n feed the controller, all N the novelty tests
+    EigenspaceOptions eo = opt.eigenspace;
+    eo.components = detail::novelty_components(opt, k, m.pre_.dim());
+    RowPatterns X;
+    detail::PatternSource source;
     if (opt.streaming) {
+      source = [&](Index i, float* out) {
+        PatternStatus s = PatternStatus::ok;
+        data.with_frame(static_cast<std::size_t>(i), opt.inputs, [&](const FrameView& f) {
+          s = m.pre_.apply(f, std::span<float>(out, static_cast<std::size_t>(m.pre_.dim())));
+        });
+        if (s != PatternStatus::ok) throw DatasetError(data.root() + ": dataset row " + std::to_string(i + 1) + ": " + to_string(s));
+      };
       DatasetPatterns src(data, m.pre_, opt.inputs, progress);
-      m.eigenspace_ = Eigenspace::fit_stream(src, opt.eigenspace);
+      m.eigenspace_ = Eigenspace::fit_stream(src, eo);
     } else {
       X.resize(k, m.pre_.dim());
       for (Index i = 0; i < k; ++i) {
@@ -295,25 +329,20 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       }
       fp = fnv1a(fp, X.data(), static_cast<std::size_t>(X.size()) * sizeof(float));
       if (progress) progress({"eigenspace", 0, 1});
-      m.eigenspace_ = Eigenspace::fit(X, opt.eigenspace);
+      m.eigenspace_ = Eigenspace::fit(X, eo);
+      source = [&](Index i, float* out) { std::copy_n(X.row(i).data(), X.cols(), out); };
     }
-    P.resize(k, n);
-    m.train_residuals_.resize(k);
-    Eigen::VectorXf pattern(m.pre_.dim()), p(n);
-    for (Index i = 0; i < k; ++i) {
+    const auto fit_fold = [&](const std::vector<Index>& rows) {
       if (opt.streaming) {
-        data.with_frame(static_cast<std::size_t>(i), opt.inputs, [&](const FrameView& f) {
-          m.pre_.apply(f, std::span<float>(pattern.data(), static_cast<std::size_t>(pattern.size())));
-        });
-      } else {
-        pattern = X.row(i).transpose();
+        RowsStream fold(source, rows, m.pre_.dim());
+        return Eigenspace::fit_stream(fold, eo);
       }
-      m.train_residuals_[i] = m.eigenspace_.project(pattern.data(), p.data());
-      P.row(i) = p.cast<double>().transpose();
-    }
-    // A pattern much farther from the eigenspace than the training patterns were is unfamiliar.
-    const double floor = 1e-3 * opt.preprocess.c * std::sqrt(static_cast<double>(m.pre_.dim()));
-    m.unfamiliar_threshold_ = opt.unfamiliar_factor * std::max(quantile(m.train_residuals_, 0.99), floor);
+      RowPatterns Xf(static_cast<Index>(rows.size()), X.cols());
+      for (std::size_t t = 0; t < rows.size(); ++t) Xf.row(static_cast<Index>(t)) = X.row(rows[t]);
+      return Eigenspace::fit(Xf, eo);
+    };
+    m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, opt, fit_fold, progress);
+    P = m.novelty_.projections.leftCols(n);
     m.summary_.eigenspace = m.eigenspace_.summary();
   }
   m.fingerprint_ = fp;
@@ -358,7 +387,13 @@ Prediction SkillModel::make_prediction() const {
   p.action.setZero(static_cast<Index>(options_.outputs.size()));
   p.components.setZero(controller_ ? controller_->inputs() : 0);
   p.pattern_.setZero(has_eigenspace() ? pre_.dim() : 0);
-  p.projection_.setZero(eigenspace_.components());
+  Index N = eigenspace_.components(), k = novelty_.projections.rows();
+  for (const auto& sc : scenarios_) {  // the scenarios share this Prediction
+    N = std::max(N, sc.model->eigenspace_.components());
+    k = std::max(k, sc.model->novelty_.projections.rows());
+  }
+  p.projection_.setZero(N);
+  p.distance2_.setZero(k);
   p.coarse_action_.setZero(p.action.size());
   p.coarse_components_.setZero(p.components.size());
   return p;
@@ -391,7 +426,7 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
     if (out.status != PredictStatus::ok && out.status != PredictStatus::outside_trained_region) break;
     if (!(out.action.array().abs() <= 0.8 * scenarios_[s].half_width.array()).all()) break;
     const PredictStatus keep = out.status;
-    const double residual = out.residual;
+    const double residual = out.residual, distance = out.distance;
     const std::uint32_t mask = out.outside_mask;
     out.coarse_action_ = out.action;
     out.coarse_components_ = out.components;
@@ -401,7 +436,8 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
     }
     out.action = out.coarse_action_;  // the finer model does not know the frame: keep the coarser answer
     out.components = out.coarse_components_;
-    out.status = keep, out.residual = residual, out.outside_mask = mask, out.pattern = PatternStatus::ok;
+    out.status = keep, out.residual = residual, out.distance = distance, out.outside_mask = mask;
+    out.pattern = PatternStatus::ok, out.refused_by = NoveltyTest::none;
     break;
   }
   return out.status;
@@ -409,12 +445,14 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
 
 PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) const noexcept {
   out.outside_mask = 0;
-  out.residual = 0;
+  out.residual = out.distance = 0;
+  out.refused_by = NoveltyTest::none;
   out.pattern = PatternStatus::ok;
   const bool sized = controller_ && out.action.size() == controller_->outputs() &&
                      out.components.size() == controller_->inputs() &&
                      (!has_eigenspace() || (out.pattern_.size() == pre_.dim() &&
-                                            out.projection_.size() == eigenspace_.components()));
+                                            out.projection_.size() >= eigenspace_.components() &&
+                                            out.distance2_.size() >= novelty_.projections.rows()));
   if (!sized) {  // a Prediction made by another model
     out.pattern = PatternStatus::missing_input;
     return out.status = PredictStatus::bad_input;
@@ -438,7 +476,16 @@ PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) 
     }
   }
   out.outside_mask = controller_->evaluate(out.components.data(), out.action.data());
-  if (has_eigenspace() && out.residual > unfamiliar_threshold_) return out.status = PredictStatus::unfamiliar_pattern;
+  if (has_eigenspace()) {  // the novelty tests (docs/novelty.md); the larger excess names the test
+    out.distance = detail::nearest_distance(novelty_.projections, out.projection_.data(),
+                                            out.distance2_.head(novelty_.projections.rows()));
+    const double rs = out.residual / novelty_.residual_threshold;
+    const double ds = novelty_.distance_threshold > 0 ? out.distance / novelty_.distance_threshold : 0;
+    if (rs > 1 || ds > 1) {
+      out.refused_by = rs >= ds ? NoveltyTest::residual : NoveltyTest::distance;
+      return out.status = PredictStatus::unfamiliar_pattern;
+    }
+  }
   return out.status = out.outside_mask ? PredictStatus::outside_trained_region : PredictStatus::ok;
 }
 

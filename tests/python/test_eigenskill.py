@@ -72,7 +72,7 @@ def test_predict_equals_the_command_line_bit_for_bit(data, tmp_path):
         assert p.status == want["status"]
         assert p.action_dict == want["action"]  # exact: JSON carries every bit of a double
         assert list(p.components) == want["components"]
-        assert p.residual == want["residual"] and p.unfamiliar_threshold == want["unfamiliar_threshold"]
+        assert p.residual == want["residual"] and p.distance == want["distance"]
     # a non-contiguous view is read in place and gives the same answer
     wide = np.zeros((36, 96), np.uint8)
     wide[:, ::2] = images[7]
@@ -110,10 +110,14 @@ def test_eigenspace_and_controller_are_readable(data):
     m = es.SkillModel.fit(str(folder), components=4, basis=[7, 7, 5, 5])
     e = m.eigenspace
     A = e.eigenvectors
-    assert A.shape == (48 * 36, 4) and np.allclose(A.T @ A, np.eye(4), atol=1e-5)
+    N = m.novelty["components"]  # the controller uses the first 4, the novelty tests all N
+    assert m.components == 4 and N >= 4
+    assert A.shape == (48 * 36, N) and np.allclose(A.T @ A, np.eye(N), atol=1e-5)
     assert np.all(np.diff(e.eigenvalues) <= 0) and len(e.spectrum) >= 4
-    x = A @ np.array([1.0, -2.0, 0.5, 0.0], np.float32) + e.mean  # a point of the eigenspace
-    assert np.allclose(e.project(x), [1.0, -2.0, 0.5, 0.0], atol=1e-3) and e.residual(x) < 1e-3
+    p = np.zeros(N, np.float32)
+    p[:4] = [1.0, -2.0, 0.5, 0.0]
+    x = A @ p + e.mean  # a point of the eigenspace
+    assert np.allclose(e.project(x), p, atol=1e-3) and e.residual(x) < 1e-3
     c = m.controller
     assert c.grid == [7, 7, 5, 5] and c.control_vertices.shape == (7 * 7 * 5 * 5, 2) and c.rules == 1225
     assert "IF p1 IS X1_0" in c.rules_text(["p1", "p2", "p3", "p4"], m.outputs, 3)

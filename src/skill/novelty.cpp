@@ -1,0 +1,103 @@
+// Novelty calibration (docs/novelty.md). A frame unlike the training data shows in one of two
+// ways: the eigenvectors cannot describe it (a large residual, the "distance from feature space"
+// of Moghaddam & Pentland, 1997), or they can, but its projection lies far from every training
+// projection (the "distance in feature space": a gray frame near the mean, a flipped view, the
+// wrong part). Both are measured in an eigenspace of N >= n eigenvectors — n explain too little
+// of the variance to tell a gray frame from a genuine one — and calibrated on frames held out of
+// the eigenspace they are measured in: the training frames' own residuals are biased low.
+#include "novelty.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace eigenskill::detail {
+using Eigen::Index;
+
+namespace {
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(pos);
+  const auto hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+constexpr double kQuantile = 0.99;  // thresholds: unfamiliar_factor × this quantile of held-out frames
+}  // namespace
+
+int novelty_components(const SkillOptions& opt, Index frames, Index dim) {
+  const int n = opt.eigenspace.components;
+  const int folds = opt.novelty_folds;
+  const Index fold_frames = folds >= 2 ? frames - (frames + folds - 1) / folds : frames;
+  const Index cap = std::min<Index>({fold_frames - 1, dim, kMaxComponents});
+  return static_cast<int>(std::max<Index>(n, std::min<Index>(std::max(n, opt.novelty_components), cap)));
+}
+
+double nearest_distance(const Eigen::MatrixXd& P, const float* p, Eigen::Ref<Eigen::VectorXd> d2) noexcept {
+  if (P.rows() == 0) return 0;
+  // column by column: P is column-major, so each pass is one contiguous, vectorised sweep
+  d2.setZero();
+  for (Index j = 0; j < P.cols(); ++j) d2.array() += (P.col(j).array() - static_cast<double>(p[j])).square();
+  return std::sqrt(d2.minCoeff());
+}
+
+Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns, Index k, const SkillOptions& opt,
+                          const std::function<Eigenspace(const std::vector<Index>&)>& fit_fold,
+                          const ProgressFn& progress) {
+  Novelty nv;
+  const Index N = full.components(), dim = full.dim();
+  nv.components = static_cast<int>(N);
+  Eigen::VectorXf x(dim), p(N);
+  // the training projections in the full eigenspace: what the distance test compares against online
+  nv.projections.resize(k, N);
+  for (Index i = 0; i < k; ++i) {
+    patterns(i, x.data());
+    full.project(x.data(), p.data());
+    nv.projections.row(i) = p.cast<double>().transpose();
+  }
+  const int folds = opt.novelty_folds >= 2 && k >= 2 * opt.novelty_folds ? opt.novelty_folds : 0;
+  nv.folds = folds;
+  nv.held_out.resize(k, 2);
+  Eigen::VectorXd d2;
+  if (folds == 0) {  // no held-out frames: the frames' own residuals, the distance to their nearest other frame
+    for (Index i = 0; i < k; ++i) {
+      patterns(i, x.data());
+      nv.held_out(i, 0) = full.project(x.data(), p.data());
+      double best = INFINITY;
+      for (Index t = 0; t < k; ++t)
+        if (t != i) best = std::min(best, (nv.projections.row(t) - nv.projections.row(i)).squaredNorm());
+      nv.held_out(i, 1) = std::sqrt(best);
+    }
+  }
+  for (int f = 0; f < folds; ++f) {  // fold f holds out frames i ≡ f (mod folds)
+    std::vector<Index> rows;
+    for (Index i = 0; i < k; ++i)
+      if (i % folds != f) rows.push_back(i);
+    const Eigenspace ef = fit_fold(rows);
+    Eigen::MatrixXd Pf(static_cast<Index>(rows.size()), N);
+    for (std::size_t t = 0; t < rows.size(); ++t) {
+      patterns(rows[t], x.data());
+      ef.project(x.data(), p.data());
+      Pf.row(static_cast<Index>(t)) = p.cast<double>().transpose();
+    }
+    d2.resize(Pf.rows());
+    for (Index i = f; i < k; i += folds) {
+      patterns(i, x.data());
+      nv.held_out(i, 0) = ef.project(x.data(), p.data());
+      nv.held_out(i, 1) = nearest_distance(Pf, p.data(), d2);
+    }
+    if (progress) progress({"novelty calibration", static_cast<std::size_t>(f + 1), static_cast<std::size_t>(folds)});
+  }
+  // a floor keeps a noise-free synthetic set (all residuals 0) from refusing rounding errors
+  const double floor = 1e-3 * opt.preprocess.c * std::sqrt(static_cast<double>(dim));
+  const Eigen::VectorXd r = nv.held_out.col(0), d = nv.held_out.col(1);
+  nv.residual_threshold = opt.unfamiliar_factor * std::max(quantile({r.data(), r.data() + k}, kQuantile), floor);
+  nv.distance_threshold = opt.unfamiliar_factor * std::max(quantile({d.data(), d.data() + k}, kQuantile), floor);
+  Index refused = 0;
+  for (Index i = 0; i < k; ++i) refused += (r[i] > nv.residual_threshold || d[i] > nv.distance_threshold) ? 1 : 0;
+  nv.false_refusal = static_cast<double>(refused) / static_cast<double>(std::max<Index>(k, 1));
+  return nv;
+}
+
+}  // namespace eigenskill::detail
