@@ -325,7 +325,8 @@ for e in manifest["experiments"]:
             r = [v["name"]]
             for k in ("within_range", "beyond_range_1_5x"):
                 c = v[k]
-                r.append(f"{100 * c['success_rate']:.0f}% ok, {c['mean_steps']:.2f} steps, {c['false_stops']} false stops")
+                r.append(f"{100 * c['success_rate']:.0f}% ok, {c['mean_steps']:.2f} steps, {c['false_stops']} false stops, "
+                         f"{c.get('refused', 0)} refused (unfamiliar: stopped without moving)")
             rows.append(r)
         body = table(["controller", "starts within the training range", "starts up to 1.5× beyond"], rows,
                      f"Grasp fine-positioning: {j['training_images']} training images, tolerance "

@@ -64,6 +64,7 @@ Eigen::VectorXd random_start(const Eigen::VectorXd& range, const Eigen::VectorXd
 // Success counts over trials.
 struct TrialStats {
   int trials = 0, successes = 0, converged = 0, false_stops = 0;
+  int refused = 0;  // stopped without moving on: a frame the novelty tests refused
   double mean_steps = -1;  // over successful trials; -1 when there is none
   double success_rate() const { return trials ? static_cast<double>(successes) / trials : 0; }
 };

@@ -78,19 +78,20 @@ std::string GraspSummary::full_report() const {
   std::snprintf(line, sizeof line,
                 "Grasp fine-positioning (§4): %d training images (7x7x7 over the range + 6x6x6 near the goal), tolerance %s (%s);\n"
                 "  the loop stops when the predicted correction is inside the tolerance; false stops = stopped with the true\n"
-                "  error outside it\n",
+                "  error outside it; refused = stopped without moving on a frame the novelty tests refused\n",
                 training_images, tol.c_str(), un.c_str());
   r += line;
-  std::snprintf(line, sizeof line, "  %-26s %34s %34s\n", "controller", "starts within the range", "starts up to 1.5× beyond");
+  std::snprintf(line, sizeof line, "  %-26s %45s %45s\n", "controller", "starts within the range", "starts up to 1.5× beyond");
   r += line;
   auto cell = [](const std::vector<TrialSummary>& t) {
     const TrialStats st = stats(t);
     char b[80];
-    std::snprintf(b, sizeof b, "%.0f%% ok, %.2f steps, %d false stops", 100 * st.success_rate(), st.mean_steps, st.false_stops);
+    std::snprintf(b, sizeof b, "%.0f%% ok, %.2f steps, %d false stops, %d refused", 100 * st.success_rate(), st.mean_steps,
+                  st.false_stops, st.refused);
     return std::string(b);
   };
   for (const auto& v : variants) {
-    std::snprintf(line, sizeof line, "  %-26s %34s %34s\n", v.name.c_str(), cell(v.within).c_str(), cell(v.beyond).c_str());
+    std::snprintf(line, sizeof line, "  %-26s %45s %45s\n", v.name.c_str(), cell(v.within).c_str(), cell(v.beyond).c_str());
     r += line;
   }
   return r;

@@ -38,7 +38,7 @@ json group(const std::vector<TrialSummary>& trials) {
   }
   return {{"trials", st.trials},        {"success_rate", st.success_rate()},
           {"mean_steps", st.mean_steps}, {"converged", st.converged},
-          {"false_stops", st.false_stops}, {"mean_final_error", trials.empty() ? 0.0 : err / trials.size()},
+          {"false_stops", st.false_stops}, {"refused", st.refused}, {"mean_final_error", trials.empty() ? 0.0 : err / trials.size()},
           {"runs", runs}};
 }
 

@@ -38,6 +38,7 @@ TrialStats stats(const std::vector<TrialSummary>& trials) {
     ++s.trials;
     s.converged += t.servo.converged();
     s.false_stops += t.false_stop;
+    s.refused += t.servo.reason == StopReason::unfamiliar;
     if (t.success) ++s.successes, steps += t.servo.steps;
   }
   if (s.successes) s.mean_steps = steps / s.successes;
