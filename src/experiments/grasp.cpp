@@ -68,7 +68,7 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
 
 std::string GraspSummary::full_report() const {
   std::string r;
-  char line[300];
+  char line[400];
   std::string tol, un;
   for (Eigen::Index i = 0; i < tolerance.size(); ++i) {
     std::snprintf(line, sizeof line, "%s%g", i ? "/" : "", tolerance[i]);
