@@ -23,9 +23,10 @@ test: build
 	@bash scripts/install-deps.sh test browser
 	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
-# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer. Without the Python module:
+# /usr/bin/python3 is not built with ASan, so an instrumented extension cannot be loaded into it.
 asan: deps
-	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DEIGENSKILL_SANITIZE=ON -DEIGENSKILL_NATIVE=OFF >/dev/null
+	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DEIGENSKILL_SANITIZE=ON -DEIGENSKILL_NATIVE=OFF -DEIGENSKILL_PYTHON=OFF >/dev/null
 	@cmake --build $(ASAN_BUILD) -j $(JOBS) -- --no-print-directory
 	@cd $(ASAN_BUILD) && LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp ASAN_OPTIONS=detect_leaks=1 \
 	  ctest --output-on-failure -j $(JOBS) -LE slow

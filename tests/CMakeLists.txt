@@ -20,7 +20,11 @@ eigenskill_test(noalloc_test)
 eigenskill_test(sim_test eigenskill_sim)
 
 # The command end to end (shell + Debian's python3 for JSON checks).
-foreach(case help bad_usage numeric_csv fig3 model_numpy table1_quick servo_grasp robot_adapter)
+set(cli_cases help bad_usage numeric_csv fig3 model_numpy table1_quick servo_grasp)
+if(EIGENSKILL_PYTHON)
+  list(APPEND cli_cases robot_adapter)  # the adapter example is a Python program
+endif()
+foreach(case ${cli_cases})
   add_test(NAME cli.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${case})
   set_tests_properties(cli.${case} PROPERTIES TIMEOUT 600)
 endforeach()
