@@ -183,17 +183,30 @@ void BM_SkillTrain400Frames(benchmark::State& st) {
 }
 BENCHMARK(BM_SkillTrain400Frames)->Unit(benchmark::kMillisecond)->Iterations(3);
 
-void BM_SkillPredict(benchmark::State& st) {
+// predict of one 8-bit frame: preprocess, project (float or fixed point), novelty tests, controller.
+void BM_SkillPredict(benchmark::State& st, Projection projection, int novelty_components = 20) {
   const Dataset d = Dataset::open(skill_dataset());
-  const SkillModel m = SkillModel::fit(d, skill_options());
+  SkillOptions o = skill_options();
+  o.projection = projection;
+  o.novelty_components = novelty_components;
+  const SkillModel m = SkillModel::fit(d, o);
   const Frame f = m.load_frame(d, 17);
   Prediction p = m.make_prediction();
   for (auto _ : st) {
     benchmark::DoNotOptimize(m.predict(f, p));
     benchmark::ClobberMemory();
   }
+  st.SetLabel(std::string(to_string(m.projection())) + ", " + std::to_string(m.components()) + " components");
+  st.counters["of_range"] = m.fit_summary().projection_deviation;
+  st.counters["of_error"] = m.fit_summary().projection_of_error;
+  st.counters["novelty_shift"] = m.fit_summary().projection_novelty_shift;
 }
-BENCHMARK(BM_SkillPredict)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SkillPredict, float, Projection::float32)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SkillPredict, fixed, Projection::fixed)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SkillPredict, auto, Projection::automatic)->Unit(benchmark::kMicrosecond);
+// the cost of the novelty eigenvectors: the distance test in the controller's 5-eigenvector space
+BENCHMARK_CAPTURE(BM_SkillPredict, fixed_novelty5, Projection::fixed, 5)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SkillPredict, float_novelty5, Projection::float32, 5)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -318,6 +318,7 @@ TEST_F(Fixture, NoveltyTestsAreCalibratedOnHeldOutFrames) {
   const Dataset train = Dataset::open((*dir / "train").string());
   SkillOptions o = options(ControllerKind::bspline);
   o.novelty_components = 12;
+  o.projection = Projection::float32;  // the distances below are compared with float projections
   const SkillModel m = SkillModel::fit(train, o);
   const Novelty& nv = m.novelty();
   ASSERT_EQ(nv.components, 12);
@@ -380,6 +381,55 @@ TEST_F(Fixture, AFrameInsideTheEigenspaceButFarFromTrainingIsRefusedByDistance) 
   EXPECT_LT(p.residual, m.novelty().residual_threshold);
   EXPECT_EQ(p.refused_by, NoveltyTest::distance);
   EXPECT_GT(p.distance, m.novelty().distance_threshold);
+}
+
+TEST_F(Fixture, Int8ProjectionAgreesWithFloat) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  const Dataset test = Dataset::open((*dir / "test").string());
+  SkillOptions o = options(ControllerKind::bspline);
+  o.projection = Projection::float32;
+  const SkillModel f = SkillModel::fit(train, o);
+  o.projection = Projection::fixed;
+  const SkillModel q = SkillModel::fit(train, o);
+  ASSERT_EQ(q.projection(), Projection::fixed);
+  ASSERT_EQ(f.projection(), Projection::float32);
+  EXPECT_GE(q.fit_summary().projection_deviation, 0.0);
+  // the same eigenspace and controller; only the online projection differs
+  EXPECT_EQ(f.eigenspace().basis(), q.eigenspace().basis());
+  const SkillModel loaded = [&] {
+    const auto path = (*dir / "int8.esk").string();
+    q.save(path);
+    return SkillModel::load(path);
+  }();
+  EXPECT_EQ(loaded.projection(), Projection::fixed);
+  Prediction pf = f.make_prediction(), pq = q.make_prediction(), pl = loaded.make_prediction();
+  const double range = 1.8;  // the labels span ±0.9
+  for (std::size_t i = 0; i < test.size(); ++i) {
+    const Frame fr = f.load_frame(test, i);
+    f.predict(fr, pf);
+    q.predict(fr, pq);
+    loaded.predict(fr, pl);
+    EXPECT_EQ(pq.action, pl.action);  // the quantisation is rebuilt identically on load
+    // documented tolerance: components within 1% of the float components' spread, actions within 1% of the range
+    EXPECT_LE((pq.components - pf.components).cwiseAbs().maxCoeff(), 0.01 * pf.components.cwiseAbs().maxCoeff() + 1e-3);
+    EXPECT_LE((pq.action - pf.action).cwiseAbs().maxCoeff(), 0.01 * range) << "frame " << i;
+  }
+  // These noise-free frames have residuals far below the rounding of 8-bit eigenvectors (their
+  // thresholds are ~0.4): the automatic choice sees the novelty distances move and keeps float.
+  o.projection = Projection::automatic;
+  EXPECT_EQ(SkillModel::fit(train, o).projection(), Projection::float32);
+  // a float frame is projected the float way
+  const Frame fr = f.load_frame(test, 0);
+  std::vector<float> fl(fr.images[0].pixels.begin(), fr.images[0].pixels.end());
+  const ImageView fv = ImageView::contiguous(fl.data(), W, H, 1);
+  q.predict(FrameView{std::span<const ImageView>(&fv, 1), {}}, pq);
+  f.predict(fr, pf);
+  EXPECT_EQ(pq.action, pf.action);
+  // explicit int8 where bytes cannot be read as they are: refused with the fix
+  SkillOptions g = o;
+  g.projection = Projection::fixed;
+  g.preprocess.images[0].filter = ImageFilter::gradient;
+  EXPECT_THROW(SkillModel::fit(train, g), OptionError);
 }
 
 TEST_F(Fixture, StreamingFitMatchesTheInMemoryFit) {

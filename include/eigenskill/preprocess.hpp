@@ -86,6 +86,13 @@ class Preprocessor {
   struct Block { Eigen::Index offset, size; int width, height, channels; };
   const std::vector<Block>& blocks() const { return blocks_; }
 
+  // The frame's images and values match the fitted shapes (ok), or why not.
+  PatternStatus check(const FrameView& frame) const noexcept;
+  // Modality k's energy: the block is normed to c · weight (· 1/sqrt(size) when balanced) · sqrt(size).
+  float block_scale(std::size_t k) const;
+  // The numeric block alone (standardised sensor values) into out[0 .. its size).
+  PatternStatus apply_numeric(const FrameView& frame, float* out) const noexcept;
+
   // The online call: never throws, never allocates. `out` must have dim() elements.
   PatternStatus apply(const FrameView& frame, std::span<float> out) const noexcept;
   PatternStatus apply(const Frame& frame, std::span<float> out) const noexcept;

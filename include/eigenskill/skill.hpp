@@ -28,6 +28,22 @@ enum class ControllerKind {
 std::string to_string(ControllerKind k);
 ControllerKind controller_from_string(const std::string& s);  // throws OptionError
 
+// The online projection: float eigenvectors on the preprocessed pattern, or fixed point —
+// integer sums straight over an 8-bit frame's bytes, 16-bit eigenvectors for the controller's n
+// (and the mean), 8-bit for the novelty tests' others (a third of the memory traffic of float).
+enum class Projection {
+  automatic,  // fixed where it applies and moves no training prediction by more than 1% of the model's own
+              // expected error (else float)
+  float32,
+  fixed,
+};
+std::string to_string(Projection p);
+Projection projection_from_string(const std::string& s);  // throws OptionError
+
+namespace detail {
+class QuantizedProjection;
+}
+
 // Everything SkillModel::fit can be told. The defaults are the command's and Python's: both set
 // these fields by name through skill_option_table() (train --NAME, SkillModel.fit(NAME=…)).
 struct SkillOptions {
@@ -64,6 +80,7 @@ struct SkillOptions {
   int novelty_folds = 5;         // 0: calibrate on the training frames themselves (optimistic)
   double unfamiliar_factor = 1.0;
   int validation_folds = 5;      // k-fold cross-validation of the controller (0: none)
+  Projection projection = Projection::automatic;
   // Local scenarios (§6): for each fraction f, a model of its own trained on the frames whose
   // every label lies within f × the labels' extent — finer models near the goal, chosen online
   // when the coarser model's correction falls well inside their range (e.g. {0.25}).
@@ -174,6 +191,11 @@ struct FitSummary {
   Eigen::VectorXd training_rms;  // per output, on the training frames
   Eigen::VectorXd validation_rms;  // per output, k-fold cross-validation of the controller (empty: none)
   int validation_folds = 0;
+  // fixed-point projection measured against the float path on up to 200 training frames (-1: not
+  // measured): the largest action change as a fraction of the output's range and of its validation
+  // RMS, and the largest change of a novelty distance as a fraction of its threshold
+  double projection_deviation = -1, projection_of_error = -1, projection_novelty_shift = -1;
+  bool fixed_projection = false;  // chosen (or asked for); else the float path
   std::string full() const;  // text, without times: equal fits give equal text
 };
 
@@ -215,6 +237,7 @@ class SkillModel {
   const std::vector<std::string>& output_columns() const { return options_.outputs; }
   const std::vector<std::string>& output_units() const { return output_units_; }  // "" where unknown
   int components() const { return controller_ ? controller_->inputs() : 0; }  // n: the controller's inputs
+  Projection projection() const { return fixed_ ? Projection::fixed : Projection::float32; }  // the one in use
   double explained_variance() const;  // of the patterns' variance, by the controller's n eigenvectors
   const Novelty& novelty() const { return novelty_; }
   const Eigen::MatrixXd& training_projections() const { return train_P_; }  // k × n (for figures)
@@ -244,7 +267,9 @@ class SkillModel {
   std::string training_report_;
   std::uint64_t fingerprint_ = 0;
   std::vector<Scenario> scenarios_;
+  std::shared_ptr<const detail::QuantizedProjection> fixed_;  // set when the projection is fixed point
   PredictStatus predict_here(const FrameView& frame, Prediction& out) const noexcept;  // this model alone
+  static void choose_projection(SkillModel& m, const Dataset& data, const Eigen::MatrixXd& Y);
 };
 
 // The B-spline controller inside a skill model.

@@ -96,6 +96,7 @@ class SkillModel:
         unfamiliar_factor: float = 1,
         novelty_components: int = 20,
         novelty_folds: int = 5,
+        projection: str = "auto",
         power_iterations: int = 7,
         gha_epochs: int = 150,
         seed: int = 1,

@@ -38,6 +38,10 @@ void run(const InspectArgs& a) {
                     {"distance_threshold", nv.distance_threshold},
                     {"false_refusal", nv.false_refusal},
                     {"unfamiliar_factor", m.options().unfamiliar_factor}};
+    j["projection"] = {{"path", to_string(m.projection())},
+                       {"deviation_of_range", s.projection_deviation},
+                       {"deviation_of_validation_rms", s.projection_of_error},
+                       {"novelty_shift_of_threshold", s.projection_novelty_shift}};
   }
   std::vector<std::string> in_names;
   for (int i = 0; i < m.controller().inputs(); ++i)
@@ -92,6 +96,18 @@ void run(const InspectArgs& a) {
                  nv.folds, m.options().unfamiliar_factor, 100 * nv.false_refusal);
     else
       fmt::print("  calibrated on the training frames themselves (optimistic: retrain with --novelty-folds 5)\n");
+    if (m.projection() == Projection::fixed)
+      fmt::print("projection: fixed point (integer sums over the frame's bytes); on the training frames it moves actions by "
+                 "at most {:.3g}% of the output range ({:.3g}% of the validation RMS)\n",
+                 100 * s.projection_deviation, 100 * s.projection_of_error);
+    else
+      fmt::print("projection: float{}\n", s.projection_deviation >= 0
+                                               ? fmt::format(" (fixed point would move actions by {:.3g}% of the range, "
+                                                             "{:.3g}% of the validation RMS, novelty distances by {:.3g}% of "
+                                                             "the threshold: over the 1%/5%/10% limits)",
+                                                             100 * s.projection_deviation, 100 * s.projection_of_error,
+                                                             100 * s.projection_novelty_shift)
+                                               : std::string());
   }
   if (b) {
     fmt::print("B-spline grid {} = {} rules\n", j["grid"].get<std::string>(), b->rules());

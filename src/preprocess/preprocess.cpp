@@ -174,15 +174,39 @@ void gradient(const ImageView& img, int x0, int y0, int w, int h, float* out) {
 }
 }  // namespace
 
-PatternStatus Preprocessor::apply(const FrameView& frame, std::span<float> out) const noexcept {
-  if (static_cast<Eigen::Index>(out.size()) != dim_ || frame.images.size() < shapes_.size())
-    return PatternStatus::missing_input;
+PatternStatus Preprocessor::check(const FrameView& frame) const noexcept {
+  if (frame.images.size() < shapes_.size()) return PatternStatus::missing_input;
   for (std::size_t i = 0; i < shapes_.size(); ++i) {
     const auto& img = frame.images[i];
     if (!img.data || img.width != shapes_[i][0] || img.height != shapes_[i][1]) return PatternStatus::wrong_size;
     if (img.channels != shapes_[i][2]) return PatternStatus::wrong_channels;
   }
-  const float c = options_.c;
+  if (frame.values.size() < options_.numeric.indices.size()) return PatternStatus::missing_input;
+  return PatternStatus::ok;
+}
+
+float Preprocessor::block_scale(std::size_t k) const {
+  const float w = k < options_.images.size() ? options_.images[k].weight : options_.numeric.weight;
+  return options_.c * w * (options_.balance ? 1.0f / std::sqrt(static_cast<float>(blocks_[k].size)) : 1.0f);
+}
+
+PatternStatus Preprocessor::apply_numeric(const FrameView& frame, float* out) const noexcept {
+  const auto& idx = options_.numeric.indices;
+  if (idx.empty()) return PatternStatus::ok;
+  if (frame.values.size() < idx.size()) return PatternStatus::missing_input;
+  const float scale = block_scale(blocks_.size() - 1);
+  for (std::size_t j = 0; j < idx.size(); ++j) {
+    const double v = frame.values[static_cast<std::size_t>(idx[j])];
+    if (!std::isfinite(v)) return PatternStatus::not_finite;
+    const auto jj = static_cast<Eigen::Index>(j);
+    out[j] = static_cast<float>(scale * (v - num_mean_[jj]) * num_scale_[jj]);
+  }
+  return PatternStatus::ok;
+}
+
+PatternStatus Preprocessor::apply(const FrameView& frame, std::span<float> out) const noexcept {
+  if (static_cast<Eigen::Index>(out.size()) != dim_) return PatternStatus::missing_input;
+  if (const auto s = check(frame); s != PatternStatus::ok) return s;
   for (std::size_t k = 0; k < options_.images.size(); ++k) {
     const auto& m = options_.images[k];
     const auto& b = blocks_[k];
@@ -196,24 +220,11 @@ PatternStatus Preprocessor::apply(const FrameView& frame, std::span<float> out) 
       f32 ? extract<float>(img, x0, y0, b.width, b.height, m.colour, dst)
           : extract<std::uint8_t>(img, x0, y0, b.width, b.height, m.colour, dst);
     std::span<float> block(dst, static_cast<std::size_t>(b.size));
-    const float scale = m.weight * (options_.balance ? 1.0f / std::sqrt(static_cast<float>(b.size)) : 1.0f);
-    if (!normalise_energy(block, c * scale, block))  // all zero, or (float pixels) NaN/Inf
+    if (!normalise_energy(block, block_scale(k), block))  // all zero, or (float pixels) NaN/Inf
       return std::all_of(block.begin(), block.end(), [](float v) { return std::isfinite(v); }) ? PatternStatus::no_energy
                                                                                              : PatternStatus::not_finite;
   }
-  const auto& idx = options_.numeric.indices;
-  if (!idx.empty()) {
-    const auto& b = blocks_.back();
-    if (frame.values.size() < idx.size()) return PatternStatus::missing_input;
-    const float scale = c * options_.numeric.weight *
-                        (options_.balance ? 1.0f / std::sqrt(static_cast<float>(b.size)) : 1.0f);
-    for (std::size_t j = 0; j < idx.size(); ++j) {
-      const double v = frame.values[static_cast<std::size_t>(idx[j])];
-      if (!std::isfinite(v)) return PatternStatus::not_finite;
-      const auto jj = static_cast<Eigen::Index>(j);
-      out[static_cast<std::size_t>(b.offset) + j] = static_cast<float>(scale * (v - num_mean_[jj]) * num_scale_[jj]);
-    }
-  }
+  if (!options_.numeric.indices.empty()) return apply_numeric(frame, out.data() + blocks_.back().offset);
   return PatternStatus::ok;
 }
 

@@ -15,6 +15,7 @@
 #include "../util/text.hpp"
 #include "controllers.hpp"
 #include "eigenskill/skill.hpp"
+#include "projection.hpp"
 
 namespace eigenskill {
 static_assert(std::endian::native == std::endian::little, "eigenskill model files assume a little-endian host");
@@ -331,6 +332,10 @@ class ModelFile {
     w.kv("novelty.residual_threshold", nv.residual_threshold);
     w.kv("novelty.distance_threshold", nv.distance_threshold);
     w.kv("novelty.false_refusal", nv.false_refusal);
+    w.kv("projection", to_string(m.projection()));
+    w.kv("fit.projection_deviation", m.summary_.projection_deviation);
+    w.kv("fit.projection_of_error", m.summary_.projection_of_error);
+    w.kv("fit.projection_novelty_shift", m.summary_.projection_novelty_shift);
     w.matrix("novelty_projections", nv.projections);
     w.matrix("novelty_held_out", nv.held_out);
     w.text("training_report", m.training_report_);
@@ -473,6 +478,20 @@ class ModelFile {
     nv.held_out = r.matrix<double>("novelty_held_out", k, 2);
     m.options_.novelty_components = nv.components;
     m.options_.novelty_folds = nv.folds;
+    // written by v3 files since the fixed-point path; earlier v3 files project in float
+    m.options_.projection = r.has("projection") ? projection_from_string(r.str("projection")) : Projection::float32;
+    if (r.has("fit.projection_deviation")) {
+      m.summary_.projection_deviation = r.number_in("fit.projection_deviation", -1, 1e300);
+      m.summary_.projection_of_error = r.number_in("fit.projection_of_error", -1, 1e300);
+      m.summary_.projection_novelty_shift = r.number_in("fit.projection_novelty_shift", -1, 1e300);
+    }
+    m.summary_.fixed_projection = m.options_.projection == Projection::fixed;
+    if (m.options_.projection == Projection::fixed) {
+      m.fixed_ = std::make_shared<const detail::QuantizedProjection>(m.eigenspace_, m.options_.eigenspace.components, m.pre_);
+      if (m.fixed_->empty()) r.fail("field 'projection' is fixed, but the image modalities cannot be read as bytes");
+    } else if (m.options_.projection != Projection::float32) {
+      r.fail("field 'projection' must be fixed or float");
+    }
   }
 
   static void read_eigenspace(const Reader& r, SkillModel& m) {

@@ -8,6 +8,7 @@
 #include "../util/names.hpp"
 #include "controllers.hpp"
 #include "novelty.hpp"
+#include "projection.hpp"
 
 namespace eigenskill {
 using Eigen::Index;
@@ -20,8 +21,15 @@ constexpr std::pair<PredictStatus, std::string_view> kStatusNames[] = {
     {PredictStatus::outside_trained_region, "outside_trained_region"},
     {PredictStatus::unfamiliar_pattern, "unfamiliar_pattern"},
     {PredictStatus::bad_input, "bad_input"}};
+constexpr std::pair<Projection, std::string_view> kProjectionNames[] = {
+    {Projection::automatic, "auto"}, {Projection::float32, "float"}, {Projection::fixed, "fixed"}};
 const std::vector<int> kDefaultBasis = {11, 7, 7, 5, 5, 3, 3, 3};
 }  // namespace
+
+std::string to_string(Projection p) { return util::name_of(kProjectionNames, p); }
+Projection projection_from_string(const std::string& s) {
+  return util::parse_name(kProjectionNames, s, "SkillOptions.projection");
+}
 
 std::string to_string(ControllerKind k) { return util::name_of(kControllerNames, k); }
 ControllerKind controller_from_string(const std::string& s) {
@@ -75,6 +83,11 @@ std::string FitSummary::full() const {
     for (Index i = 0; i < validation_rms.size(); ++i) o << " " << validation_rms[i];
     o << "\n";
   }
+  if (projection_deviation >= 0)
+    o << "projection    " << (fixed_projection ? "fixed point" : "float") << " (fixed point moves actions by "
+      << 100 * projection_deviation << "% of the range, " << 100 * projection_of_error
+      << "% of the validation RMS, novelty distances by " << 100 * projection_novelty_shift << "% of the threshold"
+      << (fixed_projection ? ")\n" : ": over the 1%/5%/10% limits)\n");
   return o.str();
 }
 
@@ -255,7 +268,7 @@ SkillModel::SkillModel(const SkillModel& o)
     : options_(o.options_), image_columns_(o.image_columns_), output_units_(o.output_units_), pre_(o.pre_),
       eigenspace_(o.eigenspace_), controller_(o.controller_ ? o.controller_->clone() : nullptr),
       novelty_(o.novelty_), train_P_(o.train_P_), train_Y_(o.train_Y_), summary_(o.summary_), training_report_(o.training_report_),
-      fingerprint_(o.fingerprint_), scenarios_(o.scenarios_) {}
+      fingerprint_(o.fingerprint_), scenarios_(o.scenarios_), fixed_(o.fixed_) {}
 SkillModel& SkillModel::operator=(const SkillModel& o) {
   if (this != &o) *this = SkillModel(o);
   return *this;
@@ -268,6 +281,96 @@ double SkillModel::explained_variance() const {
 const BsplineController* SkillModel::bspline() const {
   const auto* b = dynamic_cast<const BsplineSkillController*>(controller_.get());
   return b ? &b->bspline() : nullptr;
+}
+
+namespace {
+// The frame with float images of whole numbers 0..255 (numpy arrays of pixel values) as the same
+// frame of bytes; nullopt when a float image holds other values.
+std::optional<FrameView> as_bytes(const FrameView& f, std::vector<Image8>& bytes, std::vector<ImageView>& views) {
+  bytes.clear(), views.clear();
+  bytes.reserve(f.images.size());  // views point into it
+  for (const auto& v : f.images) {
+    if (v.sample == ImageView::Sample::u8) {
+      views.push_back(v);
+      continue;
+    }
+    Image8& img = bytes.emplace_back(v.width, v.height, v.channels);
+    for (int y = 0; y < v.height; ++y)
+      for (int x = 0; x < v.width; ++x)
+        for (int c = 0; c < v.channels; ++c) {
+          const float s = reinterpret_cast<const float*>(v.row(y) + x * v.pixel_stride)[c];
+          if (!(s >= 0 && s <= 255 && s == std::floor(s))) return std::nullopt;
+          img.pixels[(static_cast<std::size_t>(y) * v.width + x) * v.channels + c] = static_cast<std::uint8_t>(s);
+        }
+    views.push_back(img);
+  }
+  return FrameView{std::span<const ImageView>(views.data(), views.size()), f.values};
+}
+}  // namespace
+
+// Fixed point where it applies (and, for automatic, where it moves no training prediction by more
+// than 1% of the model's expected error); the model remembers the choice.
+void SkillModel::choose_projection(SkillModel& m, const Dataset& data, const Eigen::MatrixXd& Y) {
+  auto& opt = m.options_;
+  if (!m.has_eigenspace() || opt.projection == Projection::float32) {
+    opt.projection = Projection::float32;
+    return;
+  }
+  auto q = std::make_shared<const detail::QuantizedProjection>(m.eigenspace_, m.options_.eigenspace.components, m.pre_);
+  if (q->empty()) {
+    if (opt.projection == Projection::fixed)
+      throw OptionError("SkillOptions.projection",
+                        "fixed point reads the images' bytes as they are: it cannot be used with --filter gradient or with "
+                        "gray patterns of colour images; use --projection float (or auto)");
+    opt.projection = Projection::float32;
+    return;
+  }
+  const Eigen::VectorXd range = (Y.colwise().maxCoeff() - Y.colwise().minCoeff()).transpose().cwiseMax(1e-300);
+  Prediction pf = m.make_prediction(), pq = m.make_prediction();
+  double worst = 0, novelty_shift = 0, of_error = 0;  // the largest change of an action / of a novelty distance
+  const Eigen::VectorXd& expected = m.summary_.validation_rms;  // the model's own error on new frames
+  bool measured = true;
+  std::vector<Image8> bytes;
+  std::vector<ImageView> views;
+  const std::size_t k = data.size(), step = std::max<std::size_t>(1, k / 200);  // up to 200 frames, spread
+  for (std::size_t i = 0; i < k && measured; i += step) {
+    data.with_frame(i, opt.inputs, [&](const FrameView& f) {
+      const auto fb = as_bytes(f, bytes, views);
+      if (!fb || !q->applies(*fb)) {
+        measured = false;
+        return;
+      }
+      m.fixed_.reset();
+      m.predict_here(*fb, pf);
+      m.fixed_ = q;
+      m.predict_here(*fb, pq);
+    });
+    if (!measured) break;
+    const Eigen::ArrayXd change = (pq.action - pf.action).cwiseAbs().array();
+    worst = std::max(worst, (change / range.array()).maxCoeff());
+    if (expected.size() == change.size()) of_error = std::max(of_error, (change / expected.array().max(1e-300)).maxCoeff());
+    novelty_shift = std::max({novelty_shift, std::abs(pq.residual - pf.residual) / m.novelty_.residual_threshold,
+                              m.novelty_.distance_threshold > 0
+                                  ? std::abs(pq.distance - pf.distance) / m.novelty_.distance_threshold
+                                  : 0.0});
+  }
+  // automatic: fixed point only where its rounding moves no action by more than 1% of the output's
+  // range and 5% of the model's expected error, and no novelty distance by more than 10% of its
+  // threshold (noise-free data has tiny thresholds)
+  if (measured) {
+    m.summary_.projection_deviation = worst;
+    m.summary_.projection_of_error = of_error;
+    m.summary_.projection_novelty_shift = novelty_shift;
+  }
+  if (opt.projection == Projection::automatic &&
+      !(measured && worst <= 0.01 && of_error <= 0.05 && novelty_shift <= 0.1)) {
+    m.fixed_.reset();
+    opt.projection = Projection::float32;
+    return;
+  }
+  m.fixed_ = q;
+  m.summary_.fixed_projection = true;
+  opt.projection = Projection::fixed;
 }
 
 SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, const ProgressFn& progress) {
@@ -353,6 +456,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   m.summary_.training_rms = rms_on(*m.controller_, P, Y);
   m.summary_.validation_rms = cross_validate(opt, P, Y, *m.controller_, progress);
   m.summary_.validation_folds = m.summary_.validation_rms.size() ? opt.validation_folds : 0;
+  choose_projection(m, data, Y);
   m.training_report_ = m.summary_.full();
   m.train_P_ = std::move(P);
   m.train_Y_ = Y;
@@ -457,7 +561,12 @@ PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) 
     out.pattern = PatternStatus::missing_input;
     return out.status = PredictStatus::bad_input;
   }
-  if (has_eigenspace()) {
+  if (has_eigenspace() && fixed_ && fixed_->applies(frame)) {  // 8-bit eigenvectors on the frame's bytes
+    out.pattern = pre_.check(frame);
+    if (out.pattern == PatternStatus::ok) out.pattern = fixed_->project(frame, out.projection_.data(), out.residual);
+    if (out.pattern != PatternStatus::ok) return out.status = PredictStatus::bad_input;
+    for (Index j = 0; j < out.components.size(); ++j) out.components[j] = out.projection_[j];
+  } else if (has_eigenspace()) {
     out.pattern = pre_.apply(frame, std::span<float>(out.pattern_.data(), static_cast<std::size_t>(pre_.dim())));
     if (out.pattern != PatternStatus::ok) return out.status = PredictStatus::bad_input;
     out.residual = eigenspace_.project(out.pattern_.data(), out.projection_.data());

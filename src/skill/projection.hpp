@@ -1,0 +1,49 @@
+// Internal: the projection p = Aᵀ(x − m) in fixed point, read straight from 8-bit frames. The
+// energy normalisation of §3.1 is a scale per modality, so Aᵀx = Σ_k s_k · A_kᵀu_k with u_k the
+// modality's raw bytes: one integer dot product per eigenvector over the bytes (int8_dot.hpp), no
+// pattern vector. The controller's n eigenvectors and the mean are 16-bit (a ≈ scale · q,
+// |q| ≤ 4095: 13 bits, their rounding far below the model's error), the novelty tests' other
+// N − n 8-bit (|q| ≤ 127: their thresholds are coarse); each column has its own scale. The numeric
+// sensor rows stay in float.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "eigenskill/eigenspace.hpp"
+#include "eigenskill/preprocess.hpp"
+
+namespace eigenskill::detail {
+
+class QuantizedProjection {
+ public:
+  QuantizedProjection() = default;
+  // Empty unless every image modality reads bytes as they are (no filter; gray only from
+  // 1-channel images).
+  QuantizedProjection(const Eigenspace& e, int controller_components, const Preprocessor& pre);
+  bool empty() const { return cols_ == 0; }
+  // The frame's images are 8-bit with packed pixels (the frame's shapes checked before).
+  bool applies(const FrameView& frame) const noexcept;
+  // The N components into p; returns the residual. no_energy / not_finite as the preprocessor.
+  PatternStatus project(const FrameView& frame, float* p, double& residual) const noexcept;
+
+ private:
+  struct Modality {
+    int source = 0, x0 = 0, y0 = 0, width = 0, height = 0, channels = 1;
+    Eigen::Index offset = 0, size = 0;
+    double scale = 1;  // the preprocessor's block scale
+  };
+  std::vector<Modality> modalities_;
+  Eigen::Index image_dim_ = 0;
+  int cols_ = 0;                    // N + 1: the eigenvectors, then the mean
+  int n_ = 0;                       // the controller's eigenvectors
+  std::vector<std::int16_t> wide_;  // columns 0 … n−1 and the mean, image_dim_ values each
+  std::vector<std::int8_t> narrow_; // columns n … N−1
+  std::vector<double> col_scale_;   // per column (in the eigenspace's order)
+  Eigen::MatrixXf numeric_rows_;    // the numeric block's rows of [A | m]
+  Preprocessor pre_;                // for the numeric block (standardisation)
+  Eigen::VectorXd atm_;             // Ãᵀm, with the quantised columns
+  double mean_norm2_ = 0;           // ‖m̃‖²
+};
+
+}  // namespace eigenskill::detail
