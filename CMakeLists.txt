@@ -14,6 +14,7 @@ option(EIGENSKILL_NATIVE "Optimise the library for this machine's CPU (-march=na
 option(EIGENSKILL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(EIGENSKILL_TESTS "Build the tests" ON)
 option(EIGENSKILL_BENCH "Build the benchmarks" ON)
+option(EIGENSKILL_FUZZ "Build the libFuzzer targets (clang; see make fuzz)" OFF)
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -38,6 +39,9 @@ endif()
 if(EIGENSKILL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(EIGENSKILL_FUZZ)  # coverage for libFuzzer everywhere; the fuzz targets add the fuzzer's main
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 # Shared libraries find each other next to the executable, in the build and the installed tree.
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
@@ -189,5 +193,8 @@ if(EIGENSKILL_TESTS)
 endif()
 if(EIGENSKILL_BENCH AND NOT EIGENSKILL_SANITIZE)
   add_subdirectory(bench)
+endif()
+if(EIGENSKILL_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 

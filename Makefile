@@ -1,10 +1,12 @@
 # eigenskill — the two entry points of the README, plus helpers.
 BUILD      ?= build
 ASAN_BUILD ?= build-asan
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 30
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-.PHONY: all deps build test demo asan bench report clean
+.PHONY: all deps build test demo asan fuzz bench report clean
 
 all: build
 
@@ -31,6 +33,16 @@ asan: deps
 	@cd $(ASAN_BUILD) && LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp ASAN_OPTIONS=detect_leaks=1 \
 	  ctest --output-on-failure -j $(JOBS) -LE slow
 
+# libFuzzer targets (model loader, image decoders, CSV parser) under ASan + UBSan, each run for
+# FUZZ_SECONDS over its seed corpus (fuzz/corpus); longer: make fuzz FUZZ_SECONDS=3600.
+fuzz:
+	@bash scripts/install-deps.sh build fuzz
+	@CC=clang-16 CXX=clang++-16 cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEIGENSKILL_FUZZ=ON \
+	  -DEIGENSKILL_SANITIZE=ON -DEIGENSKILL_NATIVE=OFF -DEIGENSKILL_PYTHON=OFF -DEIGENSKILL_TESTS=OFF \
+	  -DEIGENSKILL_BENCH=OFF >/dev/null
+	@cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_model fuzz_image fuzz_csv -- --no-print-directory
+	@bash scripts/fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+
 # The main job end to end on the simulated robot cell.
 demo: build
 	@bash scripts/demo.sh $(BUILD)
@@ -39,4 +51,4 @@ bench: build
 	@$(BUILD)/bench/eigenskill_bench --benchmark_min_time=0.2
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

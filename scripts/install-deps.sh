@@ -1,19 +1,21 @@
 #!/usr/bin/env bash
 # Installs the Debian packages eigenskill needs. Idempotent and quiet when all are present.
-# usage: scripts/install-deps.sh [build|test|demo|browser]...
+# usage: scripts/install-deps.sh [build|test|demo|browser|fuzz]...
 set -euo pipefail
 build=(cmake g++ make pkg-config libeigen3-dev libcli11-dev nlohmann-json3-dev libfmt-dev libstb-dev
        libmujoco-dev libosmesa6-dev libgtest-dev libgmock-dev libbenchmark-dev
        pybind11-dev python3-dev python3-numpy)
 test=(python3-scipy python3-sklearn python3-matplotlib python3-pytest libopenblas0-pthread)
 browser=(chromium)
+fuzz=(clang-16 libfuzzer-16-dev)
 want=("${build[@]}")
 for group in "$@"; do
   case "$group" in
     build) ;;
     test|demo) want+=("${test[@]}") ;;
     browser) want+=("${browser[@]}") ;;
-    *) echo "install-deps: unknown group '$group' (use build, test, demo or browser)" >&2; exit 2 ;;
+    fuzz) want+=("${fuzz[@]}") ;;
+    *) echo "install-deps: unknown group '$group' (use build, test, demo, browser or fuzz)" >&2; exit 2 ;;
   esac
 done
 missing=()

@@ -18,6 +18,7 @@ eigenskill_test(bspline_test)
 eigenskill_test(skill_test)
 eigenskill_test(noalloc_test)
 eigenskill_test(int8_dot_test)
+eigenskill_test(hostile_test)
 eigenskill_test(sim_test eigenskill_sim)
 
 # The command end to end (shell + Debian's python3 for JSON checks).

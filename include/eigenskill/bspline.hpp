@@ -147,6 +147,9 @@ struct TrainingOptions {
   bool adapt_knots = false;
   int knot_passes = 6;
   double min_knot_gap = 1e-3;  // as a fraction of the input range
+  // Refuse, before any work, a training whose estimated cost (rules × samples × passes, in
+  // floating-point operations) is over this: 2e12 is a few minutes on one core.
+  double max_flops = 2e12;
   std::optional<OptionError> check() const;  // the first invalid field, if any
 };
 

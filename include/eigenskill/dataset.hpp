@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "eigenskill/error.hpp"
@@ -21,7 +22,11 @@ class Dataset {
  public:
   // `path` is a folder holding labels.csv, or a .csv file. Throws DatasetError naming the file,
   // row and column of the first problem (bad header, non-numeric cell, wrong cell count).
+  // Only a regular file is read (at most 1 GiB); a UTF-8 byte-order mark and \r\n or \r line
+  // endings are accepted.
   static Dataset open(const std::string& path);
+  // The same from the text of a labels.csv; image files are found relative to `root`.
+  static Dataset parse_csv(std::string_view text, const std::string& name, const std::string& root);
   // A dataset held in memory (Python's numpy arrays): frames[row][column] views images the
   // caller keeps alive while the dataset is used; values is rows × numeric_columns.
   static Dataset in_memory(std::vector<std::string> image_columns, std::vector<std::vector<ImageView>> frames,
@@ -75,17 +80,17 @@ class DatasetWriter {
   DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
                 std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs = {},
                 const std::map<std::string, std::string>& units = {});
-  ~DatasetWriter();
-  DatasetWriter(const DatasetWriter&) = delete;  // owns the open labels.csv.tmp
+  DatasetWriter(const DatasetWriter&) = delete;  // one writer per folder
   DatasetWriter& operator=(const DatasetWriter&) = delete;
   void add(const Frame& frame, const std::vector<double>& numeric);  // numeric in column order
-  void finish();
+  void finish();  // writes labels.csv (atomically); without it the folder has images but no labels
   std::size_t size() const { return rows_; }
 
  private:
   std::string folder_;
   std::vector<std::string> image_columns_, numeric_columns_;
-  std::FILE* csv_ = nullptr;
+  std::string csv_;  // labels.csv, written whole by finish()
+  bool finished_ = false;
   std::size_t rows_ = 0;
 };
 

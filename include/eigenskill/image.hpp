@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -81,10 +82,20 @@ struct Roi {
   std::string str() const;
 };
 
-// Reads PGM, PPM, PNG, JPEG (and what else stb_image reads) as 8-bit gray or RGB.
-// Gray+alpha and RGBA lose their alpha. Throws ImageError naming the file.
+// The largest image the decoders accept, checked from the header before any pixel is allocated.
+// Default 2^26 pixels (64 megapixels, e.g. 8192 x 8192); the environment variable
+// EIGENSKILL_MAX_IMAGE_PIXELS overrides it at start-up, set_max_image_pixels at run time.
+std::uint64_t max_image_pixels();
+void set_max_image_pixels(std::uint64_t pixels);
+
+// Reads PGM, PPM, PNG, JPEG (and what else stb_image reads) as 8-bit gray or RGB; only regular
+// files (a FIFO, device or folder is refused by name). Binary PGM/PPM are decoded here, exactly:
+// 8- or 16-bit samples (16-bit keeps the high byte), and a file with fewer pixel bytes than its
+// header promises is refused. Gray+alpha and RGBA lose their alpha. Throws ImageError naming the file.
 Image8 read_image(const std::string& path);
-// Writes by extension: .png (gray or RGB), .pgm (gray), .ppm (RGB). Atomic: temp file + rename.
+Image8 decode_image(std::span<const std::uint8_t> bytes, const std::string& name);  // the same from memory
+// Writes by extension: .png (gray or RGB), .pgm (gray), .ppm (RGB), through a fresh temporary file
+// in the target's folder renamed into place; the target must be a regular file or absent.
 void write_image(const std::string& path, const Image8& image);
 
 Image8 crop(const Image8& image, const Roi& roi);

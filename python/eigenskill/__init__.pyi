@@ -78,6 +78,7 @@ class SkillModel:
         adapt_knots: bool = False,
         knot_passes: int = 3,
         quantile_knots: bool = False,
+        max_flops: float = 2e+12,
         epochs: int = 2000,
         rate: float = 0.5,
         rate_decay: float = 0.01,

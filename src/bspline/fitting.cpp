@@ -266,9 +266,48 @@ VertexFit cg_least_squares(const BsplineController& c, const Design& d, const Ei
 }
 }  // namespace
 
+SolverPlan plan_least_squares(const BsplineController& c, Index samples, Index outputs, const TrainingOptions& opt) {
+  const bool penalised = opt.choose_smoothness || opt.smoothness > 0;
+  double sum_n = 0, per_row = 1;
+  for (const auto& k : c.knots()) sum_n += k.count(), per_row *= k.order();
+  const double R = static_cast<double>(c.rules()), K = static_cast<double>(samples), q = static_cast<double>(outputs);
+  // flop estimates: dense Cholesky (four times for the generalised eigendecomposition of GCV);
+  // the dual's K×K system plus ~8 PCG iterations of mode-wise DCT products over the grid; CG's
+  // iteration cap of design and difference products
+  const double dense = R * R * R * (opt.choose_smoothness ? 4 : 1) / 3 + K * per_row * per_row;
+  const double dual = 55 * K * K * sum_n + 3 * K * K * K + 8 * R * sum_n;
+  const double dual_total = dual + 9 * 4 * R * sum_n * q;  // what the choice leaves out: it compares set-ups
+  const double cg = opt.cg_max_iterations * q * (4 * K * per_row + R * (4 * static_cast<double>(c.inputs()) + 6));
+  const bool dual_ok = penalised && samples <= kDualMaxSamples;
+  LsqSolver solver = opt.lsq_solver;
+  if (solver == LsqSolver::automatic)
+    solver = dual_ok && (R > opt.dense_limit || dual < dense) ? LsqSolver::dual
+             : R <= opt.dense_limit                           ? LsqSolver::dense
+                                                              : LsqSolver::cg;
+  if (solver == LsqSolver::dual && !dual_ok)
+    throw OptionError("TrainingOptions.lsq_solver", "the dual solver needs smoothness > 0 and at most " +
+                                                        std::to_string(kDualMaxSamples) + " samples");
+  if (solver == LsqSolver::dense && R > opt.dense_limit)
+    throw OptionError("TrainingOptions.lsq_solver", "the dense solver takes at most dense_limit = " +
+                                                        std::to_string(opt.dense_limit) + " rules; the grid has " +
+                                                        std::to_string(c.rules()));
+  return {solver, solver == LsqSolver::dual ? dual_total : solver == LsqSolver::dense ? dense + R * R * q : cg};
+}
+
+double training_flops(const BsplineController& c, Index samples, Index outputs, const TrainingOptions& opt) {
+  double per_row = 1, interior = 0;
+  for (const auto& k : c.knots()) per_row *= k.order(), interior += std::max(0, k.count() - k.order());
+  const double fit = opt.method == FitMethod::gd
+                         ? static_cast<double>(opt.epochs) * static_cast<double>(samples) * per_row *
+                               (4 * static_cast<double>(outputs) + 2 * static_cast<double>(c.inputs()))
+                         : plan_least_squares(c, samples, outputs, opt).flops;
+  // the knot search refits the vertices for every trial knot position (three per knot and pass)
+  return fit * (opt.adapt_knots ? 1 + 3 * interior * (opt.knot_passes + 2) : 1);
+}
+
 VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                         const TrainingOptions& opt, Eigen::MatrixXd& V) {
-  const Index R = d.rules, K = Y.rows();
+  const Index K = Y.rows();
   const Smoothness sm{c};
   const Eigen::VectorXd ddiag = sm.diagonal();
   double btb = 0;
@@ -277,26 +316,7 @@ VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen
   // the output's mean (10⁻³ of the largest DᵀD diagonal), makes the penalty definite: rules that
   // no sample reaches tend to the mean output.
   const Penalty pen{btb / std::max(ddiag.sum(), 1.0), 1e-3 * std::max(ddiag.maxCoeff(), 1.0)};
-  const bool penalised = opt.choose_smoothness || opt.smoothness > 0;
-  // The cheapest solver for this shape (flop estimates; the dual needs a penalty and K <= 3000).
-  double sum_n = 0;
-  for (const auto& k : c.knots()) sum_n += k.count();
-  const double Rd = static_cast<double>(R), Kd = static_cast<double>(K);
-  const double dense_cost = Rd * Rd * Rd * (opt.choose_smoothness ? 4 : 1) / 3 + Kd * d.per_row * d.per_row;
-  const double dual_cost = 55 * Kd * Kd * sum_n + 3 * Kd * Kd * Kd + 8 * Rd * sum_n;
-  const bool dual_ok = penalised && K <= kDualMaxSamples;
-  LsqSolver solver = opt.lsq_solver;
-  if (solver == LsqSolver::automatic)
-    solver = dual_ok && (R > opt.dense_limit || dual_cost < dense_cost) ? LsqSolver::dual
-             : R <= opt.dense_limit                                      ? LsqSolver::dense
-                                                                         : LsqSolver::cg;
-  if (solver == LsqSolver::dual && !dual_ok)
-    throw OptionError("TrainingOptions.lsq_solver", "the dual solver needs smoothness > 0 and at most " +
-                                                        std::to_string(kDualMaxSamples) + " samples");
-  if (solver == LsqSolver::dense && R > opt.dense_limit)
-    throw OptionError("TrainingOptions.lsq_solver", "the dense solver takes at most dense_limit = " +
-                                                        std::to_string(opt.dense_limit) + " rules; the grid has " +
-                                                        std::to_string(R));
+  const LsqSolver solver = plan_least_squares(c, K, Y.cols(), opt).solver;
   if (solver == LsqSolver::dual) return dual_least_squares(c, d, P, Y, pen, opt, V);
   if (solver == LsqSolver::dense) return dense_least_squares(c, d, Y, pen, opt, V);
   if (opt.choose_smoothness && !(opt.smoothness > 0))

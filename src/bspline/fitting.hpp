@@ -51,6 +51,15 @@ double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double
 // than rules, else matrix-free conjugate gradients from V.
 VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                         const TrainingOptions& opt, Eigen::MatrixXd& V);
+// The least-squares solver for this grid and sample count, with its estimated floating-point
+// operations (the dual needs a penalty and K <= kDualMaxSamples; throws on an impossible request).
+struct SolverPlan {
+  LsqSolver solver = LsqSolver::cg;
+  double flops = 0;
+};
+SolverPlan plan_least_squares(const BsplineController& c, Index samples, Index outputs, const TrainingOptions& opt);
+// The whole training's estimated operations (vertex fit, times the knot search's trial fits).
+double training_flops(const BsplineController& c, Index samples, Index outputs, const TrainingOptions& opt);
 // The dual form (see dual_solver.cpp).
 VertexFit dual_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P,
                              const Eigen::MatrixXd& Y, const Penalty& pen, const TrainingOptions& opt, Eigen::MatrixXd& V);

@@ -2,6 +2,7 @@
 // optionally adapt the knots, and report why it stopped.
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "../util/names.hpp"
@@ -40,6 +41,7 @@ std::optional<OptionError> TrainingOptions::check() const {
   if (!(cg_tolerance > 0 && cg_tolerance < 1)) return bad("cg_tolerance", "must be in (0, 1)");
   if (knot_passes < 0 || knot_passes > 1000) return bad("knot_passes", "must be in 0..1000");
   if (!(min_knot_gap > 0 && min_knot_gap < 0.5)) return bad("min_knot_gap", "must be in (0, 0.5)");
+  if (!(max_flops > 0) || !std::isfinite(max_flops)) return bad("max_flops", "must be a finite number > 0");
   return std::nullopt;
 }
 
@@ -60,6 +62,17 @@ TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eige
     throw Error("train: the data have " + std::to_string(P.cols()) + " inputs and " + std::to_string(Y.cols()) +
                 " outputs, the controller " + std::to_string(c.inputs()) + " and " + std::to_string(c.outputs()));
   if (!P.allFinite() || !Y.allFinite()) throw Error("train: the samples contain NaN or Inf");
+  if (const double flops = detail::training_flops(c, P.rows(), Y.cols(), opt); flops > opt.max_flops) {
+    std::string grid;
+    for (const auto& k : c.knots()) grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
+    char b[64];
+    std::snprintf(b, sizeof b, "%.1e operations, over the cap of %.1e", flops, opt.max_flops);
+    throw OptionError("TrainingOptions.max_flops",
+                      "training the " + grid + " grid (" + std::to_string(c.rules()) + " rules) on " +
+                          std::to_string(P.rows()) + " samples would take about " + b +
+                          " (minutes to hours); use fewer basis functions (SkillOptions.basis)" +
+                          (opt.adapt_knots ? " or no knot adaptation" : "") + ", or raise the cap");
+  }
 
   TrainingSummary s;
   s.method = opt.method == FitMethod::gd ? (opt.batch ? "gd-batch" : "gd-online") : "lsq";

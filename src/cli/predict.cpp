@@ -51,7 +51,7 @@ void run(const PredictArgs& a) {
         for (auto& [k, v] : j["action"].items()) fmt::print(" {}={:.4g}", k, v.get<double>());
       fmt::print("  [{}", j["status"].get<std::string>());
       if (j.contains("reason")) fmt::print(": {}", j["reason"].get<std::string>());
-      if (j.contains("residual") && j["status"] != "error")
+      if (j.contains("residual") && j["status"] != "error" && j["status"] != "bad_input")
         fmt::print(", residual {:.3g} of {:.3g}, distance {:.3g} of {:.3g}", j["residual"].get<double>(),
                    j["residual_threshold"].get<double>(), j["distance"].get<double>(),
                    j["distance_threshold"].get<double>());

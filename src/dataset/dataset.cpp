@@ -2,10 +2,12 @@
 #include "eigenskill/dataset.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
+#include "../util/files.hpp"
 #include "../util/text.hpp"
 
 namespace eigenskill {
@@ -18,23 +20,39 @@ bool is_image_column(const std::string& name) { return name.rfind("image", 0) ==
 }  // namespace
 
 Dataset Dataset::open(const std::string& path) {
-  Dataset d;
-  if (fs::is_directory(path)) {
-    d.root_ = path;
-    d.csv_ = (fs::path(path) / "labels.csv").string();
-  } else {
-    d.csv_ = path;
-    d.root_ = fs::path(path).parent_path().string();
+  const bool folder = fs::is_directory(path);
+  const std::string csv = folder ? (fs::path(path) / "labels.csv").string() : path;
+  std::vector<std::uint8_t> bytes;
+  try {
+    bytes = util::read_file<DatasetError>(csv, "dataset labels", std::uint64_t{1} << 30);
+  } catch (const DatasetError& e) {
+    throw DatasetError(std::string(e.what()) + (folder ? " (a dataset folder needs a labels.csv)" : ""));
   }
-  std::ifstream in(d.csv_);
-  if (!in)
-    throw DatasetError("dataset '" + path + "': cannot open " + d.csv_ +
-                       (fs::is_directory(path) ? " (a dataset folder needs a labels.csv)" : ""));
+  return parse_csv(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), csv,
+                   folder ? path : fs::path(path).parent_path().string());
+}
+
+Dataset Dataset::parse_csv(std::string_view text, const std::string& name, const std::string& root) {
+  Dataset d;
+  d.csv_ = name;
+  d.root_ = root;
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // a UTF-8 byte-order mark (spreadsheets write one)
+  if (text.find('\0') != std::string_view::npos)
+    throw DatasetError(d.csv_ + ": contains a zero byte; a labels.csv is text (is this a binary file?)");
+  // lines end in \n, \r\n or \r alone (old Mac spreadsheets)
+  std::size_t at = 0;
+  auto getline = [&](std::string& line) {
+    if (at >= text.size()) return false;
+    const std::size_t end = std::min(text.find_first_of("\r\n", at), text.size());
+    line.assign(text.substr(at, end - at));
+    at = end + (end < text.size() && text[end] == '\r' && end + 1 < text.size() && text[end + 1] == '\n' ? 2 : 1);
+    return true;
+  };
   std::string line;
   std::size_t lineno = 0;
   std::vector<std::string> header;
   std::vector<std::vector<double>> rows;
-  while (std::getline(in, line)) {
+  while (getline(line)) {
     ++lineno;
     if (line.rfind("# outputs:", 0) == 0) {
       for (auto& c : split(line.substr(10)))
@@ -81,7 +99,12 @@ Dataset Dataset::open(const std::string& path) {
       double v = 0;
       if (!parse_double(cells[j], v) || !std::isfinite(v))
         throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": column '" + header[j] + "': '" + cells[j] +
-                           "' is not a finite number");
+                           (std::from_chars(cells[j].data(), cells[j].data() + cells[j].size(), v).ec ==
+                                    std::errc::result_out_of_range
+                                ? "' overflows a double"
+                            : parse_double(cells[j], v) ? "' is NaN or Inf"
+                                                        : "' is not a number") +
+                           "; labels must be finite numbers");
       vals.push_back(v);
     }
     rows.push_back(std::move(vals));
@@ -245,22 +268,17 @@ DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string>
   if (ec) throw DatasetError("dataset '" + folder_ + "': cannot create folder (" + ec.message() + ")");
   for (const auto& c : image_columns_)
     if (!is_image_column(c)) throw DatasetError("dataset writer: image column '" + c + "' must start with 'image'");
-  csv_ = std::fopen((fs::path(folder_) / "labels.csv.tmp").c_str(), "w");
-  if (!csv_) throw DatasetError("dataset '" + folder_ + "': cannot write labels.csv.tmp");
-  if (!default_outputs.empty()) std::fprintf(csv_, "# outputs: %s\n", util::join(default_outputs).c_str());
+  if (!default_outputs.empty()) csv_ += "# outputs: " + util::join(default_outputs) + "\n";
   std::vector<std::string> unit_items;
   for (const auto& [column, unit] : units) unit_items.push_back(column + "=" + unit);
-  if (!unit_items.empty()) std::fprintf(csv_, "# units: %s\n", util::join(unit_items).c_str());
+  if (!unit_items.empty()) csv_ += "# units: " + util::join(unit_items) + "\n";
   std::vector<std::string> header = image_columns_;
   header.insert(header.end(), numeric_columns_.begin(), numeric_columns_.end());
-  std::fprintf(csv_, "%s\n", util::join(header).c_str());
-}
-
-DatasetWriter::~DatasetWriter() {
-  if (csv_) std::fclose(csv_);
+  csv_ += util::join(header) + "\n";
 }
 
 void DatasetWriter::add(const Frame& frame, const std::vector<double>& numeric) {
+  if (finished_) throw DatasetError("dataset '" + folder_ + "': add after finish");
   if (frame.images.size() != image_columns_.size() || numeric.size() != numeric_columns_.size())
     throw DatasetError("dataset writer: frame has " + std::to_string(frame.images.size()) + " images and " +
                        std::to_string(numeric.size()) + " values, expected " + std::to_string(image_columns_.size()) +
@@ -277,17 +295,14 @@ void DatasetWriter::add(const Frame& frame, const std::vector<double>& numeric) 
     std::snprintf(num, sizeof num, "%.17g", v);
     line += (line.empty() ? "" : ",") + std::string(num);
   }
-  std::fprintf(csv_, "%s\n", line.c_str());
+  csv_ += line + "\n";
   ++rows_;
 }
 
 void DatasetWriter::finish() {
-  if (!csv_) return;
-  const bool ok = std::fflush(csv_) == 0;
-  std::fclose(csv_);
-  csv_ = nullptr;
-  if (!ok) throw DatasetError("dataset '" + folder_ + "': write failed");
-  fs::rename(fs::path(folder_) / "labels.csv.tmp", fs::path(folder_) / "labels.csv");
+  if (finished_) return;
+  util::write_file_atomic<DatasetError>((fs::path(folder_) / "labels.csv").string(), csv_.data(), csv_.size(), "dataset labels");
+  finished_ = true;
 }
 
 }  // namespace eigenskill

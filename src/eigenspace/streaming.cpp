@@ -62,7 +62,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_stream(PatternStream<T>& src, const E
   Matrix A = (Qprev * es.eigenvectors().rightCols(n).rowwise().reverse()).cast<T>();
   detail::orthonormalise(A);
   e.spectrum_ = es.eigenvalues().reverse().cwiseMax(0.0) / static_cast<double>(k - 1);
-  e.eigenvalues_ = e.spectrum_.head(n).cast<T>();
+  e.eigenvalues_ = e.spectrum_.head(n).template cast<T>();
   e.total_variance_ = (sumsq - static_cast<double>(k) * mean.squaredNorm()) / static_cast<double>(k - 1);
   e.summary_ = {"streaming", Termination::completed,
                 "block power iteration with " + std::to_string(l) + " vectors, " +

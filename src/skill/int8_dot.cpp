@@ -53,7 +53,7 @@ std::int64_t energy_portable(const ByteRegion& r) {
 
 #ifdef EIGENSKILL_HAVE_VNNI_KERNEL
 namespace {
-#define VNNI __attribute__((target("avx512f,avx512bw,avx512vnni")))
+#define VNNI __attribute__((target("avx512f,avx512bw,avx512vl,avx512vnni")))
 
 // (GCC 12's _mm512_reduce_add_epi32 warns falsely under a target attribute: sum a stored copy.)
 VNNI inline std::int64_t lanes_sum(__m512i v) {
@@ -158,7 +158,7 @@ const DotKernels& best_dot_kernels() {
 #ifdef EIGENSKILL_HAVE_VNNI_KERNEL
   static const DotKernels vnni{dot_vnni<std::int8_t>, dot_vnni<std::int16_t>, energy_vnni, "avx512-vnni"};
   static const bool have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                           __builtin_cpu_supports("avx512vnni");
+                           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512vnni");
   if (have) return vnni;
 #endif
   return portable_dot_kernels();

@@ -504,6 +504,8 @@ class ModelFile {
       s.message = r.str("eigenspace.message");
       s.passes = static_cast<int>(r.integer("eigenspace.passes", 0, 1'000'000));
     }
+    r.array<float>("eigenvectors", dim, n);  // the shapes first: nothing is allocated that the file does not hold
+    r.array<float>("mean", dim, 1);
     Eigen::MatrixXf basis(dim, n + 1);  // [A | m], read straight into place
     r.copy_into<float>("eigenvectors", dim, n, basis.data());
     r.copy_into<float>("mean", dim, 1, basis.data() + dim * n);

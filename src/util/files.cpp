@@ -85,7 +85,8 @@ void check_writable_target(const std::string& path, const std::string& what) {
 }
 
 template <typename E>
-void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what) {
+void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what,
+                       bool durable) {
   check_writable_target<E>(path, what);
   const std::filesystem::path target(path);
   const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
@@ -104,7 +105,7 @@ void write_file_atomic(const std::string& path, const void* data, std::size_t si
     if (w <= 0) fail("write failed (" + reason() + "; disk full?)");
     done += static_cast<std::size_t>(w);
   }
-  if (::fchmod(f.fd, 0644) != 0 || ::fsync(f.fd) != 0) fail("cannot finish the file (" + reason() + ")");
+  if (::fchmod(f.fd, 0644) != 0 || (durable && ::fsync(f.fd) != 0)) fail("cannot finish the file (" + reason() + ")");
   ::close(f.fd);
   f.fd = -1;
   if (::rename(tmpl.c_str(), path.c_str()) != 0) fail("cannot rename the finished file into place (" + reason() + ")");
@@ -118,7 +119,7 @@ bool same_file(const std::string& a, const std::string& b) {
 #define EIGENSKILL_FILES_FOR(E)                                                                                    \
   template std::vector<std::uint8_t> read_file<E>(const std::string&, const std::string&, std::uint64_t);        \
   template void check_writable_target<E>(const std::string&, const std::string&);                                \
-  template void write_file_atomic<E>(const std::string&, const void*, std::size_t, const std::string&);            \
+  template void write_file_atomic<E>(const std::string&, const void*, std::size_t, const std::string&, bool);      \
   template MappedFile MappedFile::open<E>(const std::string&, const std::string&, std::uint64_t);
 EIGENSKILL_FILES_FOR(Error)
 EIGENSKILL_FILES_FOR(ImageError)

@@ -19,9 +19,11 @@ std::vector<std::uint8_t> read_file(const std::string& path, const std::string& 
 template <typename E>
 void check_writable_target(const std::string& path, const std::string& what);
 
-// Writes bytes to path atomically (mkstemp in the same folder, fsync, rename).
+// Writes bytes to path atomically (mkstemp in the same folder, fsync unless !durable, rename);
+// the target must be a regular file or absent; the temporary is removed on every failure.
 template <typename E>
-void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what);
+void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what,
+                       bool durable = true);
 
 // A regular file mapped read-only (and pre-faulted): a model file is parsed where it lies.
 class MappedFile {
