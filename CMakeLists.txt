@@ -48,9 +48,10 @@ set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 # ---- the core library: image → dataset → preprocess → eigenspace → bspline → skill → servo.
-# Eigen and the standard library only (stb decodes images, privately).
-find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
-find_library(STB_LIBRARY stb REQUIRED)
+# Eigen and the standard library only; libpng and libjpeg-turbo decode images, privately.
+find_package(PNG REQUIRED)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+set(EIGENSKILL_IMAGE_LIBRARIES PNG::PNG PkgConfig::TURBOJPEG)
 add_library(eigenskill_objects OBJECT
   src/util/files.cpp
   src/image/image.cpp src/image/image_io.cpp
@@ -65,7 +66,7 @@ add_library(eigenskill_objects OBJECT
   src/servo/servo.cpp)
 target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_include_directories(eigenskill_objects PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(eigenskill_objects PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES})
 target_compile_features(eigenskill_objects PUBLIC cxx_std_20)
 # Eigen's memory layout must not depend on the SIMD level, or a consumer compiled with other
 # flags than the library frees Eigen's buffers the wrong way (a double free) or reads vectors at
@@ -79,7 +80,7 @@ target_include_directories(eigenskill PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(eigenskill PUBLIC cxx_std_20)
 target_compile_definitions(eigenskill PUBLIC EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
-target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE ${STB_LIBRARY})
+target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES})
 set_target_properties(eigenskill PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # ---- the simulated robot cell (MuJoCo 2.2 offscreen through OSMesa)
@@ -138,7 +139,7 @@ target_sources(eigenskill_cli PRIVATE $<TARGET_OBJECTS:eigenskill_objects> $<TAR
                $<TARGET_OBJECTS:eigenskill_experiments_objects> $<TARGET_OBJECTS:eigenskill_report_objects>)
 target_include_directories(eigenskill_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(eigenskill_cli PRIVATE EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
-target_link_libraries(eigenskill_cli PRIVATE Eigen3::Eigen Threads::Threads ${STB_LIBRARY} ${CMAKE_DL_LIBS}
+target_link_libraries(eigenskill_cli PRIVATE Eigen3::Eigen Threads::Threads ${EIGENSKILL_IMAGE_LIBRARIES} ${CMAKE_DL_LIBS}
                       CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
 

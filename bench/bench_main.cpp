@@ -6,6 +6,7 @@
 #include <random>
 
 #include "data.hpp"
+#include "frames.hpp"
 #include "eigenskill/bspline.hpp"
 #include "eigenskill/eigenspace.hpp"
 #include "eigenskill/preprocess.hpp"
@@ -155,14 +156,7 @@ const std::string& skill_dataset() {
     std::uniform_real_distribution<double> u(-1, 1);
     for (int i = 0; i < 400; ++i) {
       const double x = u(rng), y = u(rng), th = u(rng);
-      Image8 img(192, 144, 1);
-      for (int r = 0; r < 144; ++r)
-        for (int c = 0; c < 192; ++c) {
-          const double a = (c - 96 - 10 * x) * std::cos(0.3 * th) + (r - 72 - 10 * y) * std::sin(0.3 * th);
-          const double b = -(c - 96 - 10 * x) * std::sin(0.3 * th) + (r - 72 - 10 * y) * std::cos(0.3 * th);
-          img.at(c, r) = static_cast<std::uint8_t>(90 + 120 * std::exp(-(a * a / 800 + b * b / 200)) + 10 * std::sin(0.2 * c));
-        }
-      w.add(Frame{{img}, {}}, {-x, -y, -th});
+      w.add(Frame{{bench_frame(x, y, th)}, {}}, {-x, -y, -th});
     }
     w.finish();
     return d;

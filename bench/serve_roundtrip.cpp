@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "frames.hpp"
 #include "eigenskill/skill.hpp"
 
 using namespace eigenskill;
@@ -32,17 +33,6 @@ double median(std::vector<double> v) {
 double percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
-}
-
-Image8 frame(double x, double y, double th) {
-  Image8 img(192, 144, 1);
-  for (int r = 0; r < 144; ++r)
-    for (int c = 0; c < 192; ++c) {
-      const double a = (c - 96 - 10 * x) * std::cos(0.3 * th) + (r - 72 - 10 * y) * std::sin(0.3 * th);
-      const double b = -(c - 96 - 10 * x) * std::sin(0.3 * th) + (r - 72 - 10 * y) * std::cos(0.3 * th);
-      img.at(c, r) = static_cast<std::uint8_t>(90 + 120 * std::exp(-(a * a / 800 + b * b / 200)) + 10 * std::sin(0.2 * c));
-    }
-  return img;
 }
 
 // Reads one line from fd (blocking).
@@ -98,7 +88,7 @@ int main(int argc, char** argv) {
     std::uniform_real_distribution<double> u(-1, 1);
     for (int i = 0; i < 200; ++i) {
       const double x = u(rng), y = u(rng), th = u(rng);
-      w.add(Frame{{frame(x, y, th)}, {}}, {-x, -y, -th});
+      w.add(Frame{{bench_frame(x, y, th)}, {}}, {-x, -y, -th});
     }
     w.finish();
     SkillOptions o;
@@ -106,7 +96,7 @@ int main(int argc, char** argv) {
     o.basis = {11, 7, 7, 5, 5};
     o.validation_folds = 0;
     SkillModel::fit(Dataset::open((dir / "data").string()), o).save((dir / "m.esk").string());
-    write_image((dir / "f.pgm").string(), frame(0.2, -0.1, 0.3));
+    write_image((dir / "f.pgm").string(), bench_frame(0.2, -0.1, 0.3));
   }
   const std::string model = (dir / "m.esk").string(), pgm = (dir / "f.pgm").string();
 

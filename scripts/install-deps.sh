@@ -2,12 +2,12 @@
 # Installs the Debian packages eigenskill needs. Idempotent and quiet when all are present.
 # usage: scripts/install-deps.sh [build|test|demo|browser|fuzz]...
 set -euo pipefail
-build=(cmake g++ make pkg-config libeigen3-dev libcli11-dev nlohmann-json3-dev libfmt-dev libstb-dev
+build=(cmake g++ make pkg-config libeigen3-dev libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libturbojpeg0-dev
        libmujoco-dev libosmesa6-dev libgtest-dev libgmock-dev libbenchmark-dev
        pybind11-dev python3-dev python3-numpy)
 test=(python3-scipy python3-sklearn python3-matplotlib python3-pytest libopenblas0-pthread)
 browser=(chromium)
-fuzz=(clang-16 libfuzzer-16-dev)
+fuzz=(clang-16 libfuzzer-16-dev libclang-rt-16-dev)
 want=("${build[@]}")
 for group in "$@"; do
   case "$group" in

@@ -48,6 +48,12 @@ endforeach()
 add_test(NAME install.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(install.find_package PROPERTIES TIMEOUT 600 LABELS slow)
 
+# Every code block of the API reference, compiled and run.
+if(EIGENSKILL_PYTHON)
+  add_test(NAME docs.api COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(docs.api PROPERTIES TIMEOUT 300 LABELS slow)
+endif()
+
 # The HTML report in a real browser (headless Chromium).
 add_test(NAME report.browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(report.browser PROPERTIES TIMEOUT 300 LABELS slow)

@@ -193,7 +193,7 @@ TEST(HostileImage, TruncatedOversizedAndOddFilesAreRefusedByName) {
   EXPECT_NE(refusal(bytes("P5\n2 2\n0\n    ")).find("maximum value is 0"), std::string::npos);
   EXPECT_NE(refusal(bytes("P2\n2 2\n255\n1 2 3 4\n")).find("ASCII"), std::string::npos);
   EXPECT_NE(refusal({}).find("empty file"), std::string::npos);
-  EXPECT_NE(refusal(bytes("not an image at all")).find("cannot decode"), std::string::npos);
+  EXPECT_NE(refusal(bytes("not an image at all")).find("not a PNG, JPEG"), std::string::npos);
   // 16-bit samples keep their value scaled to 8 bits: 65535 → 255, 32896 → 128
   const std::vector<std::uint8_t> p16 = {'P', '5', ' ', '2', ' ', '1', ' ', '6', '5', '5', '3', '5', ' ', 0xFF, 0xFF, 0x80, 0x80};
   const Image8 w = decode_image(p16, "p16");

@@ -1,14 +1,32 @@
 #!/usr/bin/env bash
-# cmake --install into a temporary prefix, then build and run examples/01 against it.
+# The C++ package: find_package(eigenskill) from the build tree and from a cmake --install
+# prefix, consumers built with default flags (no build type, no -march) and with -O2
+# -march=x86-64 against the -march=native library, each run; the installed command finds its scenes.
 set -euo pipefail
 BUILD=$1 SRC=$2
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
+consume() {  # consume NAME PREFIX [CMAKE ARGS...]
+  local name=$1 prefix=$2
+  shift 2
+  cmake -S "$SRC/examples/standalone" -B "$T/$name" -DCMAKE_PREFIX_PATH="$prefix" "$@" >/dev/null
+  cmake --build "$T/$name" >/dev/null
+  "$T/$name/consumer" "$T/$name.png" >/dev/null
+  test -s "$T/$name.png"
+  "$T/$name/consumer_sim" "$T/${name}_sim.png" >/dev/null
+  test -s "$T/${name}_sim.png"
+  echo "ok: consumer '$name' builds and runs"
+}
+consume build-tree "$BUILD"                                   # default flags, from the build tree
 cmake --install "$BUILD" --prefix "$T/prefix" >/dev/null
-cmake -S "$SRC/examples/standalone" -B "$T/build" -DCMAKE_PREFIX_PATH="$T/prefix" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$T/build" >/dev/null
-"$T/build/consumer" "$T/out.png"
-test -s "$T/out.png"
+consume installed "$T/prefix"                                 # default flags, installed
+consume installed-o2 "$T/prefix" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS="-O2 -march=x86-64"
+# by hand, as the README says: the include folder, Eigen, -leigenskill — no private libraries, no defines
+g++ -std=c++20 -I"$T/prefix/include" $(pkg-config --cflags eigen3) "$SRC/examples/01_eigenspace.cpp" -o "$T/by_hand" \
+    -L"$T/prefix/lib" -leigenskill -Wl,-rpath,"$T/prefix/lib"
+"$T/by_hand" "$T/by_hand.png" >/dev/null && test -s "$T/by_hand.png"
+echo "ok: a consumer linked by hand with default flags runs"
 test -x "$T/prefix/bin/eigenskill"
 "$T/prefix/bin/eigenskill" sim view --scenario grasp --out "$T/v.png" >/dev/null  # installed scenes are found
+test -s "$T/v.png"
 echo "ok: installed package builds and runs"

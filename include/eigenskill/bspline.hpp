@@ -9,7 +9,7 @@
 // This module knows nothing of images: inputs are plain vectors.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <array>
 #include <cstdint>
 #include <optional>

@@ -3,7 +3,7 @@
 // knows the true pose error, which is kept apart (GroundTruth) so it can only score a stop.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <optional>
 
 #include "eigenskill/frame.hpp"

@@ -2,7 +2,7 @@
 // or a plain numeric CSV file. See docs/dataset-format.md.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <array>
 #include <cstdio>
 #include <functional>

@@ -21,7 +21,7 @@
 // first such index), so the basis does not depend on the solver or on the order of the data.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <cstdint>
 #include <optional>
 #include <string>

@@ -10,7 +10,7 @@
 // scored with the simulator's true pose error.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <array>
 #include <optional>
 #include <random>

@@ -88,10 +88,11 @@ struct Roi {
 std::uint64_t max_image_pixels();
 void set_max_image_pixels(std::uint64_t pixels);
 
-// Reads PGM, PPM, PNG, JPEG (and what else stb_image reads) as 8-bit gray or RGB; only regular
-// files (a FIFO, device or folder is refused by name). Binary PGM/PPM are decoded here, exactly:
-// 8- or 16-bit samples (16-bit keeps the high byte), and a file with fewer pixel bytes than its
-// header promises is refused. Gray+alpha and RGBA lose their alpha. Throws ImageError naming the file.
+// Reads PNG (libpng), JPEG (libjpeg-turbo) and binary PGM/PPM as 8-bit gray or RGB; only regular
+// files (a FIFO, device or folder is refused by name). PGM/PPM samples of 8 or 16 bits are scaled
+// by their maximum value; a file with fewer pixel bytes than its header promises, a PNG without
+// its end chunk and a JPEG with a cut-off or corrupt scan are refused. Alpha is composited on
+// black. Throws ImageError naming the file.
 Image8 read_image(const std::string& path);
 Image8 decode_image(std::span<const std::uint8_t> bytes, const std::string& name);  // the same from memory
 // Writes by extension: .png (gray or RGB), .pgm (gray), .ppm (RGB), through a fresh temporary file

@@ -6,7 +6,7 @@
 // force/torque readings) are concatenated into one input vector.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <array>
 #include <optional>
 #include <span>

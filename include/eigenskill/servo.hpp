@@ -5,7 +5,7 @@
 // of tolerance), never to make it.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <optional>
 #include <string>
 #include <vector>

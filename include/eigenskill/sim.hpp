@@ -5,7 +5,7 @@
 // A user scene (MJCF) can be used instead by naming its camera, moved body and sensors.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <cstdint>
 #include <functional>
 #include <memory>

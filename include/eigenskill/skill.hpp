@@ -3,7 +3,7 @@
 // trained offline from a dataset recorded around the goal pose, applied online per frame.
 #pragma once
 
-#include <Eigen/Core>
+#include "eigenskill/eigen.hpp"
 #include <cstdint>
 #include <functional>
 #include <memory>

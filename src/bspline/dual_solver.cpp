@@ -90,12 +90,6 @@ RowMat apply_rows_t(const Design& d, const RowMat& A) {  // Bᵀ A
     }
   return g;
 }
-
-std::string sci(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2g", v);
-  return b;
-}
 }  // namespace
 
 VertexFit dual_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P,

@@ -84,12 +84,6 @@ struct Smoothness {
     return dg;
   }
 };
-
-std::string sci(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2g", v);
-  return b;
-}
 }  // namespace
 
 Eigen::VectorXd rms_of(const Design& d, const Eigen::MatrixXd& V, const Eigen::MatrixXd& Y) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,12 @@ double training_flops(const BsplineController& c, Index samples, Index outputs, 
 VertexFit dual_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P,
                              const Eigen::MatrixXd& Y, const Penalty& pen, const TrainingOptions& opt, Eigen::MatrixXd& V);
 inline constexpr Index kDualMaxSamples = 3000;  // G is K×K dense
+// A number in messages: two significant digits.
+inline std::string sci(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2g", v);
+  return b;
+}
 // Gradient descent on the squared error (the paper's step 5), from V.
 VertexFit gradient_descent(const Design& d, const Eigen::MatrixXd& Y, const TrainingOptions& opt, Eigen::MatrixXd& V);
 

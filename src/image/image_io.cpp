@@ -1,8 +1,9 @@
-// Image file I/O. Binary PGM/PPM are decoded here (exactly, refusing truncated files); the other
-// formats through stb_image from memory (Debian libstb-dev), after the header's size is checked
-// against the pixel cap. Files are read whole through util::read_file: regular files only.
-#include <stb/stb_image.h>
-#include <stb/stb_image_write.h>
+// Image file I/O. Binary PGM/PPM are decoded here (exactly, refusing truncated files); PNG through
+// libpng's simplified API and JPEG through libjpeg-turbo (both fuzzed upstream, OSS-Fuzz), each
+// after its header's size is checked against the pixel cap. Files are read whole through
+// util::read_file: regular files only.
+#include <png.h>
+#include <turbojpeg.h>
 
 #include <algorithm>
 #include <atomic>
@@ -94,10 +95,52 @@ bool jpeg_complete(std::span<const std::uint8_t> b) {
   return false;
 }
 
-void append(void* context, void* data, int size) {
-  auto* out = static_cast<std::vector<std::uint8_t>*>(context);
-  const auto* p = static_cast<const std::uint8_t*>(data);
-  out->insert(out->end(), p, p + size);
+// PNG: 8-bit gray or RGB out of any PNG (16-bit, palette, gray+alpha, RGBA: alpha composited on
+// black by libpng). A cut-off file is refused: libpng checks the chunk CRCs, and the end chunk
+// must be there.
+Image8 decode_png(std::span<const std::uint8_t> b, const std::string& name) {
+  static constexpr std::uint8_t kIend[4] = {'I', 'E', 'N', 'D'};
+  if (std::search(b.begin() + 8, b.end(), std::begin(kIend), std::end(kIend)) == b.end())
+    fail(name, "truncated PNG (no IEND chunk)");
+  png_image png{};
+  png.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_memory(&png, b.data(), b.size()))
+    fail(name, std::string("cannot decode the PNG (") + png.message + ")");
+  struct Free {
+    png_image* p;
+    ~Free() { png_image_free(p); }
+  } free_png{&png};
+  check_size(name, png.width, png.height);
+  const int channels = (png.format & PNG_FORMAT_FLAG_COLOR) ? 3 : 1;
+  png.format = channels == 3 ? PNG_FORMAT_RGB : PNG_FORMAT_GRAY;
+  Image8 img(static_cast<int>(png.width), static_cast<int>(png.height), channels);
+  if (!png_image_finish_read(&png, nullptr, img.pixels.data(), static_cast<png_int_32>(png.width) * channels, nullptr))
+    fail(name, std::string("cannot decode the PNG (") + png.message + ")");
+  return img;
+}
+
+// JPEG: gray stays gray, the rest becomes RGB; any libjpeg warning (a cut-off scan, corrupt
+// data) is an error, so a damaged file is never decoded to made-up pixels.
+Image8 decode_jpeg(std::span<const std::uint8_t> b, const std::string& name) {
+  if (!jpeg_complete(b)) fail(name, "truncated JPEG (no end-of-image marker after the last scan)");
+  if (b.size() > std::numeric_limits<unsigned long>::max()) fail(name, "file too large");
+  struct Handle {
+    tjhandle h = tjInitDecompress();
+    ~Handle() {
+      if (h) tjDestroy(h);
+    }
+  } t;
+  if (!t.h) fail(name, "cannot start the JPEG decoder");
+  int w = 0, h = 0, subsampling = 0, colourspace = 0;
+  if (tjDecompressHeader3(t.h, b.data(), static_cast<unsigned long>(b.size()), &w, &h, &subsampling, &colourspace) != 0)
+    fail(name, std::string("cannot decode the JPEG (") + tjGetErrorStr2(t.h) + ")");
+  check_size(name, static_cast<std::uint64_t>(std::max(w, 0)), static_cast<std::uint64_t>(std::max(h, 0)));
+  const int channels = colourspace == TJCS_GRAY ? 1 : 3;
+  Image8 img(w, h, channels);
+  if (tjDecompress2(t.h, b.data(), static_cast<unsigned long>(b.size()), img.pixels.data(), w, 0, h,
+                    channels == 1 ? TJPF_GRAY : TJPF_RGB, TJFLAG_STOPONWARNING) != 0)
+    fail(name, std::string("cannot decode the JPEG (") + tjGetErrorStr2(t.h) + ")");
+  return img;
 }
 }  // namespace
 
@@ -109,32 +152,10 @@ Image8 decode_image(std::span<const std::uint8_t> b, const std::string& name) {
   if (b.size() >= 2 && b[0] == 'P' && (b[1] == '5' || b[1] == '6')) return decode_pnm(b, name);
   if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '4')
     fail(name, "ASCII or 1-bit PNM (P1-P4) is not read; convert it to binary PGM/PPM (P5/P6) or PNG");
-  if (b.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) fail(name, "file too large to decode");
-  const auto len = static_cast<int>(b.size());
-  int w = 0, h = 0, c = 0;
-  if (!stbi_info_from_memory(b.data(), len, &w, &h, &c))
-    fail(name, std::string("cannot decode (") + stbi_failure_reason() + "; PNG, JPEG, BMP, binary PGM/PPM are read)");
-  check_size(name, static_cast<std::uint64_t>(std::max(w, 0)), static_cast<std::uint64_t>(std::max(h, 0)));
-  if (b.size() >= 2 && b[0] == 0xFF && b[1] == 0xD8 && !jpeg_complete(b))
-    fail(name, "truncated JPEG (no end-of-image marker after the last scan)");
-  // PNG: stb checks neither chunk CRCs nor the end chunk, so a cut-off file could decode
   static constexpr std::uint8_t kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-  static constexpr std::uint8_t kIend[4] = {'I', 'E', 'N', 'D'};
-  if (b.size() >= 8 && std::memcmp(b.data(), kPng, 8) == 0 &&
-      std::search(b.begin() + 8, b.end(), std::begin(kIend), std::end(kIend)) == b.end())
-    fail(name, "truncated PNG (no IEND chunk)");
-  std::unique_ptr<unsigned char, void (*)(void*)> data(stbi_load_from_memory(b.data(), len, &w, &h, &c, 0), stbi_image_free);
-  if (!data) {
-    const std::string why = stbi_failure_reason();
-    fail(name, why == "outofdata" ? "truncated (the image data ends early)" : "cannot decode (" + why + ")");
-  }
-  if (w <= 0 || h <= 0 || c < 1 || c > 4) fail(name, "empty image");
-  const int out_c = c <= 2 ? 1 : 3;  // alpha is dropped
-  Image8 img(w, h, out_c);
-  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  for (std::size_t i = 0; i < n; ++i)
-    for (int k = 0; k < out_c; ++k) img.pixels[i * out_c + k] = data.get()[i * c + k];
-  return img;
+  if (b.size() >= 8 && std::memcmp(b.data(), kPng, 8) == 0) return decode_png(b, name);
+  if (b.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return decode_jpeg(b, name);
+  fail(name, "not a PNG, JPEG or binary PGM/PPM file (convert it to one of them)");
 }
 
 Image8 read_image(const std::string& path) {
@@ -151,8 +172,19 @@ void write_image(const std::string& path, const Image8& img) {
   const std::string ext = std::filesystem::path(path).extension().string();
   std::vector<std::uint8_t> out;
   if (ext == ".png") {
-    if (!stbi_write_png_to_func(append, &out, img.width, img.height, img.channels, img.pixels.data(), img.width * img.channels))
-      throw ImageError("write '" + path + "': cannot encode the PNG");
+    png_image png{};
+    png.version = PNG_IMAGE_VERSION;
+    png.width = static_cast<png_uint_32>(img.width);
+    png.height = static_cast<png_uint_32>(img.height);
+    png.format = img.channels == 1 ? PNG_FORMAT_GRAY : PNG_FORMAT_RGB;
+    png_alloc_size_t size = 0;
+    const auto stride = static_cast<png_int_32>(img.width * img.channels);
+    if (!png_image_write_get_memory_size(png, size, 0, img.pixels.data(), stride, nullptr))
+      throw ImageError("write '" + path + "': cannot encode the PNG (" + png.message + ")");
+    out.resize(size);
+    if (!png_image_write_to_memory(&png, out.data(), &size, 0, img.pixels.data(), stride, nullptr))
+      throw ImageError("write '" + path + "': cannot encode the PNG (" + png.message + ")");
+    out.resize(size);
   } else if (ext == ".pgm" || ext == ".ppm") {
     if ((ext == ".pgm") != (img.channels == 1))
       throw ImageError("write '" + path + "': " + ext + " needs " + (ext == ".pgm" ? "a gray" : "an RGB") + " image");
