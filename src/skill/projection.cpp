@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include "int8_dot.hpp"
 
@@ -29,28 +30,39 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
   wide_.resize(static_cast<std::size_t>(n_ + 1) * dim);
   narrow_.resize(static_cast<std::size_t>(N - n_) * dim);
   col_scale_.resize(static_cast<std::size_t>(cols_));
-  Eigen::MatrixXd dequantised(image_dim_, cols_);
-  for (int c = 0; c < cols_; ++c) {
+  // Quantise column c to q = round(v / s), s = max|v| / top, and return its dequantised copy s·q
+  // (the mean column first: atm_ and the mean's norm are computed from what project() will use).
+  // At load time too, so float arithmetic and nearbyint (vectorised) rather than lround.
+  std::vector<float> deq(dim), mean_deq(dim);
+  auto quantise = [&](int c, std::vector<float>& out) {
     const bool wide = c < n_ || c == N;
-    const double top = wide ? kMax16 : 127;
     const auto col = e.basis().col(c).head(image_dim_);
-    const double peak = col.cwiseAbs().maxCoeff();
-    const double s = peak > 0 ? peak / top : 1.0;
+    const float peak = col.cwiseAbs().maxCoeff();
+    const float s = peak > 0 ? peak / static_cast<float>(wide ? kMax16 : 127) : 1.0f, inv = 1 / s;
     col_scale_[static_cast<std::size_t>(c)] = s;
     const std::size_t at = static_cast<std::size_t>(wide ? (c == N ? n_ : c) : c - n_) * dim;
-    for (Index j = 0; j < image_dim_; ++j) {
-      const long v = std::lround(static_cast<double>(col[j]) / s);
-      if (wide)
-        wide_[at + static_cast<std::size_t>(j)] = static_cast<std::int16_t>(v);
-      else
-        narrow_[at + static_cast<std::size_t>(j)] = static_cast<std::int8_t>(v);
-      dequantised(j, c) = s * static_cast<double>(v);
+    const float* v = col.data();
+    if (wide) {
+      std::int16_t* q = wide_.data() + at;
+      for (std::size_t j = 0; j < dim; ++j) q[j] = static_cast<std::int16_t>(std::nearbyint(v[j] * inv));
+      for (std::size_t j = 0; j < dim; ++j) out[j] = s * static_cast<float>(q[j]);
+    } else {
+      std::int8_t* q = narrow_.data() + at;
+      for (std::size_t j = 0; j < dim; ++j) q[j] = static_cast<std::int8_t>(std::nearbyint(v[j] * inv));
+      for (std::size_t j = 0; j < dim; ++j) out[j] = s * static_cast<float>(q[j]);
     }
+  };
+  quantise(static_cast<int>(N), mean_deq);
+  atm_.resize(N);
+  for (int c = 0; c < N; ++c) {
+    quantise(c, deq);
+    double dot = 0;
+    for (std::size_t j = 0; j < dim; ++j) dot += static_cast<double>(deq[j]) * mean_deq[j];
+    atm_[c] = dot;
   }
+  mean_norm2_ = 0;
+  for (std::size_t j = 0; j < dim; ++j) mean_norm2_ += static_cast<double>(mean_deq[j]) * mean_deq[j];
   numeric_rows_ = e.basis().bottomRows(numeric);
-  const Eigen::VectorXd mean = dequantised.col(N);
-  atm_ = dequantised.leftCols(N).transpose() * mean;
-  mean_norm2_ = mean.squaredNorm();
   if (numeric) {
     const Eigen::MatrixXd nr = numeric_rows_.cast<double>();
     atm_ += nr.leftCols(N).transpose() * nr.col(N);

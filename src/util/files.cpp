@@ -46,9 +46,27 @@ MappedFile MappedFile::open(const std::string& path, const std::string& what, st
   Fd f;
   const std::uint64_t size = open_regular<E>(path, what, max_bytes, f);
   if (size == 0) return MappedFile(nullptr, 0);
-  void* p = ::mmap(nullptr, static_cast<std::size_t>(size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, f.fd, 0);
-  if (p == MAP_FAILED) throw E(what + " '" + path + "': cannot map the file (" + reason() + ")");
-  return MappedFile(p, static_cast<std::size_t>(size));
+  // Read into anonymous memory backed by transparent huge pages where the kernel allows them: a
+  // model of a few MB then costs a couple of page faults instead of a thousand (the one-shot
+  // predict is dominated by them), and a file changed on disk cannot change the bytes under us.
+  const std::size_t n = static_cast<std::size_t>(size), huge = std::size_t{1} << 21;
+  const std::size_t reserved = (n + huge - 1) / huge * huge + huge;  // room to start on a 2 MB boundary
+  void* base = ::mmap(nullptr, reserved, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+  if (base == MAP_FAILED)
+    throw E(what + " '" + path + "': cannot allocate " + std::to_string(n) + " bytes (" + reason() + ")");
+  MappedFile m(base, reserved);
+  void* p = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(base) + huge - 1) & ~(huge - 1));
+  m.offset_ = static_cast<std::size_t>(static_cast<char*>(p) - static_cast<char*>(base));
+  m.bytes_ = n;
+  ::madvise(p, reserved - m.offset_, MADV_HUGEPAGE);  // advice only: fine if refused
+  for (std::size_t got = 0; got < n;) {
+    const ssize_t r = ::read(f.fd, static_cast<char*>(p) + got, n - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) throw E(what + " '" + path + "': read failed (" + reason() + ")");
+    if (r == 0) throw E(what + " '" + path + "': the file shrank while it was read");
+    got += static_cast<std::size_t>(r);
+  }
+  return m;
 }
 
 MappedFile::~MappedFile() {

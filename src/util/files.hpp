@@ -25,22 +25,25 @@ template <typename E>
 void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what,
                        bool durable = true);
 
-// A regular file mapped read-only (and pre-faulted): a model file is parsed where it lies.
+// A regular file read whole into memory (2 MB aligned, huge pages advised): a model file is parsed where it lies.
 class MappedFile {
  public:
   template <typename E>
   static MappedFile open(const std::string& path, const std::string& what, std::uint64_t max_bytes);
-  MappedFile(MappedFile&& o) noexcept : data_(o.data_), size_(o.size_) { o.data_ = nullptr, o.size_ = 0; }
+  MappedFile(MappedFile&& o) noexcept : data_(o.data_), size_(o.size_), offset_(o.offset_), bytes_(o.bytes_) {
+    o.data_ = nullptr, o.size_ = 0;
+  }
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;
   MappedFile& operator=(MappedFile&&) = delete;
   ~MappedFile();
-  std::span<const std::uint8_t> bytes() const { return {static_cast<const std::uint8_t*>(data_), size_}; }
+  std::span<const std::uint8_t> bytes() const { return {static_cast<const std::uint8_t*>(data_) + offset_, bytes_}; }
 
  private:
   MappedFile(void* data, std::size_t size) : data_(data), size_(size) {}
   void* data_ = nullptr;
-  std::size_t size_ = 0;
+  std::size_t size_ = 0;              // of the mapping
+  std::size_t offset_ = 0, bytes_ = 0;  // where the file's bytes are in it
 };
 
 // True when a and b name the same existing file (device and inode).
