@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "data.hpp"
 #include "frames.hpp"
@@ -201,6 +202,33 @@ BENCHMARK_CAPTURE(BM_SkillPredict, auto, Projection::automatic)->Unit(benchmark:
 // the cost of the novelty eigenvectors: the distance test in the controller's 5-eigenvector space
 BENCHMARK_CAPTURE(BM_SkillPredict, fixed_novelty5, Projection::fixed, 5)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_SkillPredict, float_novelty5, Projection::float32, 5)->Unit(benchmark::kMicrosecond);
+
+// STREAM-like read bandwidth (sum of a float array) from L2-sized and memory-sized buffers: the
+// bound for the projection (885 KB of eigenvectors) and for the large fits (X read once per pass).
+void BM_ReadBandwidth(benchmark::State& st) {
+  const auto n = static_cast<std::size_t>(st.range(0)) / sizeof(float);
+  std::vector<float> a(n, 1.0f);
+  for (auto _ : st) {
+    Eigen::Map<const Eigen::VectorXf> v(a.data(), static_cast<Eigen::Index>(n));
+    benchmark::DoNotOptimize(v.sum());
+  }
+  st.SetBytesProcessed(static_cast<std::int64_t>(st.iterations()) * static_cast<std::int64_t>(n * sizeof(float)));
+}
+BENCHMARK(BM_ReadBandwidth)->Arg(885 * 1024)->Arg(256 << 20)->Unit(benchmark::kMicrosecond);
+
+// STREAM triad a = b + s·c on memory-sized arrays (two reads, one write per element).
+void BM_StreamTriad(benchmark::State& st) {
+  const std::size_t n = (64u << 20) / sizeof(float);
+  std::vector<float> a(n), b(n, 1.0f), c(n, 2.0f);
+  for (auto _ : st) {
+    Eigen::Map<Eigen::VectorXf>(a.data(), static_cast<Eigen::Index>(n)) =
+        Eigen::Map<const Eigen::VectorXf>(b.data(), static_cast<Eigen::Index>(n)) +
+        3.0f * Eigen::Map<const Eigen::VectorXf>(c.data(), static_cast<Eigen::Index>(n));
+    benchmark::ClobberMemory();
+  }
+  st.SetBytesProcessed(static_cast<std::int64_t>(st.iterations()) * static_cast<std::int64_t>(3 * n * sizeof(float)));
+}
+BENCHMARK(BM_StreamTriad)->Unit(benchmark::kMillisecond);
 }  // namespace
 
 BENCHMARK_MAIN();
