@@ -75,10 +75,16 @@ Image8 decode_pnm(std::span<const std::uint8_t> b, const std::string& name) {
                    std::to_string(w) + "x" + std::to_string(h) + " header promises");
   Image8 img(static_cast<int>(w), static_cast<int>(h), channels);
   const std::uint8_t* s = b.data() + i;
-  for (std::uint64_t k = 0; k < samples; ++k) {
-    const std::uint64_t v = bytes_per_sample == 1 ? s[k] : (std::uint64_t{s[2 * k]} << 8 | s[2 * k + 1]);
-    // samples above MAXVAL are invalid PNM; clamp rather than wrap
-    img.pixels[k] = static_cast<std::uint8_t>((std::min(v, maxval) * 255 + maxval / 2) / maxval);
+  // samples scaled to 0..255 by MAXVAL, rounded; samples above MAXVAL are invalid PNM: clamped
+  auto scale = [maxval](std::uint64_t v) { return static_cast<std::uint8_t>((std::min(v, maxval) * 255 + maxval / 2) / maxval); };
+  if (maxval == 255) {
+    std::memcpy(img.pixels.data(), s, samples);
+  } else if (bytes_per_sample == 1) {
+    std::uint8_t table[256];
+    for (int v = 0; v < 256; ++v) table[v] = scale(static_cast<std::uint64_t>(v));
+    for (std::uint64_t k = 0; k < samples; ++k) img.pixels[k] = table[s[k]];
+  } else {
+    for (std::uint64_t k = 0; k < samples; ++k) img.pixels[k] = scale(std::uint64_t{s[2 * k]} << 8 | s[2 * k + 1]);
   }
   return img;
 }
