@@ -507,6 +507,7 @@ class ModelFile {
     r.array<float>("eigenvectors", dim, n);  // the shapes first: nothing is allocated that the file does not hold
     r.array<float>("mean", dim, 1);
     Eigen::MatrixXf basis(dim, n + 1);  // [A | m], read straight into place
+    util::prefault(basis.data(), static_cast<std::size_t>(basis.size()) * sizeof(float));
     r.copy_into<float>("eigenvectors", dim, n, basis.data());
     r.copy_into<float>("mean", dim, 1, basis.data() + dim * n);
     Eigen::VectorXf vals = r.vector<float>("eigenvalues", n);

@@ -129,6 +129,17 @@ void write_file_atomic(const std::string& path, const void* data, std::size_t si
   if (::rename(tmpl.c_str(), path.c_str()) != 0) fail("cannot rename the finished file into place (" + reason() + ")");
 }
 
+void prefault(void* p, std::size_t n) noexcept {
+  const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+  const auto lo = reinterpret_cast<std::uintptr_t>(p) & ~(page - 1);
+  const auto hi = (reinterpret_cast<std::uintptr_t>(p) + n + page - 1) & ~(page - 1);
+  if (n < (std::size_t{1} << 18)) return;  // small buffers: not worth a system call
+  ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+#ifdef MADV_POPULATE_WRITE
+  ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_POPULATE_WRITE);
+#endif
+}
+
 bool same_file(const std::string& a, const std::string& b) {
   struct stat sa{}, sb{};
   return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;

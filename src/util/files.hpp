@@ -46,6 +46,11 @@ class MappedFile {
   std::size_t offset_ = 0, bytes_ = 0;  // where the file's bytes are in it
 };
 
+// Advises the kernel to back [p, p + n) with huge pages and to fault it in now, in one call: a
+// fresh multi-MB buffer then costs one system call instead of a page fault per 4 KB (which
+// dominate loading a model in a one-shot command). Advice only: ignored where unsupported.
+void prefault(void* p, std::size_t n) noexcept;
+
 // True when a and b name the same existing file (device and inode).
 bool same_file(const std::string& a, const std::string& b);
 
