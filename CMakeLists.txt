@@ -81,7 +81,8 @@ target_include_directories(eigenskill PUBLIC
 target_compile_features(eigenskill PUBLIC cxx_std_20)
 target_compile_definitions(eigenskill PUBLIC EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES})
-set_target_properties(eigenskill PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+set_target_properties(eigenskill PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                      SKIP_BUILD_RPATH ON INSTALL_RPATH "")  # needs no library of ours (see the command below)
 
 # ---- the simulated robot cell (MuJoCo 2.2 offscreen through OSMesa)
 # Debian's mujocoConfig.cmake names a qhull include folder that the package does not ship,
@@ -103,7 +104,7 @@ target_compile_definitions(eigenskill_sim_objects PRIVATE
   EIGENSKILL_INSTALLED_SCENE_DIR="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/scenes")
 add_library(eigenskill_sim SHARED $<TARGET_OBJECTS:eigenskill_sim_objects>)
 add_library(eigenskill::sim ALIAS eigenskill_sim)
-set_target_properties(eigenskill_sim PROPERTIES EXPORT_NAME sim VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+set_target_properties(eigenskill_sim PROPERTIES BUILD_WITH_INSTALL_RPATH ON INSTALL_RPATH "$ORIGIN" EXPORT_NAME sim VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 target_link_libraries(eigenskill_sim PUBLIC eigenskill PRIVATE ${CMAKE_DL_LIBS})
 
 # ---- the paper's experiments (Table 1, grasp, Fig. 3) and the report
@@ -113,7 +114,7 @@ add_library(eigenskill_experiments_objects OBJECT
 target_link_libraries(eigenskill_experiments_objects PUBLIC eigenskill_objects PRIVATE nlohmann_json::nlohmann_json)
 add_library(eigenskill_experiments SHARED $<TARGET_OBJECTS:eigenskill_experiments_objects>)
 add_library(eigenskill::experiments ALIAS eigenskill_experiments)
-set_target_properties(eigenskill_experiments PROPERTIES EXPORT_NAME experiments VERSION ${PROJECT_VERSION}
+set_target_properties(eigenskill_experiments PROPERTIES BUILD_WITH_INSTALL_RPATH ON INSTALL_RPATH "$ORIGIN" EXPORT_NAME experiments VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR})
 target_link_libraries(eigenskill_experiments PUBLIC eigenskill_sim)
 
@@ -124,7 +125,7 @@ target_compile_definitions(eigenskill_report_objects PRIVATE
   EIGENSKILL_INSTALLED_REPORT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/eigenskill/report.py")
 add_library(eigenskill_report SHARED $<TARGET_OBJECTS:eigenskill_report_objects>)
 add_library(eigenskill::report ALIAS eigenskill_report)
-set_target_properties(eigenskill_report PROPERTIES EXPORT_NAME report VERSION ${PROJECT_VERSION}
+set_target_properties(eigenskill_report PROPERTIES BUILD_WITH_INSTALL_RPATH ON INSTALL_RPATH "$ORIGIN" EXPORT_NAME report VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR})
 target_link_libraries(eigenskill_report PUBLIC eigenskill)
 
@@ -132,7 +133,10 @@ target_link_libraries(eigenskill_report PUBLIC eigenskill)
 add_executable(eigenskill_cli
   src/cli/main.cpp src/cli/common.cpp src/cli/sim.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
   src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/robot.cpp)
-set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill)
+# No RUNPATH at all: the command loads no shared library of ours. (CMake's computed build RUNPATH
+# for these targets held empty entries, i.e. the current folder: every start searched it first,
+# and a library planted there would have been loaded.)
+set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill SKIP_BUILD_RPATH ON INSTALL_RPATH "")
 # The command links the library's objects directly: one executable with no libraries of ours to
 # load and relocate at start-up (a one-shot `eigenskill predict` is dominated by start-up).
 target_sources(eigenskill_cli PRIVATE $<TARGET_OBJECTS:eigenskill_objects> $<TARGET_OBJECTS:eigenskill_sim_objects>
@@ -152,8 +156,8 @@ if(EIGENSKILL_PYTHON)
   set(EIGENSKILL_PYTHON_DIR ${CMAKE_CURRENT_BINARY_DIR}/python/eigenskill)
   pybind11_add_module(eigenskill_python NO_EXTRAS src/python/module.cpp)  # no LTO: GCC 12 warns falsely through it
   set_target_properties(eigenskill_python PROPERTIES OUTPUT_NAME _eigenskill LIBRARY_OUTPUT_DIRECTORY ${EIGENSKILL_PYTHON_DIR}
-                        BUILD_RPATH ${CMAKE_CURRENT_BINARY_DIR}
-                        INSTALL_RPATH "$ORIGIN/../../../../${CMAKE_INSTALL_LIBDIR}")
+                        BUILD_WITH_INSTALL_RPATH ON  # the build tree's and the installed layout, one RUNPATH
+                        INSTALL_RPATH "$ORIGIN/../..:$ORIGIN/../../../../${CMAKE_INSTALL_LIBDIR}")
   target_link_libraries(eigenskill_python PRIVATE eigenskill eigenskill_sim)
   target_compile_definitions(eigenskill_python PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
   foreach(f __init__.py __init__.pyi py.typed)

@@ -17,6 +17,12 @@ consume() {  # consume NAME PREFIX [CMAKE ARGS...]
   test -s "$T/${name}_sim.png"
   echo "ok: consumer '$name' builds and runs"
 }
+# no RUNPATH entry may be empty (an empty entry is the current folder: a planted library would load)
+for f in "$BUILD/eigenskill" "$BUILD"/libeigenskill*.so "$BUILD"/python/eigenskill/_eigenskill*.so; do
+  [ -e "$f" ] || continue
+  rp=$(readelf -d "$f" | sed -n 's/.*R\(UN\)\?PATH.*\[\(.*\)\]/\2/p')
+  case ":$rp:" in *::*) [ -z "$rp" ] || { echo "FAIL: $f has an empty RUNPATH entry: [$rp]"; exit 1; } ;; esac
+done
 consume build-tree "$BUILD"                                   # default flags, from the build tree
 cmake --install "$BUILD" --prefix "$T/prefix" >/dev/null
 consume installed "$T/prefix"                                 # default flags, installed
