@@ -2,6 +2,8 @@
 // the skill, and let the loop correct a displaced gripper until the predicted correction is
 // inside the tolerance; the hand camera's view at each correction step goes to one picture
 // (Fig. 12 for the grasp).   usage: 03_grasp_servo [OUT.png]
+#include <stdlib.h>  // mkdtemp
+
 #include <cstdio>
 #include <eigenskill/servo.hpp>
 #include <eigenskill/sim.hpp>
@@ -12,7 +14,12 @@ using namespace eigenskill;
 
 int main(int argc, char** argv) {
   const std::string out = argc > 1 ? argv[1] : "03_grasp_servo.png";
-  const auto data = (std::filesystem::temp_directory_path() / "eigenskill_example_03").string();
+  // a private folder for the recorded data: two runs at once must not share one
+  std::string data = (std::filesystem::temp_directory_path() / "eigenskill_example_03_XXXXXX").string();
+  if (!mkdtemp(data.data())) {
+    std::perror("03_grasp_servo: cannot create a temporary folder");
+    return 2;
+  }
   sim::ScenarioCell cell(sim::Scenario::grasp, {});
   sim::CollectOptions c;
   c.grid = {6, 6, 6};
