@@ -10,8 +10,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <limits>
-#include <memory>
 
 #include "../util/files.hpp"
 #include "../util/text.hpp"
@@ -129,7 +127,6 @@ Image8 decode_png(std::span<const std::uint8_t> b, const std::string& name) {
 // data) is an error, so a damaged file is never decoded to made-up pixels.
 Image8 decode_jpeg(std::span<const std::uint8_t> b, const std::string& name) {
   if (!jpeg_complete(b)) fail(name, "truncated JPEG (no end-of-image marker after the last scan)");
-  if (b.size() > std::numeric_limits<unsigned long>::max()) fail(name, "file too large");
   struct Handle {
     tjhandle h = tjInitDecompress();
     ~Handle() {
