@@ -211,6 +211,7 @@ class Reader {
                                                           std::int64_t cols = -1) const {
     const auto& r = array<T>(nm, rows, cols);
     Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> m(r.rows, r.cols);
+    util::prefault(m.data(), static_cast<std::size_t>(m.size()) * sizeof(T));  // e.g. the control vertices
     copy_into<T>(nm, r.rows, r.cols, m.data());
     return m;
   }

@@ -28,12 +28,8 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
   cols_ = static_cast<int>(N + 1);
   n_ = std::min(controller_components, static_cast<int>(N));
   const auto dim = static_cast<std::size_t>(image_dim_);
-  wide_.reserve(static_cast<std::size_t>(n_ + 1) * dim);  // fault the tables in at once (util::prefault)
-  narrow_.reserve(static_cast<std::size_t>(N - n_) * dim);
-  util::prefault(wide_.data(), wide_.capacity() * sizeof(std::int16_t));
-  util::prefault(narrow_.data(), narrow_.capacity());
-  wide_.resize(wide_.capacity());
-  narrow_.resize(narrow_.capacity());
+  wide_.resize(static_cast<std::size_t>(n_ + 1) * dim);
+  narrow_.resize(static_cast<std::size_t>(N - n_) * dim);
   col_scale_.resize(static_cast<std::size_t>(cols_));
   // Quantise column c to q = round(v / s), s = max|v| / top, and return its dequantised copy s·q
   // (the mean column first: atm_ and the mean's norm are computed from what project() will use).

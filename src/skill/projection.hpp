@@ -12,6 +12,7 @@
 
 #include "eigenskill/eigenspace.hpp"
 #include "eigenskill/preprocess.hpp"
+#include "../util/files.hpp"
 
 namespace eigenskill::detail {
 
@@ -37,8 +38,10 @@ class QuantizedProjection {
   Eigen::Index image_dim_ = 0;
   int cols_ = 0;                    // N + 1: the eigenvectors, then the mean
   int n_ = 0;                       // the controller's eigenvectors
-  std::vector<std::int16_t> wide_;  // columns 0 … n−1 and the mean, image_dim_ values each
-  std::vector<std::int8_t> narrow_; // columns n … N−1
+  template <typename T>
+  using Table = std::vector<T, util::HugePageAllocator<T>>;  // filled once at load: huge pages
+  Table<std::int16_t> wide_;  // columns 0 … n−1 and the mean, image_dim_ values each
+  Table<std::int8_t> narrow_; // columns n … N−1
   std::vector<double> col_scale_;   // per column (in the eigenspace's order)
   Eigen::MatrixXf numeric_rows_;    // the numeric block's rows of [A | m]
   Preprocessor pre_;                // for the numeric block (standardisation)

@@ -41,6 +41,27 @@ std::uint64_t open_regular(const std::string& path, const std::string& what, std
 }
 }  // namespace
 
+namespace {
+constexpr std::size_t kHuge = std::size_t{1} << 21;
+std::size_t huge_round(std::size_t bytes) { return (bytes + kHuge - 1) / kHuge * kHuge; }
+}  // namespace
+
+void* huge_alloc(std::size_t bytes) noexcept {
+  if (bytes == 0 || bytes > (std::size_t{1} << 46)) return nullptr;
+  const std::size_t size = huge_round(bytes), reserved = size + kHuge;  // room to start on a 2 MB boundary
+  void* base = ::mmap(nullptr, reserved, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+  if (base == MAP_FAILED) return nullptr;
+  const auto b = reinterpret_cast<std::uintptr_t>(base), p = (b + kHuge - 1) & ~(kHuge - 1);
+  if (p > b) ::munmap(base, p - b);  // keep exactly [p, p + size)
+  if (b + reserved > p + size) ::munmap(reinterpret_cast<void*>(p + size), b + reserved - p - size);
+  ::madvise(reinterpret_cast<void*>(p), size, MADV_HUGEPAGE);  // advice only: fine if refused
+  return reinterpret_cast<void*>(p);
+}
+
+void huge_free(void* p, std::size_t bytes) noexcept {
+  if (p) ::munmap(p, huge_round(bytes));
+}
+
 template <typename E>
 MappedFile MappedFile::open(const std::string& path, const std::string& what, std::uint64_t max_bytes) {
   Fd f;

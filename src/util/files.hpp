@@ -5,8 +5,10 @@
 #pragma once
 
 #include <cstdint>
+#include <new>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace eigenskill::util {
@@ -44,6 +46,44 @@ class MappedFile {
   void* data_ = nullptr;
   std::size_t size_ = 0;              // of the mapping
   std::size_t offset_ = 0, bytes_ = 0;  // where the file's bytes are in it
+};
+
+// Memory for large buffers that are filled once at load time: a 2 MB-aligned anonymous mapping
+// advised to be backed by transparent huge pages. On this kind of VM a fresh 4 KB page costs
+// ~10 µs to fault in (a 1 MB table ~3 ms, more than the rest of a one-shot predict), a huge page
+// ~0.1 ms for 2 MB. huge_alloc returns nullptr when the mapping fails; huge_free takes the same size.
+void* huge_alloc(std::size_t bytes) noexcept;
+void huge_free(void* p, std::size_t bytes) noexcept;
+
+// A std::vector allocator over huge_alloc for buffers of at least 256 KB (smaller ones: operator
+// new). resize() leaves new elements uninitialised: the tables are written whole right after.
+template <typename T>
+struct HugePageAllocator {
+  using value_type = T;
+  static constexpr std::size_t kMinBytes = std::size_t{1} << 18;
+  HugePageAllocator() = default;
+  template <typename U>
+  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) {
+    if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw std::bad_alloc();
+    if (n * sizeof(T) < kMinBytes) return static_cast<T*>(::operator new(n * sizeof(T)));
+    if (void* p = huge_alloc(n * sizeof(T))) return static_cast<T*>(p);
+    throw std::bad_alloc();
+  }
+  void deallocate(T* p, std::size_t n) noexcept {
+    if (n * sizeof(T) < kMinBytes) ::operator delete(p);
+    else huge_free(p, n * sizeof(T));
+  }
+  template <typename U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+  template <typename U>
+  bool operator==(const HugePageAllocator<U>&) const noexcept { return true; }
 };
 
 // Advises the kernel to back [p, p + n) with huge pages and to fault it in now, in one call: a
