@@ -102,6 +102,68 @@ TEST(Sim, BadScenesAndOptionsAreRefused) {
   EXPECT_THROW(g.set_displacement(Eigen::VectorXd::Zero(2)), OptionError);
 }
 
+// More degrees of freedom (#14): the axes, their units and ranges; refusals name the option.
+TEST(Sim, AxesBeyondThePapersAreDescribedAndChecked) {
+  const ScenarioSpec s4 = spec(Scenario::grasp, {"x", "y", "z", "theta"});
+  EXPECT_EQ(s4.outputs, (std::vector<std::string>{"dx", "dy", "dz", "dth"}));
+  EXPECT_EQ(s4.units, (std::vector<std::string>{"mm", "mm", "mm", "deg"}));
+  EXPECT_EQ(s4.range.size(), 4);
+  EXPECT_DOUBLE_EQ(s4.range[2], 10);
+  EXPECT_EQ(spec(Scenario::grasp).outputs, (std::vector<std::string>{"dx", "dy", "dth"}));  // the paper's
+  EXPECT_EQ(spec(Scenario::grasp, {"yaw"}).outputs, (std::vector<std::string>{"dth"}));
+  EXPECT_EQ(dof_of_outputs({"dx", "dz", "droll", "dpitch", "dth"}),
+            (std::vector<std::string>{"x", "z", "roll", "pitch", "theta"}));
+  EXPECT_TRUE(dof_of_outputs({"dx", "force"}).empty());
+  for (const auto& bad : std::vector<std::vector<std::string>>{{"x", "q"}, {"x", "x"}, {"theta", "yaw"}})
+    EXPECT_THROW(spec(Scenario::grasp, bad), OptionError);
+  EXPECT_THROW(spec(Scenario::hole, {"x", "y", "z"}), OptionError);
+  CellOptions o;
+  o.dof = {"x", "z"};
+  o.range = {5, 8};
+  ScenarioCell cell(Scenario::grasp, o);
+  EXPECT_DOUBLE_EQ(cell.spec().range[1], 8);
+  EXPECT_THROW(cell.set_displacement(Eigen::VectorXd::Zero(3)), OptionError);
+  o.range = {5};
+  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), OptionError);
+  o.range = {5, -1};
+  EXPECT_THROW(ScenarioCell(Scenario::grasp, o), OptionError);
+}
+
+// Depth is observable in the self-viewing camera: the fingers ride with the camera, the part
+// below grows as the hand comes down (counted as the red cube's pixels in colour frames).
+TEST(Sim, DepthShowsAsThePartsScale) {
+  CellOptions o;
+  o.dof = {"z"};
+  o.gray = false;
+  ScenarioCell cell(Scenario::grasp, o);
+  auto cube_pixels = [&](double dz) {
+    cell.set_displacement(Eigen::VectorXd::Constant(1, dz));
+    const Image8 im = cell.sense().images[0];
+    int n = 0;
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) n += im.at(x, y, 0) > 120 && im.at(x, y, 1) < 60 && im.at(x, y, 2) < 60;
+    return n;
+  };
+  const int low = cube_pixels(-10), mid = cube_pixels(0), high = cube_pixels(10);
+  EXPECT_GT(mid, 200);
+  // apparent area ∝ 1 / distance² (the fingers hide part of it): 12–16% per 10 mm here, 5% asserted
+  EXPECT_GT(low, mid * 1.05);
+  EXPECT_GT(mid, high * 1.05);
+  // roll and pitch turn the view: a tilted hand sees a different image, and the same pose the same
+  o.dof = {"roll", "pitch"};
+  o.gray = true;
+  ScenarioCell tilt(Scenario::grasp, o);
+  const auto at = [&](double r, double p) {
+    tilt.set_displacement((Eigen::VectorXd(2) << r, p).finished());
+    return tilt.sense().images[0].pixels;
+  };
+  const auto level = at(0, 0);
+  EXPECT_NE(at(4, 0), level);
+  EXPECT_NE(at(0, 4), level);
+  EXPECT_NE(at(4, 0), at(0, 4));
+  EXPECT_EQ(at(0, 0), level);
+}
+
 // The loop stops on what the robot observes — the predicted correction inside the tolerance,
 // confirmed by the force check — and the simulator's true error scores every stop.
 TEST(Sim, ObservableStopOnTheHoleCellAgreesWithTheTruth) {

@@ -137,6 +137,12 @@ struct GraspOptions {
   std::uint64_t seed = 1;
   std::string out;  // empty: a private temporary folder
   bool quick = false;
+  // More degrees of freedom (sim::CellOptions::dof, range): beyond the paper's x, y, θ the cell
+  // is recorded on its grid over the whole range (7 points per axis; 6 axes: uniform random
+  // poses) and 7 eigenvectors feed the controllers (8 for 6 axes); no local scenario.
+  std::vector<std::string> dof;
+  std::vector<double> range;
+  double stop_fraction = 1;  // ServoOptions::stop_fraction
   std::optional<OptionError> check() const;
 };
 struct GraspVariant {
@@ -146,6 +152,10 @@ struct GraspVariant {
 struct GraspSummary {
   std::string data;
   int training_images = 0;
+  std::string training_poses;  // how they were recorded, e.g. "7x7x7 over the range + 6x6x6 near the goal"
+  std::vector<std::string> outputs;
+  Eigen::VectorXd range;
+  double stop_fraction = 1;
   Eigen::VectorXd tolerance;
   std::vector<std::string> units;
   std::vector<GraspVariant> variants;

@@ -38,6 +38,14 @@ struct CellOptions {
   double screw_turn = 20;     // hole: the screw head turns at random within ±this [deg] per frame
   bool shadows = true;
   std::uint64_t seed = 1;
+  // grasp: the axes the gripper is displaced and corrected along, any of x, y, z [mm] and
+  // roll, pitch, theta (= yaw) [deg], in the goal pose's hand frame (x right, y forward, z up;
+  // the hand camera rides on the hand, so z shows as the part's scale in the image). Empty: the
+  // scenario's (grasp x, y, theta as in §4; hole x, y, the only axes it has).
+  std::vector<std::string> dof;
+  // The training range ±range per axis, in the axes' units (empty: the axis defaults, x, y ±15 mm,
+  // z ±10 mm, roll, pitch ±8°, theta ±20°; hole ±4 mm).
+  std::vector<double> range;
   std::optional<OptionError> check() const;
 };
 
@@ -49,7 +57,10 @@ struct ScenarioSpec {
   Eigen::VectorXd tolerance;         // servo success
   std::vector<int> grid;             // default collect grid per axis
 };
-ScenarioSpec spec(Scenario s);
+ScenarioSpec spec(Scenario s, const std::vector<std::string>& dof = {});  // throws OptionError for bad dof
+// The axes a model's output columns correct (dx → x, dth → theta, …); empty when a column is
+// not one of the cell's (d + axis name).
+std::vector<std::string> dof_of_outputs(const std::vector<std::string>& outputs);
 std::string builtin_scene(Scenario s);  // the path of the scenario's built-in MJCF scene
 
 // A robot cell of one scenario. Displacements and moves are in the spec's units (mm, deg)

@@ -5,18 +5,25 @@
 #include <memory>
 
 #include "common.hpp"
+#include "../util/text.hpp"
 #include "eigenskill/sim.hpp"
 
 namespace eigenskill::cli {
 
 struct CellArgs {
-  std::string scenario = "grasp", scene, camera, body, force_sensor, torque_sensor;
+  std::string scenario = "grasp", scene, camera, body, force_sensor, torque_sensor, dof, range;
   double noise = 0, light = 0, turn = 20, actuation_noise = 0;
   bool rgb = false;
   std::uint64_t seed = 1;
 
   void add_to(CLI::App* s, bool actuation = false) {
     s->add_option("--scenario", scenario, "grasp (§4) or hole (§5)")->capture_default_str();
+    s->add_option("--dof", dof,
+                  "grasp: the axes displaced and corrected, any of x,y,z [mm] and roll,pitch,theta [deg] in the goal "
+                  "pose's hand frame (default x,y,theta, the paper's; servo: the model's outputs)");
+    s->add_option("--range", range,
+                  "the training range ±R per axis, comma separated in the axes' units (default: x, y 15 mm, z 10 mm, "
+                  "roll, pitch 8 deg, theta 20 deg; hole 4 mm)");
     s->add_option("--scene", scene, "your own MJCF scene instead of the built-in one (name --camera, --body, sensors)");
     s->add_option("--camera", camera, "camera name in the scene (default handcam)");
     s->add_option("--body", body, "mocap body the robot moves (default: the scenario's gripper)");
@@ -42,6 +49,10 @@ struct CellArgs {
     co.actuation_noise = actuation_noise;
     co.gray = !rgb;
     co.seed = seed;
+    if (!dof.empty()) co.dof = util::split(dof);
+    if (!range.empty()) {
+      co.range = split_numbers(range, "--range");
+    }
     return std::make_unique<sim::ScenarioCell>(sim::scenario_from_string(scenario), co);
   }
 };

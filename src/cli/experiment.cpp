@@ -1,5 +1,6 @@
 // eigenskill experiment fig3 | table1 | grasp | novelty: the paper's experiments end to end, and the
 // novelty tests against frames no training frame resembles.
+#include "../util/text.hpp"
 #include "common.hpp"
 #include "eigenskill/experiments.hpp"
 
@@ -9,7 +10,8 @@ struct ExperimentArgs {
   std::string which, out;
   experiments::Fig3Options fig3;
   int trials = 6;
-  std::string scenario = "grasp";
+  std::string scenario = "grasp", dof, range;
+  double stop_fraction = 1;
   std::uint64_t seed = 1;
   bool quick = false, json = false;
 };
@@ -33,7 +35,9 @@ void run(const ExperimentArgs& a) {
     json = experiments::to_json(s), text = s.full_report();
   } else {
     experiments::GraspOptions o;
-    o.trials = a.trials, o.seed = a.seed, o.out = a.out, o.quick = a.quick;
+    o.trials = a.trials, o.seed = a.seed, o.out = a.out, o.quick = a.quick, o.stop_fraction = a.stop_fraction;
+    if (!a.dof.empty()) o.dof = util::split(a.dof);
+    if (!a.range.empty()) o.range = split_numbers(a.range, "--range");
     const auto s = experiments::grasp(o, bar.fn());
     json = experiments::to_json(s), text = s.full_report();
   }
@@ -55,6 +59,10 @@ void register_experiment(CLI::App* s) {
   s->add_option("--trials", a->trials, "table1: trials per start direction; grasp: trials per start range")->capture_default_str();
   s->add_option("--scenario", a->scenario, "novelty: grasp or hole")->capture_default_str()->check(CLI::IsMember({"grasp", "hole"}));
   s->add_option("--seed", a->seed, "table1/grasp/novelty: seed")->capture_default_str();
+  s->add_option("--dof", a->dof, "grasp: the axes corrected, any of x,y,z,roll,pitch,theta (default x,y,theta, the paper's)");
+  s->add_option("--range", a->range, "grasp: the training range ±R per axis (default x, y 15 mm, z 10 mm, roll, pitch 8 deg, theta 20 deg)");
+  s->add_option("--stop-fraction", a->stop_fraction, "grasp: stop when every predicted correction is within this × the tolerance")
+      ->capture_default_str();
   s->add_flag("--quick", a->quick, "table1/grasp/novelty: smaller training grids and fewer trials");
   s->callback([a] { run(*a); });
 }

@@ -45,8 +45,10 @@ std::string trace_prefix(const ServoArgs& a, int i) {
 }
 
 // Trials in the simulated cell, from random starts (or --start).
-std::vector<experiments::TrialSummary> in_simulation(const ServoArgs& a, const SkillModel& m, ServoOptions& so,
+std::vector<experiments::TrialSummary> in_simulation(ServoArgs a, const SkillModel& m, ServoOptions& so,
                                                      std::vector<std::string>& units, std::string& rule) {
+  if (a.cell.dof.empty() && a.cell.scenario == "grasp")  // the axes the model corrects
+    a.cell.dof = util::join(sim::dof_of_outputs(m.output_columns()));
   auto cell = a.cell.make();
   const auto& sp = cell->spec();
   check_model_fits(m, sp, a.cell.scenario);
@@ -142,7 +144,8 @@ void run(const ServoArgs& a) {
     fmt::print("  {:>5} {:>28} {:>6} {:>28} {}\n", i, joined(t.start), t.servo.steps, joined(t.servo.true_error),
                t.success ? "success" : t.outcome);
   }
-  fmt::print("  success {}/{}, mean correction steps {:.2f}, false stops {}\n", st.successes, trials.size(), st.mean_steps,
+  fmt::print("  success {}/{}, mean correction steps {}, false stops {}\n", st.successes, trials.size(),
+             st.successes ? fmt::format("{:.2f}", st.mean_steps) : "– (none succeeded)",
              st.false_stops);
 }
 }  // namespace

@@ -10,6 +10,7 @@ namespace eigenskill::experiments {
 
 std::optional<OptionError> GraspOptions::check() const {
   if (trials < 1 || trials > 1000) return OptionError("GraspOptions.trials", "must be in 1..1000");
+  if (!(stop_fraction > 0 && stop_fraction <= 1)) return OptionError("GraspOptions.stop_fraction", "must be in (0, 1]");
   return std::nullopt;
 }
 
@@ -17,36 +18,62 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
   if (auto bad = o.check()) throw *bad;
   sim::CellOptions co;
   co.seed = o.seed;
+  co.dof = o.dof;
+  co.range = o.range;
   sim::ScenarioCell cell(sim::Scenario::grasp, co);
   const detail::Workspace ws(o.out, "grasp");
   GraspSummary s;
+  const std::size_t axes = cell.spec().outputs.size();
+  const bool paper = cell.spec().outputs == sim::spec(sim::Scenario::grasp).outputs;
   // the paper's 7×7×7 grid over the whole range, and a denser one near the goal for the local
-  // scenario (§6); every variant trains on the same frames
-  s.data = o.quick ? ws.collect(cell, {5, 5, 5}, progress, {{{5, 5, 5}, 0.25}})
-                   : ws.collect(cell, {}, progress, {{{6, 6, 6}, 0.25}});
+  // scenario (§6); every variant trains on the same frames. More axes: 7 per axis over the range
+  // (6 axes: 4,000 random poses, a grid would be 117,649); no local scenario — its eigenspace,
+  // fitted on the ±25% region alone, hardly sees depth (validation RMS of dz 3.4 mm on ±2.5 mm).
+  if (paper) {
+    s.data = o.quick ? ws.collect(cell, {5, 5, 5}, progress, {{{5, 5, 5}, 0.25}})
+                     : ws.collect(cell, {}, progress, {{{6, 6, 6}, 0.25}});
+    s.training_poses = o.quick ? "5x5x5 over the range + 5x5x5 near the goal" : "7x7x7 over the range + 6x6x6 near the goal";
+  } else if (axes <= 5) {
+    const std::vector<int> grid(axes, o.quick ? 4 : 7);
+    s.data = ws.collect(cell, grid, progress);
+    s.training_poses = std::string(o.quick ? "4" : "7") + " per axis over the range";
+  } else {
+    s.data = ws.collect(cell, {}, progress, {}, o.quick ? 500 : 4000);
+    s.training_poses = o.quick ? "500 random poses" : "4000 random poses";
+  }
   const Dataset data = Dataset::open(s.data);
   const int trials = o.quick ? std::min(o.trials, 3) : o.trials;
   s.training_images = static_cast<int>(data.size());
   s.tolerance = cell.spec().tolerance;
   s.units = cell.spec().units;
+  s.outputs = cell.spec().outputs;
+  s.range = cell.spec().range;
+  s.stop_fraction = o.stop_fraction;
   TrialOptions to;
   to.servo.tolerance = s.tolerance;
+  to.servo.stop_fraction = o.stop_fraction;
   struct V {
-    const char* name;
+    std::string name;
     ControllerKind kind;
     std::vector<double> scenarios;
   };
-  const V all[] = {{"5 EV bspline + local 0.25", ControllerKind::bspline, {0.25}},
-                   {"5 EV bspline, one model", ControllerKind::bspline, {}},
-                   {"5 EV knn", ControllerKind::knn, {}},
-                   {"5 EV linear", ControllerKind::linear, {}}};
+  const int n = paper ? 5 : axes <= 5 ? 7 : 8;
+  const std::vector<int> basis = paper ? std::vector<int>{11, 7, 7, 5, 5}
+                                 : n == 7 ? std::vector<int>{11, 7, 7, 5, 5, 3, 3}
+                                          : std::vector<int>{9, 7, 5, 5, 5, 3, 3, 3};
+  const std::string ev = std::to_string(n) + " EV ";
+  std::vector<V> all;
+  if (paper) all.push_back({ev + "bspline + local 0.25", ControllerKind::bspline, {0.25}});
+  all.push_back({ev + (paper ? "bspline, one model" : "bspline"), ControllerKind::bspline, {}});
+  all.push_back({ev + "knn", ControllerKind::knn, {}});
+  all.push_back({ev + "linear", ControllerKind::linear, {}});
   for (std::size_t vi = 0; vi < std::size(all); ++vi) {
     SkillOptions opt;
-    opt.eigenspace.components = 5;
+    opt.eigenspace.components = n;
     opt.controller = all[vi].kind;
-    opt.basis = {11, 7, 7, 5, 5};
+    opt.basis = basis;
     opt.scenarios = all[vi].scenarios;
-    if (progress) progress({std::string("grasp: train ") + all[vi].name, vi, std::size(all)});
+    if (progress) progress({"grasp: train " + all[vi].name, vi, all.size()});
     const SkillModel m = SkillModel::fit(data, opt);
     GraspVariant gv{all[vi].name, ws.kept() ? ws.path("grasp_model_" + std::to_string(vi) + ".esk") : "", {}, {}};
     if (ws.kept()) m.save(gv.model);
@@ -75,18 +102,27 @@ std::string GraspSummary::full_report() const {
     tol += line;
     un += (i ? "/" : "") + units[static_cast<std::size_t>(i)];
   }
+  std::string axes, rng;
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    axes += (i ? "," : "") + outputs[i];
+    std::snprintf(line, sizeof line, "%s±%g", i ? "/" : "", range[static_cast<Eigen::Index>(i)]);
+    rng += line;
+  }
   std::snprintf(line, sizeof line,
-                "Grasp fine-positioning (§4): %d training images (7x7x7 over the range + 6x6x6 near the goal), tolerance %s (%s);\n"
-                "  the loop stops when the predicted correction is inside the tolerance; false stops = stopped with the true\n"
+                "Grasp fine-positioning (§4), corrections %s over %s (%s): %d training images (%s), tolerance %s;\n"
+                "  the loop stops when the predicted correction is inside %s the tolerance; false stops = stopped with the true\n"
                 "  error outside it; refused = stopped without moving on a frame the novelty tests refused\n",
-                training_images, tol.c_str(), un.c_str());
+                axes.c_str(), rng.c_str(), un.c_str(), training_images, training_poses.c_str(), tol.c_str(),
+                stop_fraction == 1 ? "" : (std::to_string(stop_fraction).substr(0, 4) + " ×").c_str());
   r += line;
   std::snprintf(line, sizeof line, "  %-26s %45s %45s\n", "controller", "starts within the range", "starts up to 1.5× beyond");
   r += line;
   auto cell = [](const std::vector<TrialSummary>& t) {
     const TrialStats st = stats(t);
     char b[80];
-    std::snprintf(b, sizeof b, "%.0f%% ok, %.2f steps, %d false stops, %d refused", 100 * st.success_rate(), st.mean_steps,
+    char steps[16] = "–";
+    if (st.successes) std::snprintf(steps, sizeof steps, "%.2f", st.mean_steps);
+    std::snprintf(b, sizeof b, "%.0f%% ok, %s steps, %d false stops, %d refused", 100 * st.success_rate(), steps,
                   st.false_stops, st.refused);
     return std::string(b);
   };

@@ -117,6 +117,8 @@ json grasp_json(const GraspSummary& s) {
     variants.push_back({{"name", v.name}, {"model", v.model}, {"within_range", group(v.within)},
                         {"beyond_range_1_5x", group(v.beyond)}});
   return {{"experiment", "grasp"},  {"data", s.data},         {"training_images", s.training_images},
+          {"training_poses", s.training_poses}, {"outputs", s.outputs}, {"range", vec(s.range)},
+          {"stop_fraction", s.stop_fraction},
           {"tolerance", vec(s.tolerance)}, {"units", s.units}, {"variants", variants},
           {"trace", s.trace}};
 }

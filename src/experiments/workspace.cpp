@@ -30,11 +30,12 @@ Workspace::~Workspace() {
 std::string Workspace::path(const std::string& file) const { return (fs::path(dir_) / file).string(); }
 
 std::string Workspace::collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress,
-                               const std::vector<sim::CollectOptions::Grid>& more) const {
+                               const std::vector<sim::CollectOptions::Grid>& more, int samples) const {
   const std::string data = path(to_string(cell.scenario()) + "_data");
   sim::CollectOptions c;
   c.grid = grid;
   c.more_grids = more;
+  c.samples = samples;
   sim::collect(cell, c, data, [&](std::size_t d, std::size_t t) {
     if (progress) progress({"collect", d, t});
   });

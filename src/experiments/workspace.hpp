@@ -20,8 +20,9 @@ class Workspace {
   std::string path(const std::string& file) const;  // a file inside the folder
   bool kept() const { return !temporary_; }          // false: the folder goes when the experiment ends
   // Records the scenario's training data on `grid` (empty: the scenario's grid), and the more grids.
+  // samples > 0: uniform random poses instead of the grid
   std::string collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress,
-                      const std::vector<sim::CollectOptions::Grid>& more = {}) const;
+                      const std::vector<sim::CollectOptions::Grid>& more = {}, int samples = 0) const;
 
  private:
   std::string dir_;

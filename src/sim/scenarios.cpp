@@ -11,22 +11,71 @@
 
 namespace eigenskill::sim {
 
-ScenarioSpec spec(Scenario s) {
-  ScenarioSpec p;
-  if (s == Scenario::grasp) {
-    p.outputs = {"dx", "dy", "dth"};
-    p.units = {"mm", "mm", "deg"};
-    p.range = (Eigen::VectorXd(3) << 15, 15, 20).finished();
-    p.tolerance = (Eigen::VectorXd(3) << 0.5, 0.5, 0.5).finished();
-    p.grid = {7, 7, 7};  // 343 frames, the paper's "about 300 training images"
-  } else {
-    p.outputs = {"dx", "dy"};
-    p.units = {"mm", "mm"};
-    p.range = (Eigen::VectorXd(2) << 4, 4).finished();
-    p.tolerance = (Eigen::VectorXd(2) << 0.3, 0.3).finished();  // the 8 mm head enters the 9 mm hole: 0.5 mm radial clearance
-    p.grid = {20, 20};                         // 400 frames (§5.3: 200 and 400 training images)
+namespace {
+// One displacement axis of the cell: its name, output column, unit, training range, tolerance,
+// default grid count and where it goes in the hand pose (x y z [m], roll pitch yaw [rad]).
+struct Axis {
+  const char* name;
+  const char* output;
+  const char* unit;
+  double range, tolerance;
+  int grid, pose;
+};
+// ranges: §4's ±15 mm / ±20° for x, y, θ; depth and tilt what the hand camera sees unclipped
+constexpr Axis kAxes[] = {{"x", "dx", "mm", 15, 0.5, 7, 0},       {"y", "dy", "mm", 15, 0.5, 7, 1},
+                          {"z", "dz", "mm", 10, 0.5, 7, 2},       {"roll", "droll", "deg", 8, 0.5, 5, 3},
+                          {"pitch", "dpitch", "deg", 8, 0.5, 5, 4}, {"theta", "dth", "deg", 20, 0.5, 7, 5}};
+const Axis* find_axis(const std::string& name) {
+  for (const auto& a : kAxes)
+    if (name == a.name || (name == "yaw" && std::string(a.name) == "theta")) return &a;
+  return nullptr;
+}
+std::vector<std::string> default_dof(Scenario s) {
+  return s == Scenario::grasp ? std::vector<std::string>{"x", "y", "theta"} : std::vector<std::string>{"x", "y"};
+}
+}  // namespace
+
+std::vector<std::string> dof_of_outputs(const std::vector<std::string>& outputs) {
+  std::vector<std::string> dof;
+  for (const auto& o : outputs) {
+    const Axis* hit = nullptr;
+    for (const auto& a : kAxes)
+      if (o == a.output) hit = &a;
+    if (!hit) return {};
+    dof.push_back(hit->name);
   }
-  return p;
+  return dof;
+}
+
+ScenarioSpec spec(Scenario s, const std::vector<std::string>& dof_in) {
+  const std::vector<std::string> dof = dof_in.empty() ? default_dof(s) : dof_in;
+  if (s == Scenario::hole && dof != default_dof(s))
+    throw OptionError("CellOptions.dof", "the hole scenario moves the screw's gripper in x, y only");
+  ScenarioSpec p;
+  int seen = 0;
+  for (const auto& name : dof) {
+    const Axis* a = find_axis(name);
+    if (!a) throw OptionError("CellOptions.dof", "'" + name + "' is not an axis (x, y, z, roll, pitch, theta)");
+    if (seen & (1 << a->pose)) throw OptionError("CellOptions.dof", "'" + name + "' is given twice");
+    seen |= 1 << a->pose;
+    p.outputs.push_back(a->output);
+    p.units.push_back(a->unit);
+    p.grid.push_back(a->grid);
+  }
+  const auto n = static_cast<Eigen::Index>(dof.size());
+  p.range.resize(n);
+  p.tolerance.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Axis* a = find_axis(dof[static_cast<std::size_t>(i)]);
+    p.range[i] = a->range;
+    p.tolerance[i] = a->tolerance;
+  }
+  if (s == Scenario::hole) {
+    p.range.setConstant(4);
+    p.tolerance.setConstant(0.3);  // the 8 mm head enters the 9 mm hole: 0.5 mm radial clearance
+    p.grid = {20, 20};             // 400 frames (§5.3: 200 and 400 training images)
+  }
+  return p;  // grasp x, y, θ: 7×7×7 = 343 frames, the paper's "about 300 training images"
 }
 
 namespace {
@@ -39,6 +88,7 @@ struct ScenarioCell::Impl {
   std::unique_ptr<World> world;
   int moved = -1, screw = -1;  // mocap ids: the gripper that is displaced; hole: the screw's gripper
   std::array<double, 3> home{}, screw_home{};
+  std::vector<int> pose_index;  // per displacement axis: its place in (x y z roll pitch yaw)
   double screw_z = 0;          // hole: the screw gripper's height after contact was established
   double nominal_z = 0;        // hole: that height found once with the head clearly beside the hole
   Eigen::Matrix<double, 6, 1> free_ft = Eigen::Matrix<double, 6, 1>::Zero();
@@ -49,9 +99,20 @@ struct ScenarioCell::Impl {
 std::string builtin_scene(Scenario s) { return scene_path(to_string(s) + ".xml"); }
 
 ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
-    : impl_(std::make_unique<Impl>()), scenario_(s), spec_(sim::spec(s)) {
+    : impl_(std::make_unique<Impl>()), scenario_(s), spec_(sim::spec(s, options.dof)) {
   auto& I = *impl_;
   I.opt = options;
+  for (const auto& name : options.dof.empty() ? default_dof(s) : options.dof) I.pose_index.push_back(find_axis(name)->pose);
+  if (!options.range.empty()) {
+    if (options.range.size() != spec_.outputs.size())
+      throw OptionError("CellOptions.range", std::to_string(options.range.size()) + " values; give one per axis (" +
+                                                 std::to_string(spec_.outputs.size()) + ")");
+    for (std::size_t i = 0; i < options.range.size(); ++i) {
+      if (!(options.range[i] > 0 && options.range[i] <= 1000))
+        throw OptionError("CellOptions.range", "every range must be in (0, 1000] (mm or deg)");
+      spec_.range[static_cast<Eigen::Index>(i)] = options.range[i];
+    }
+  }
   if (I.opt.camera.empty()) I.opt.camera = "handcam";
   if (I.opt.body.empty()) I.opt.body = s == Scenario::grasp ? "hand" : "slat_hand";
   if (I.opt.force_sensor.empty()) I.opt.force_sensor = "wrist_force";
@@ -134,8 +195,12 @@ void ScenarioCell::set_displacement(const Eigen::VectorXd& d) {
                                           std::to_string(displacement_.size()));
   displacement_ = d;
   auto& I = *impl_;
-  const double th = d.size() > 2 ? d[2] * kPi / 180 : 0.0;
-  I.world->set_mocap(I.moved, I.home[0] + d[0] / 1000, I.home[1] + d[1] / 1000, I.home[2], th);
+  std::array<double, 6> pose{};  // x y z [m], roll pitch yaw [rad] relative to the goal
+  for (Eigen::Index i = 0; i < d.size(); ++i) {
+    const int k = I.pose_index[static_cast<std::size_t>(i)];
+    pose[static_cast<std::size_t>(k)] = k < 3 ? d[i] / 1000 : d[i] * kPi / 180;
+  }
+  I.world->set_mocap(I.moved, I.home[0] + pose[0], I.home[1] + pose[1], I.home[2] + pose[2], pose[5], pose[3], pose[4]);
 }
 
 void ScenarioCell::move(const Eigen::VectorXd& c) {

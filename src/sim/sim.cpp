@@ -112,14 +112,17 @@ int World::mocap_body(int id) const {
   return -1;
 }
 
-void World::set_mocap(int id, double x, double y, double z, double theta) {
+void World::set_mocap(int id, double x, double y, double z, double theta, double roll, double pitch) {
   d_->mocap_pos[3 * id] = x;
   d_->mocap_pos[3 * id + 1] = y;
   d_->mocap_pos[3 * id + 2] = z;
-  d_->mocap_quat[4 * id] = std::cos(theta / 2);
-  d_->mocap_quat[4 * id + 1] = 0;
-  d_->mocap_quat[4 * id + 2] = 0;
-  d_->mocap_quat[4 * id + 3] = std::sin(theta / 2);
+  // q = q_z(θ) · q_y(pitch) · q_x(roll) (intrinsic z-y-x)
+  const double cz = std::cos(theta / 2), sz = std::sin(theta / 2), cy = std::cos(pitch / 2), sy = std::sin(pitch / 2),
+               cx = std::cos(roll / 2), sx = std::sin(roll / 2);
+  d_->mocap_quat[4 * id] = cz * cy * cx + sz * sy * sx;
+  d_->mocap_quat[4 * id + 1] = cz * cy * sx - sz * sy * cx;
+  d_->mocap_quat[4 * id + 2] = cz * sy * cx + sz * cy * sx;
+  d_->mocap_quat[4 * id + 3] = sz * cy * cx - cz * sy * sx;
 }
 
 void World::step(int n) {

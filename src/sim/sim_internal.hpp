@@ -24,7 +24,8 @@ class World {
 
   int mocap(const std::string& body) const;  // mocap index of a body; throws naming the body
   std::array<double, 3> mocap_home(int id) const;
-  void set_mocap(int id, double x, double y, double z, double theta);
+  // The mocap body at (x, y, z) [m], turned by yaw θ about z, then pitch about y and roll about x [rad].
+  void set_mocap(int id, double x, double y, double z, double theta, double roll = 0, double pitch = 0);
   void step(int n);
   void forward();
   Image8 render(const std::string& camera, bool gray, double noise, double light_jitter);
