@@ -249,6 +249,34 @@ TEST_P(EveryLsqSolver, ReachesTheMinimiserOfThePenalisedProblem) {
 INSTANTIATE_TEST_SUITE_P(Solvers, EveryLsqSolver, ::testing::Values(LsqSolver::dense, LsqSolver::dual, LsqSolver::cg),
                          [](const ::testing::TestParamInfo<LsqSolver>& p) { return to_string(p.param); });
 
+// GCV (Golub, Heath & Wahba 1979) on noiseless samples of a smooth function, one of them
+// recorded twice (as the goal pose is in two collection grids): the repeat adds no information
+// about the noise, so the chosen smoothness must stay where it was, not fall to the search's
+// lower bound (an interpolating fit), in both solvers that choose it.
+TEST(Controller, GcvIsNotFooledByARepeatedSample) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<KnotVector> knots = {KnotVector::uniform(3, 12, 0, 1), KnotVector::uniform(3, 12, 0, 1)};
+  const int K = 100;  // < 144 rules: the dual solver; > with dense_limit: the dense one
+  Eigen::MatrixXd P(K + 1, 2), Y(K + 1, 1);
+  for (int i = 0; i < K; ++i) {
+    P(i, 0) = u(rng), P(i, 1) = u(rng);
+    Y(i, 0) = std::sin(3 * P(i, 0)) * std::cos(2 * P(i, 1)) + 0.01 * (u(rng) - 0.5);
+  }
+  P.row(K) = P.row(7), Y.row(K) = Y.row(7);
+  for (const LsqSolver solver : {LsqSolver::dual, LsqSolver::dense}) {
+    TrainingOptions o;
+    o.choose_smoothness = true;
+    o.lsq_solver = solver;
+    BsplineController once(knots, 1), twice(knots, 1);
+    const TrainingSummary a = train(once, P.topRows(K), Y.topRows(K), o);
+    const TrainingSummary b = train(twice, P, Y, o);
+    ASSERT_TRUE(a.smoothness_chosen && b.smoothness_chosen);
+    EXPECT_GT(b.smoothness[0], a.smoothness[0] / 5) << to_string(solver);
+    EXPECT_LT(b.smoothness[0], a.smoothness[0] * 5) << to_string(solver);
+  }
+}
+
 TEST(Controller, GradientDescentConvergesToTheLeastSquaresSolution) {
   const KnotVector k = KnotVector::uniform(3, 8, 0, 1);
   Eigen::MatrixXd P(200, 1), Y(200, 1);

@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
@@ -137,6 +138,21 @@ std::string smoothness_text(const VertexFit& f) {
 }
 
 // Dense normal equations (A + λ_o S) u = Bᵀ r_o, A = BᵀB, S = DᵀD + c₀ I, per output.
+namespace {
+// Samples whose design row repeats an earlier one exactly (a pose recorded twice). For GCV they
+// are no new degrees of freedom: with labels that agree, counting them lets GCV → 0 as λ → 0.
+Index repeated_rows(const Design& d) {
+  using Row = std::pair<std::vector<Index>, std::vector<double>>;
+  std::vector<Row> rows(static_cast<std::size_t>(d.samples));
+  for (Index i = 0; i < d.samples; ++i) {
+    const auto at = static_cast<std::ptrdiff_t>(i * d.per_row), end = at + d.per_row;
+    rows[static_cast<std::size_t>(i)] = {{d.idx.begin() + at, d.idx.begin() + end}, {d.val.begin() + at, d.val.begin() + end}};
+  }
+  std::sort(rows.begin(), rows.end());
+  return static_cast<Index>(rows.end() - std::unique(rows.begin(), rows.end()));
+}
+}  // namespace
+
 VertexFit dense_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& Y, const Penalty& pen,
                               const TrainingOptions& opt, Eigen::MatrixXd& V) {
   const Index R = d.rules, K = Y.rows(), q = Y.cols();
@@ -167,6 +183,7 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (C + C.transpose()));
     if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the normal equations");
     const Eigen::VectorXd sigma = es.eigenvalues().cwiseMax(0.0);
+    const Index distinct = K - repeated_rows(d);
     for (Index o = 0; o < q; ++o) {
       const Eigen::VectorXd z = es.eigenvectors().transpose() * Ls.matrixL().solve(rhs.col(o));
       // coordinates of r in H's eigenbasis (F̂ = B L⁻ᵀ U Σ^(-1/2)): z_i / sqrt(σ_i)
@@ -177,7 +194,7 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
         inside += t(i, 0) * t(i, 0);
       }
       const double rest = std::max(R0.col(o).squaredNorm() - inside, 0.0);
-      const double lambda = gcv_choose(sigma, t, rest, K, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      const double lambda = gcv_choose(sigma, t, rest, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda / pen.tau;
       const Eigen::VectorXd u = Ls.matrixU().solve(es.eigenvectors() * (z.array() / (sigma.array() + lambda)).matrix());
       V.col(o) = u.array() + ybar[o];
