@@ -1,6 +1,9 @@
 // The cascade: fit → save → load → predict, controllers compared, diagnostics, model-file faults.
 #include "eigenskill/skill.hpp"
 
+#include <cmath>
+#include <fstream>
+#include <limits>
 #include <numeric>
 
 #include "eigenskill/servo.hpp"
@@ -225,6 +228,107 @@ TEST(SkillNumeric, PlainCsvWithoutPca) {
   const SkillModel l = SkillModel::load((dir / "m.esk").string());
   EXPECT_EQ(l.evaluate(d).rms[0], r.rms[0]);
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+// 400 noisy samples (σ 0.05) of a smooth function of (x1, x2) on [0, 1]², and 4,000 exact ones.
+void write_smooth_csv(const std::filesystem::path& file, int n, double noise, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> e(0, noise > 0 ? noise : 1);
+  std::ofstream f(file);
+  f.precision(17);
+  f << "x1,x2,y\n";
+  for (int i = 0; i < n; ++i) {
+    const double a = u(rng), b = u(rng);
+    f << a << "," << b << "," << std::sin(2 * M_PI * a) * std::cos(M_PI * b) + 0.5 * b * b + (noise > 0 ? e(rng) : 0) << "\n";
+  }
+}
+}  // namespace
+
+// #14: the default least squares (smoothness by GCV, knots over the data range) on a plain
+// numeric 7×7 fit comes within 10% of the best test RMS any smoothness gives on that grid
+// (found by a scan of 14 values on the exact test set); with the known domain too.
+TEST(SkillNumeric, DefaultSmoothnessIsNearTheBestForTheGrid) {
+  const auto dir = temp_dir("skill_gcv");
+  write_smooth_csv(dir / "train.csv", 400, 0.05, 3);
+  write_smooth_csv(dir / "test.csv", 4000, 0, 4);
+  const Dataset train = Dataset::open((dir / "train.csv").string()), test = Dataset::open((dir / "test.csv").string());
+  for (const bool domain : {false, true}) {
+    SkillOptions o;
+    o.eigenspace.components = 0;
+    o.inputs = {"x1", "x2"};
+    o.basis = {7, 7};
+    if (domain) o.domain = {{"x1", 0, 1}, {"x2", 0, 1}};
+    const double by_default = SkillModel::fit(train, o).evaluate(test).rms[0];
+    double best = std::numeric_limits<double>::infinity();
+    o.training.choose_smoothness = false;
+    for (const double sm : {0.0, 1e-6, 1e-5, 1e-4, 3e-4, 1e-3, 2e-3, 3e-3, 5e-3, 1e-2, 2e-2, 3e-2, 1e-1, 1.0})
+      o.training.smoothness = sm, best = std::min(best, SkillModel::fit(train, o).evaluate(test).rms[0]);
+    EXPECT_LT(by_default, 1.10 * best) << (domain ? "with" : "without") << " the domain";
+    EXPECT_GT(by_default, 0.999 * best);  // the scan's best is a lower bound (it looked at the test set)
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// --domain: the knots span exactly the given range; training values outside it and unknown
+// inputs are refused by name.
+TEST(SkillNumeric, KnownDomainSetsTheKnotRange) {
+  const auto dir = temp_dir("skill_domain");
+  write_smooth_csv(dir / "train.csv", 200, 0.0, 5);
+  const Dataset d = Dataset::open((dir / "train.csv").string());
+  SkillOptions o;
+  o.eigenspace.components = 0;
+  o.inputs = {"x1", "x2"};
+  o.basis = {6, 5};
+  o.domain = {{"x2", -1, 2}};
+  const SkillModel m = SkillModel::fit(d, o);
+  const auto& b = dynamic_cast<const BsplineSkillController&>(m.controller()).bspline();
+  EXPECT_EQ(b.knots()[1].knots().front(), -1.0);
+  EXPECT_EQ(b.knots()[1].knots().back(), 2.0);
+  EXPECT_LT(b.knots()[0].knots().front(), 0.0);  // x1: the data range widened by the margin
+  EXPECT_GT(b.knots()[0].knots().front(), -0.06);
+  o.domain = {{"x2", 0.2, 1}};  // the data reach below 0.2
+  EXPECT_THROW(SkillModel::fit(d, o), OptionError);
+  o.domain = {{"x3", 0, 1}};
+  try {
+    SkillModel::fit(d, o);
+    ADD_FAILURE() << "an unknown input was accepted";
+  } catch (const OptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("x1,x2"), std::string::npos) << e.what();
+  }
+  o.domain = {{"x1", 1, 0}};
+  EXPECT_TRUE(o.check().has_value());
+  EXPECT_THROW(set_skill_option(o, "domain", "x1=0"), OptionError);
+  set_skill_option(o, "domain", "x1=0:1,x2=-1:2");
+  EXPECT_EQ(get_skill_option(o, "domain"), "x1=0:1,x2=-1:2");
+  std::filesystem::remove_all(dir);
+}
+
+// --auto: every candidate is tried and scored by its own k-fold validation error; the one kept
+// is the best of them, and the model is the one a plain fit with that choice gives.
+TEST_F(Fixture, AutoSelectKeepsTheCandidateWithTheLeastValidationError) {
+  const Dataset train = Dataset::open((*dir / "train").string());
+  SkillOptions o;
+  o.auto_select = true;
+  const SkillModel m = SkillModel::fit(train, o);
+  const auto& c = m.fit_summary().candidates;
+  ASSERT_EQ(c.size(), 6u);  // n = 3, 5, 7, each with the default grid and one 2/3 as fine
+  int chosen = -1;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (c[i].chosen) chosen = static_cast<int>(i);
+    EXPECT_EQ(c[i].validation_rms.size(), 3);
+  }
+  ASSERT_GE(chosen, 0);
+  for (const auto& x : c) EXPECT_LE(c[static_cast<std::size_t>(chosen)].score, x.score);
+  EXPECT_EQ(m.components(), c[static_cast<std::size_t>(chosen)].components);
+  SkillOptions plain;
+  plain.eigenspace.components = c[static_cast<std::size_t>(chosen)].components;
+  plain.basis = c[static_cast<std::size_t>(chosen)].basis;
+  const SkillModel p = SkillModel::fit(train, plain);
+  EXPECT_EQ(p.fit_summary().validation_rms, m.fit_summary().validation_rms);
+  o.controller = ControllerKind::knn;
+  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
 }
 
 namespace {

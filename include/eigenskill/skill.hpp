@@ -70,6 +70,18 @@ struct SkillOptions {
     return t;
   }();
   double knot_margin = 0.05;     // knot range = training range widened by this fraction each side
+  // The known domain of a controller input (an input column when components = 0, else p1 … pn):
+  // its knot range exactly, without the margin; the training values must lie inside it.
+  struct InputDomain {
+    std::string input;
+    double lo = 0, hi = 1;
+  };
+  std::vector<InputDomain> domain;
+  // Choose the number of eigenvectors n (3, 5 or 7, at most the eigenvectors fitted) and the
+  // basis counts (the default grid, or one about 2/3 as fine per input) by the k-fold validation
+  // error, Σ over outputs of (validation RMS / the output's standard deviation)²; B-spline only.
+  // Numeric models (components 0) choose the basis alone.
+  bool auto_select = false;
   int knn_neighbours = 4;
   // Novelty detection (docs/novelty.md): a frame is unfamiliar when its distance from an
   // eigenspace of novelty_components eigenvectors (the first n of them feed the controller), or
@@ -196,6 +208,15 @@ struct FitSummary {
   // RMS, and the largest change of a novelty distance as a fraction of its threshold
   double projection_deviation = -1, projection_of_error = -1, projection_novelty_shift = -1;
   bool fixed_projection = false;  // chosen (or asked for); else the float path
+  // SkillOptions::auto_select: every candidate tried, with its validation RMS and score
+  struct Candidate {
+    int components = 0;
+    std::vector<int> basis;
+    Eigen::VectorXd validation_rms;
+    double score = 0;
+    bool chosen = false;
+  };
+  std::vector<Candidate> candidates;
   std::string full() const;  // text, without times: equal fits give equal text
 };
 

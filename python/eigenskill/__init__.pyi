@@ -93,6 +93,8 @@ class SkillModel:
         balance: bool = False,
         c: float = 1,
         knot_margin: float = 0.05,
+        domain: str = "",
+        auto: bool = False,
         neighbours: int = 4,
         unfamiliar_factor: float = 1,
         novelty_components: int = 20,

@@ -112,6 +112,8 @@ std::string flag_for(const std::string& field) {
       {"SkillOptions.basis", "--basis"}, {"SkillOptions.order", "--order"}, {"SkillOptions.controller", "--controller"},
       {"SkillOptions.inputs", "--inputs"}, {"SkillOptions.outputs", "--outputs"},
       {"SkillOptions.knot_margin", "--knot-margin"}, {"SkillOptions.knn_neighbours", "--neighbours"},
+      {"SkillOptions.domain", "--domain"}, {"SkillOptions.auto_select", "--auto"}, {"CellOptions.dof", "--dof"},
+      {"CellOptions.range", "--range"}, {"GraspOptions.stop_fraction", "--stop-fraction"},
       {"SkillOptions.unfamiliar_factor", "--unfamiliar-factor"}, {"SkillOptions.validation_folds", "--folds"},
       {"TrainingOptions.method", "--fit"}, {"TrainingOptions.epochs", "--epochs"}, {"TrainingOptions.rate", "--rate"},
       {"TrainingOptions.rate_decay", "--rate-decay"}, {"TrainingOptions.smoothness", "--smoothness"},

@@ -86,6 +86,12 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
     j["validation_rms"] = to_json(s.validation_rms);
     j["validation_folds"] = s.validation_folds;
   }
+  if (!s.candidates.empty()) {
+    j["auto"] = nlohmann::json::array();
+    for (const auto& c : s.candidates)
+      j["auto"].push_back({{"components", c.components}, {"basis", c.basis}, {"validation_rms", to_json(c.validation_rms)},
+                           {"score", c.score}, {"chosen", c.chosen}});
+  }
   j["scenarios"] = nlohmann::json::array();
   for (const auto& sc : m.scenarios())
     j["scenarios"].push_back({{"fraction", sc.fraction},
@@ -103,6 +109,14 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
                m.novelty().components,
                m.novelty().folds ? std::to_string(m.novelty().folds) + "-fold held-out frames" : "the training frames",
                100 * m.novelty().false_refusal);
+  }
+  if (!s.candidates.empty()) {
+    fmt::print("  auto: {} candidates by {}-fold validation error (Σ (RMS / output std)²):\n", s.candidates.size(),
+               s.validation_folds);
+    for (const auto& c : s.candidates)
+      fmt::print("    {} {} EV, basis {:<16} score {:.4g}  validation RMS [{:.4g}]\n", c.chosen ? "→" : " ", c.components,
+                 fmt::format("{}", fmt::join(c.basis, ",")), c.score,
+                 fmt::join(c.validation_rms.data(), c.validation_rms.data() + c.validation_rms.size(), ", "));
   }
   fmt::print("  controller: {} — {}\n", to_string(s.controller.termination), s.controller.message);
   for (std::size_t i = 0; i < m.output_columns().size(); ++i) {

@@ -56,6 +56,7 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
     std::string name;
     ControllerKind kind;
     std::vector<double> scenarios;
+    bool automatic = false;
   };
   const int n = paper ? 5 : axes <= 5 ? 7 : 8;
   const std::vector<int> basis = paper ? std::vector<int>{11, 7, 7, 5, 5}
@@ -65,6 +66,10 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
   std::vector<V> all;
   if (paper) all.push_back({ev + "bspline + local 0.25", ControllerKind::bspline, {0.25}});
   all.push_back({ev + (paper ? "bspline, one model" : "bspline"), ControllerKind::bspline, {}});
+  if (paper) {  // #14: n and the basis chosen by validation error (SkillOptions::auto_select)
+    all.push_back({"auto bspline + local 0.25", ControllerKind::bspline, {0.25}, true});
+    all.push_back({"auto bspline, one model", ControllerKind::bspline, {}, true});
+  }
   all.push_back({ev + "knn", ControllerKind::knn, {}});
   all.push_back({ev + "linear", ControllerKind::linear, {}});
   for (std::size_t vi = 0; vi < std::size(all); ++vi) {
@@ -73,6 +78,7 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
     opt.controller = all[vi].kind;
     opt.basis = basis;
     opt.scenarios = all[vi].scenarios;
+    opt.auto_select = all[vi].automatic;
     if (progress) progress({"grasp: train " + all[vi].name, vi, all.size()});
     const SkillModel m = SkillModel::fit(data, opt);
     GraspVariant gv{all[vi].name, ws.kept() ? ws.path("grasp_model_" + std::to_string(vi) + ".esk") : "", {}, {}};
@@ -110,10 +116,10 @@ std::string GraspSummary::full_report() const {
   }
   std::snprintf(line, sizeof line,
                 "Grasp fine-positioning (§4), corrections %s over %s (%s): %d training images (%s), tolerance %s;\n"
-                "  the loop stops when the predicted correction is inside %s the tolerance; false stops = stopped with the true\n"
+                "  the loop stops when the predicted correction is inside %sthe tolerance; false stops = stopped with the true\n"
                 "  error outside it; refused = stopped without moving on a frame the novelty tests refused\n",
                 axes.c_str(), rng.c_str(), un.c_str(), training_images, training_poses.c_str(), tol.c_str(),
-                stop_fraction == 1 ? "" : (std::to_string(stop_fraction).substr(0, 4) + " ×").c_str());
+                stop_fraction == 1 ? "" : (std::to_string(stop_fraction).substr(0, 4) + " × ").c_str());
   r += line;
   std::snprintf(line, sizeof line, "  %-26s %45s %45s\n", "controller", "starts within the range", "starts up to 1.5× beyond");
   r += line;

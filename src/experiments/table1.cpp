@@ -42,6 +42,9 @@ std::vector<Variant> variants() {
       {"5 EV knn", hole_options(5, {}, ControllerKind::knn)},
       {"5 EV linear", hole_options(5, {}, ControllerKind::linear)},
   };
+  SkillOptions automatic = hole_options(5, {});  // #14: n and the basis chosen by validation error
+  automatic.auto_select = true;
+  v.push_back({"auto bspline", automatic});
   SkillOptions fused = hole_options(5, {11, 7, 7, 5, 5});  // §6, Fig. 13: image + wrist F/T
   fused.inputs = {"fx", "fy", "fz", "tx", "ty", "tz"};
   fused.preprocess.balance = true;  // image and F/T each carry the same energy

@@ -154,6 +154,30 @@ const std::vector<Entry>& entries() {
        [](O& o, const std::string& v) { o.preprocess.c = static_cast<float>(to_real("c", v)); }},
       {{"knot_margin", "float", "", "knot range = training range widened by this fraction each side"},
        [](const O& o) { return num(o.knot_margin); }, [](O& o, const std::string& v) { o.knot_margin = to_real("knot_margin", v); }},
+      {{"domain", "text", "",
+        "known domain of controller inputs as their knot range, e.g. x1=0:1,x2=-1:1 (inputs: the numeric columns, or p1..pn "
+        "with PCA); others: the training range widened by knot_margin"},
+       [](const O& o) {
+         std::vector<std::string> items;
+         for (const auto& d : o.domain) items.push_back(d.input + "=" + num(d.lo) + ":" + num(d.hi));
+         return util::join(items);
+       },
+       [](O& o, const std::string& v) {
+         o.domain.clear();
+         for (const auto& item : names(v)) {
+           const auto eq = item.find('='), colon = item.find(':', eq == std::string::npos ? 0 : eq);
+           SkillOptions::InputDomain d;
+           if (eq == std::string::npos || eq == 0 || colon == std::string::npos) bad("domain", item, "NAME=LO:HI");
+           d.input = item.substr(0, eq);
+           d.lo = to_real("domain", item.substr(eq + 1, colon - eq - 1));
+           d.hi = to_real("domain", item.substr(colon + 1));
+           o.domain.push_back(d);
+         }
+       }},
+      {{"auto", "flag", "",
+        "choose the eigenvectors (3, 5, 7) and the basis counts (the default grid or one 2/3 as fine) by validation error"},
+       [](const O& o) { return o.auto_select ? "true" : "false"; },
+       [](O& o, const std::string& v) { o.auto_select = to_flag("auto", v); }},
       {{"neighbours", "int", "", "knn: neighbours"}, [](const O& o) { return std::to_string(o.knn_neighbours); },
        [](O& o, const std::string& v) { o.knn_neighbours = to_int("neighbours", v); }},
       {{"unfamiliar_factor", "float", "",

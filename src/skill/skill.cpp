@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "../util/names.hpp"
+#include "../util/text.hpp"
 #include "controllers.hpp"
 #include "novelty.hpp"
 #include "projection.hpp"
@@ -51,6 +52,11 @@ std::optional<OptionError> SkillOptions::check() const {
     if (b < order || b > 10000)
       return bad("basis", "every count must be in " + std::to_string(order) + "..10000 (>= the order)");
   if (!(knot_margin >= 0 && knot_margin <= 10)) return bad("knot_margin", "must be in 0..10");
+  for (const auto& d : domain)
+    if (!(std::isfinite(d.lo) && std::isfinite(d.hi) && d.lo < d.hi))
+      return bad("domain", "'" + d.input + "': the domain lo:hi needs finite lo < hi");
+  if (auto_select && controller != ControllerKind::bspline)
+    return bad("auto_select", "chooses the B-spline's eigenvectors and basis; use it with --controller bspline");
   if (knn_neighbours < 1 || knn_neighbours > 32) return bad("knn_neighbours", "must be in 1..32");
   if (!(unfamiliar_factor > 0) || !std::isfinite(unfamiliar_factor)) return bad("unfamiliar_factor", "must be a finite number > 0");
   if (novelty_components < 0 || novelty_components > kMaxComponents)
@@ -82,6 +88,13 @@ std::string FitSummary::full() const {
     o << validation_folds << "-fold validation RMS";
     for (Index i = 0; i < validation_rms.size(); ++i) o << " " << validation_rms[i];
     o << "\n";
+  }
+  for (const auto& c : candidates) {
+    o << (c.chosen ? "auto (chosen) " : "auto          ") << c.components << " EV, basis";
+    for (std::size_t i = 0; i < c.basis.size(); ++i) o << (i ? "," : " ") << c.basis[i];
+    o << ": validation RMS";
+    for (Index i = 0; i < c.validation_rms.size(); ++i) o << " " << c.validation_rms[i];
+    o << ", score " << c.score << "\n";
   }
   if (projection_deviation >= 0)
     o << "projection    " << (fixed_projection ? "fixed point" : "float") << " (fixed point moves actions by "
@@ -167,9 +180,22 @@ void resolve_columns(const Dataset& data, SkillOptions& opt) {
   }
 }
 
-// Knot vectors over the training range of each component, widened by the margin (§3.2 step 3).
+// The controller's input names: the numeric input columns without PCA, else p1 … pn.
+std::vector<std::string> controller_inputs(const SkillOptions& opt, Index n) {
+  if (opt.eigenspace.components == 0) return opt.inputs;
+  std::vector<std::string> names;
+  for (Index j = 0; j < n; ++j) names.push_back("p" + std::to_string(j + 1));
+  return names;
+}
+
+// Knot vectors over the training range of each component, widened by the margin (§3.2 step 3),
+// or over the input's known domain.
 std::vector<KnotVector> knots_for(const SkillOptions& opt, const Eigen::MatrixXd& P) {
   const int inputs = static_cast<int>(P.cols());
+  const auto names = controller_inputs(opt, inputs);
+  for (const auto& d : opt.domain)
+    if (std::find(names.begin(), names.end(), d.input) == names.end())
+      throw OptionError("SkillOptions.domain", "'" + d.input + "' is not a controller input (" + util::join(names) + ")");
   if (!opt.basis.empty() && static_cast<int>(opt.basis.size()) < inputs)
     throw OptionError("SkillOptions.basis", std::to_string(opt.basis.size()) + " counts for " + std::to_string(inputs) +
                                                 " controller inputs; give one count per component");
@@ -178,9 +204,19 @@ std::vector<KnotVector> knots_for(const SkillOptions& opt, const Eigen::MatrixXd
     const int count = opt.basis.empty() ? std::max(kDefaultBasis[static_cast<std::size_t>(j)], opt.order)
                                         : opt.basis[static_cast<std::size_t>(j)];
     double lo = P.col(j).minCoeff(), hi = P.col(j).maxCoeff();
-    const double w = std::max(hi - lo, 1e-9);
-    lo -= opt.knot_margin * w;
-    hi += opt.knot_margin * w;
+    const auto known = std::find_if(opt.domain.begin(), opt.domain.end(),
+                                    [&](const SkillOptions::InputDomain& d) { return d.input == names[static_cast<std::size_t>(j)]; });
+    if (known != opt.domain.end()) {
+      if (lo < known->lo || hi > known->hi)
+        throw OptionError("SkillOptions.domain", "input '" + known->input + "' has training values in " + util::num(lo) + ".." +
+                                                     util::num(hi) + ", outside its domain " + util::num(known->lo) + ":" +
+                                                     util::num(known->hi));
+      lo = known->lo, hi = known->hi;
+    } else {
+      const double w = std::max(hi - lo, 1e-9);
+      lo -= opt.knot_margin * w;
+      hi += opt.knot_margin * w;
+    }
     if (opt.quantile_knots) {
       const std::vector<double> col(P.col(j).data(), P.col(j).data() + P.rows());
       knots.push_back(KnotVector::quantiles(opt.order, count, col, lo, hi));
@@ -257,6 +293,46 @@ Eigen::VectorXd cross_validate(const SkillOptions& opt, const Eigen::MatrixXd& P
     if (progress) progress({"validation", static_cast<std::size_t>(f + 1), static_cast<std::size_t>(k)});
   }
   return (sum2 / static_cast<double>(P.rows())).cwiseSqrt();
+}
+
+// SkillOptions::auto_select: n and the basis counts with the least k-fold validation error.
+void auto_select(SkillOptions& opt, const Eigen::MatrixXd& all, const Eigen::MatrixXd& Y, FitSummary& summary,
+                 const ProgressFn& progress) {
+  const bool pca = opt.eigenspace.components > 0;
+  std::vector<Index> ns;
+  for (const Index n : {3, 5, 7})
+    if (pca && n <= all.cols()) ns.push_back(n);
+  if (ns.empty()) ns.push_back(pca ? std::min<Index>(all.cols(), kMaxInputs) : all.cols());
+  const Eigen::VectorXd sd =
+      ((Y.rowwise() - Y.colwise().mean()).colwise().squaredNorm() / static_cast<double>(Y.rows())).cwiseSqrt().transpose().cwiseMax(1e-300);
+  std::vector<std::pair<Index, std::vector<int>>> shapes;
+  for (const Index n : ns)
+    for (const double scale : {1.0, 2.0 / 3.0}) {
+      std::vector<int> basis;
+      for (Index j = 0; j < n; ++j)
+        basis.push_back(std::max(opt.order, static_cast<int>(std::lround(kDefaultBasis[static_cast<std::size_t>(j)] * scale))));
+      if (shapes.empty() || shapes.back().second != basis) shapes.emplace_back(n, basis);
+    }
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    if (progress) progress({"auto", i, shapes.size()});
+    SkillOptions o = opt;
+    if (pca) o.eigenspace.components = static_cast<int>(shapes[i].first);
+    o.basis = shapes[i].second;
+    const Eigen::MatrixXd P = all.leftCols(shapes[i].first);
+    TrainingSummary ts;
+    const auto c = fit_controller(o, P, Y, ts);
+    FitSummary::Candidate cand{static_cast<int>(shapes[i].first), o.basis, cross_validate(o, P, Y, *c, {}), 0, false};
+    if (cand.validation_rms.size() == 0)
+      throw OptionError("SkillOptions.auto_select", "chooses by k-fold validation: give validation_folds >= 2 and at least "
+                                                    "2 × folds frames");
+    cand.score = (cand.validation_rms.array() / sd.array()).square().sum();
+    summary.candidates.push_back(std::move(cand));
+    if (summary.candidates[i].score < summary.candidates[best].score) best = i;
+  }
+  summary.candidates[best].chosen = true;
+  if (pca) opt.eigenspace.components = summary.candidates[best].components;
+  opt.basis = summary.candidates[best].basis;
 }
 }  // namespace
 
@@ -445,11 +521,13 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       return Eigenspace::fit(Xf, eo);
     };
     m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, opt, fit_fold, progress);
-    P = m.novelty_.projections.leftCols(n);
+    if (opt.auto_select) auto_select(opt, m.novelty_.projections, Y, m.summary_, progress);
+    P = m.novelty_.projections.leftCols(opt.eigenspace.components);
     m.summary_.eigenspace = m.eigenspace_.summary();
   }
   m.fingerprint_ = fp;
 
+  if (opt.auto_select && n == 0) auto_select(opt, P, Y, m.summary_, progress);
   if (progress) progress({"controller", 0, 1});
   m.controller_ = fit_controller(opt, P, Y, m.summary_.controller);
   m.summary_.frames = static_cast<std::size_t>(k);
@@ -468,7 +546,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     std::vector<std::size_t> rows;
     for (Index i = 0; i < Y.rows(); ++i)
       if ((Y.row(i).transpose().cwiseAbs().array() <= f * extent.array() * (1 + 1e-9)).all()) rows.push_back(static_cast<std::size_t>(i));
-    const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(n, 1)));
+    const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
     if (rows.size() < need)
       throw OptionError("SkillOptions.scenarios",
                         "the scenario " + std::to_string(f) + " (labels within that fraction of their extent) has " +
