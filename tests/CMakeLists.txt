@@ -22,7 +22,7 @@ eigenskill_test(hostile_test)
 eigenskill_test(sim_test eigenskill_sim)
 
 # The command end to end (shell + Debian's python3 for JSON checks).
-set(cli_cases help bad_usage numeric_csv fig3 model_numpy table1_quick servo_grasp)
+set(cli_cases help bad_usage numeric_csv fig3 model_numpy table1_quick servo_grasp servo_depth)
 if(EIGENSKILL_PYTHON)
   list(APPEND cli_cases robot_adapter)  # the adapter example is a Python program
 endif()
@@ -30,7 +30,7 @@ foreach(case ${cli_cases})
   add_test(NAME cli.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${case})
   set_tests_properties(cli.${case} PROPERTIES TIMEOUT 600)
 endforeach()
-set_tests_properties(cli.table1_quick cli.servo_grasp PROPERTIES LABELS slow)
+set_tests_properties(cli.table1_quick cli.servo_grasp cli.servo_depth PROPERTIES LABELS slow)
 
 # The long-running predictor over stdin and sockets, and the fast-start path.
 foreach(case stdin socket fast_start)

@@ -120,6 +120,20 @@ assert j['success_rate'] >= 0.875 and j['false_stops'] == 0, j
 for t in j['trials']:
     assert t['stop'] in ('converged', 'step_limit', 'unfamiliar'), t" || fail "grasp servo: $(head -c 3000 "$T/s.json")"
   expect_exit 2 "not the hole scenario" "$E" servo --model "$T/g.esk" --scenario hole --trials 1 ;;
+servo_depth)
+  # #14: four degrees of freedom (depth too) in the grasp cell; servo takes the axes from the model
+  "$E" -q sim collect --scenario grasp --dof x,y,z,theta --range 10,10,10,15 --grid 5,5,5,5 --out "$T/d" >/dev/null || fail "collect"
+  head -3 "$T/d/labels.csv" | grep -q "^# outputs: dx,dy,dz,dth" || fail "labels: $(head -3 "$T/d/labels.csv")"
+  "$E" -q train --data "$T/d" --components 7 --basis 7,5,5,3,3,3,3 --out "$T/d.esk" >/dev/null || fail "train"
+  "$E" servo --model "$T/d.esk" --range 10,10,10,15 --stop-fraction 0.5 --trials 8 --json >"$T/s.json" || fail "servo"
+  py "
+import json; j=json.load(open('$T/s.json'))
+assert j['outputs'] == ['dx', 'dy', 'dz', 'dth'] and j['units'] == ['mm', 'mm', 'mm', 'deg'], j
+assert j['success_rate'] >= 0.75 and j['false_stops'] <= 1, j
+for t in j['trials']: assert len(t['start']) == 4 and max(abs(t['start'][2]), 0) <= 8, t" || fail "depth servo: $(head -c 3000 "$T/s.json")"
+  expect_exit 2 "--dof.*'q' is not an axis" "$E" sim collect --scenario grasp --dof x,q --out "$T/bad"
+  expect_exit 2 "--range.*one per axis" "$E" sim collect --scenario grasp --dof x,y --range 1 --out "$T/bad"
+  expect_exit 2 "hole scenario moves" "$E" sim collect --scenario hole --dof x,y,z --out "$T/bad" ;;
 robot_adapter)
   # the robot path end to end: the example adapter drives the simulated cell over the line protocol
   "$E" -q sim collect --scenario grasp --grid 6,6,6 --range-scale 0.25 --out "$T/g" >/dev/null || fail "collect"
