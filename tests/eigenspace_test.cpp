@@ -187,6 +187,28 @@ TEST(Eigenspace, FloatAgreesWithDouble) {
   EXPECT_LE((G - Eigen::MatrixXf::Identity(6, 6)).cwiseAbs().maxCoeff(), 1e-5f);
 }
 
+// The float projection's fused kernel (one pass over x per block of up to 12 columns, 16 values
+// at a time) against the same products in double: every block count (up to 21 columns: n + 1
+// with the novelty tests' 20 eigenvectors) and lengths that are not multiples of 16.
+TEST(Eigenspace, FloatProjectionMatchesDoubleProducts) {
+  for (const int dim : {700, 1013}) {
+    for (const int n : {1, 5, 11, 12, 20}) {
+      const RowMatrixD X = spectrum_data(60, dim, 3);
+      const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Xf = X.cast<float>();
+      const auto e = Eigenspace::fit(Xf, with(Solver::exact, n));
+      const Eigen::VectorXf x = Xf.row(9).transpose() + Eigen::VectorXf::Constant(dim, 0.25f);  // off the eigenspace
+      Eigen::VectorXf p(n);
+      const float residual = e.project(x.data(), p.data());
+      const Eigen::MatrixXd A = e.eigenvectors().cast<double>();
+      const Eigen::VectorXd c = x.cast<double>() - e.mean().cast<double>();
+      const Eigen::VectorXd want = A.transpose() * c;
+      const double scale = c.norm();
+      EXPECT_LE((p.cast<double>() - want).cwiseAbs().maxCoeff(), 1e-5 * scale) << dim << " " << n;
+      EXPECT_NEAR(residual, (c - A * want).norm(), 1e-3 * scale) << dim << " " << n;
+    }
+  }
+}
+
 TEST(Eigenspace, ExplainedVarianceSumsToOneWithAllComponents) {
   const RowMatrixD X = spectrum_data(40, 12, 2);
   const auto e = EigenspaceD::fit(X, with(Solver::exact, 12));

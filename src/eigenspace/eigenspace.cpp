@@ -3,6 +3,8 @@
 #include "eigenskill/eigenspace.hpp"
 
 #include <Eigen/SVD>
+#include <cstring>
+#include <utility>
 
 #include "../util/names.hpp"
 #include "kernels.hpp"
@@ -124,19 +126,83 @@ Eigen::VectorXd BasicEigenspace<T>::cumulative_explained_variance() const {
   return c;
 }
 
+namespace {
+// [A | m]ᵀx and xᵀx for float patterns in one pass over x per block of up to kBlock columns:
+// each 16-value chunk of x is loaded once and multiplied into every column's accumulator
+// (Eigen's product reads x once per 4 columns, and xᵀx was a pass of its own). GCC vector
+// types: AVX-512 where the library is built for it, narrower registers elsewhere.
+using F16 = float __attribute__((vector_size(64)));
+constexpr int kBlock = 12;
+
+inline F16 load16(const float* p) {
+  F16 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline double sum16(F16 v) {
+  double s = 0;
+  for (int i = 0; i < 16; ++i) s += static_cast<double>(v[i]);
+  return s;
+}
+
+template <int C>
+void dots(const float* x, const float* cols, Index stride, Index m, bool with_xx, double* out, double& xx) {
+  F16 acc[C], sq{};
+  for (auto& a : acc) a = F16{};
+  const Index m16 = m / 16 * 16;
+  for (Index j = 0; j < m16; j += 16) {
+    const F16 xv = load16(x + j);
+#pragma GCC unroll 12
+    for (int c = 0; c < C; ++c) acc[c] += load16(cols + c * stride + j) * xv;
+    if (with_xx) sq += xv * xv;
+  }
+  for (int c = 0; c < C; ++c) {
+    double tail = 0;
+    for (Index j = m16; j < m; ++j) tail += static_cast<double>(cols[c * stride + j]) * x[j];
+    out[c] = sum16(acc[c]) + tail;
+  }
+  if (with_xx) {
+    double tail = 0;
+    for (Index j = m16; j < m; ++j) tail += static_cast<double>(x[j]) * x[j];
+    xx = sum16(sq) + tail;
+  }
+}
+
+template <int... C>
+void dots_n(int n, std::integer_sequence<int, C...>, const float* x, const float* cols, Index stride, Index m, bool with_xx,
+            double* out, double& xx) {
+  ((n == C + 1 ? dots<C + 1>(x, cols, stride, m, with_xx, out, xx) : void()), ...);
+}
+
+// r = [A | m]ᵀx (n + 1 values) and xᵀx
+void fused_products(const float* x, const float* basis, Index m, Index cols, double* r, double& xx) {
+  for (Index c0 = 0; c0 < cols; c0 += kBlock) {
+    const int n = static_cast<int>(std::min<Index>(kBlock, cols - c0));
+    dots_n(n, std::make_integer_sequence<int, kBlock>{}, x, basis + c0 * m, m, m, c0 == 0, r + c0, xx);
+  }
+}
+}  // namespace
+
 template <typename T>
 T BasicEigenspace<T>::project(const T* x, T* p) const noexcept {
   const Index m = dim(), n = components();
-  Eigen::Map<const Vector> xv(x, m);
   // r = [A | m]ᵀ x in one pass over x: p = Aᵀx − Aᵀm, and mᵀx for the residual
   // ‖x − m‖² − ‖p‖² = xᵀx − 2 mᵀx + mᵀm − ‖p‖² (A has orthonormal columns).
-  T r[kMaxComponents + 1];
-  Eigen::Map<Vector> rv(r, n + 1);
-  rv.noalias() = basis_.transpose() * xv;
-  Eigen::Map<Vector> pv(p, n);
-  pv = rv.head(n) - atm_;
-  const double r2 = static_cast<double>(xv.squaredNorm()) - 2.0 * static_cast<double>(r[n]) + mean_norm2_ -
-                    static_cast<double>(pv.squaredNorm());
+  double r[kMaxComponents + 1], xx = 0;
+  if constexpr (std::is_same_v<T, float>) {
+    fused_products(x, basis_.data(), m, n + 1, r, xx);
+  } else {
+    Eigen::Map<const Vector> xv(x, m);
+    Eigen::Map<Eigen::VectorXd>(r, n + 1).noalias() = basis_.transpose() * xv;
+    xx = xv.squaredNorm();
+  }
+  double pp = 0;
+  for (Index c = 0; c < n; ++c) {
+    const double pc = r[c] - static_cast<double>(atm_[c]);
+    p[c] = static_cast<T>(pc);
+    pp += pc * pc;
+  }
+  const double r2 = xx - 2.0 * r[n] + mean_norm2_ - pp;
   return static_cast<T>(std::sqrt(std::max(r2, 0.0)));
 }
 
