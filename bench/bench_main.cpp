@@ -24,12 +24,12 @@ const RowMatrixF& patterns(int k, int /*m*/) {
   return large;
 }
 
-void BM_Fit(benchmark::State& st, Solver solver, int k, int m, int q = 7) {
+void BM_Fit(benchmark::State& st, Solver solver, int k, int m, int q = -1) {
   const RowMatrixF& X = patterns(k, m);
   EigenspaceOptions o;
   o.components = 8;
   o.solver = solver;
-  o.power_iterations = q;
+  if (q >= 0) (solver == Solver::krylov ? o.krylov_iterations : o.power_iterations) = q;
   Eigenspace e;
   for (auto _ : st) {
     e = Eigenspace::fit(X, o);
@@ -48,6 +48,9 @@ BENCHMARK_CAPTURE(BM_Fit, gha_400x27648, Solver::gha, 400, 27648)->Unit(benchmar
 BENCHMARK_CAPTURE(BM_Fit, exact_2000x76800, Solver::exact, 2000, 76800)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK_CAPTURE(BM_Fit, randomized_2000x76800, Solver::randomized, 2000, 76800)->Unit(benchmark::kMillisecond)->Iterations(5);
 BENCHMARK_CAPTURE(BM_Fit, randomized_q10_2000x76800, Solver::randomized, 2000, 76800, 10)->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK_CAPTURE(BM_Fit, krylov_400x27648, Solver::krylov, 400, 27648)->Unit(benchmark::kMillisecond)->MinTime(2);
+BENCHMARK_CAPTURE(BM_Fit, krylov_2000x76800, Solver::krylov, 2000, 76800)->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK_CAPTURE(BM_Fit, krylov_q4_2000x76800, Solver::krylov, 2000, 76800, 4)->Unit(benchmark::kMillisecond)->Iterations(5);
 
 Eigenspace fitted_small() {
   EigenspaceOptions o;

@@ -36,7 +36,7 @@ def angle(A, B):
 
 with tempfile.TemporaryDirectory() as dump:
     env = dict(os.environ, EIGENSKILL_BENCH_DUMP=dump)
-    es = run_bench(bench, "BM_Fit/(exact|randomized)_|BM_ReadBandwidth|BM_StreamTriad", env)
+    es = run_bench(bench, "BM_Fit/(exact|randomized|krylov)_[0-9]|BM_ReadBandwidth|BM_StreamTriad", env)
     rows = {}
     from sklearn.decomposition import PCA  # noqa: E402  (after the C++ run: no thread contention)
     import time  # noqa: E402
@@ -50,7 +50,7 @@ with tempfile.TemporaryDirectory() as dump:
             pca = PCA(n_components=8, svd_solver="randomized", random_state=0).fit(X)
             times.append(time.perf_counter() - t)
         r = {"sklearn randomized": (np.median(times) * 1e3, angle(exact_basis(X), pca.components_.T.astype(np.float64)))}
-        for solver in ("exact", "randomized"):
+        for solver in ("exact", "randomized", "krylov"):
             b = es[f"BM_Fit/{solver}_{shape}"]
             r[f"eigenskill {solver}"] = (b["real_time"], b["angle_rad"])
         rows[shape] = (r, X.nbytes)

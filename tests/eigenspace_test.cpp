@@ -148,7 +148,7 @@ TEST_P(EverySolver, SameSeedSameBitsAndOrderOfDataDoesNotMatter) {
 
 INSTANTIATE_TEST_SUITE_P(Solvers, EverySolver,
                          ::testing::Values(SolverCase{"exact", 1e-9, 1e-9}, SolverCase{"jacobi", 1e-8, 1e-9},
-                                           SolverCase{"randomized", 1e-3, 1e-3}, SolverCase{"streaming", 1e-3, 1e-3},
+                                           SolverCase{"randomized", 1e-3, 1e-3}, SolverCase{"krylov", 1e-7, 1e-9}, SolverCase{"streaming", 1e-3, 1e-3},
                                            SolverCase{"gha", 1e-2, 0.02}),
                          [](const ::testing::TestParamInfo<SolverCase>& p) { return p.param.name; });
 

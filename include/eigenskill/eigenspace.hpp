@@ -30,7 +30,7 @@
 
 namespace eigenskill {
 
-enum class Solver { automatic, exact, jacobi, randomized, gha };
+enum class Solver { automatic, exact, jacobi, randomized, krylov, gha };
 inline constexpr int kMaxComponents = 256;  // project() keeps its result on the stack
 std::string to_string(Solver s);
 Solver solver_from_string(const std::string& s);  // throws OptionError
@@ -40,6 +40,7 @@ struct EigenspaceOptions {
   Solver solver = Solver::automatic;  // automatic: exact when min(k, m) <= 1000, else randomized
   int oversampling = 10;          // randomized and streaming: extra basis vectors p
   int power_iterations = 7;       // randomized and streaming: q (7, as scikit-learn's "auto")
+  int krylov_iterations = 5;      // krylov: q, the Krylov space has q + 1 blocks of n + 2 vectors
   int gha_epochs = 150;           // gha: passes over the data
   int gha_batch = 32;             // gha: patterns per update (1 = the online rule)
   double gha_rate = 0.5;          // gha: η_i·λ_i of each component (per-component adaptive step); < 1 is stable

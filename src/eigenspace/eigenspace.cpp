@@ -16,7 +16,7 @@ using detail::Index;
 namespace {
 constexpr std::pair<Solver, std::string_view> kSolverNames[] = {
     {Solver::automatic, "auto"}, {Solver::exact, "exact"}, {Solver::jacobi, "jacobi"},
-    {Solver::randomized, "randomized"}, {Solver::gha, "gha"}, {Solver::gha, "perceptron"}};
+    {Solver::randomized, "randomized"}, {Solver::krylov, "krylov"}, {Solver::gha, "gha"}, {Solver::gha, "perceptron"}};
 constexpr std::pair<Termination, std::string_view> kTerminationNames[] = {
     {Termination::converged, "converged"}, {Termination::iteration_limit, "iteration_limit"},
     {Termination::completed, "completed"}};
@@ -31,6 +31,7 @@ std::optional<OptionError> EigenspaceOptions::check() const {
   if (components < 1 || components > kMaxComponents) return bad("components", "must be in 1..256");
   if (oversampling < 0 || oversampling > 1000) return bad("oversampling", "must be in 0..1000");
   if (power_iterations < 0 || power_iterations > 100) return bad("power_iterations", "must be in 0..100");
+  if (krylov_iterations < 0 || krylov_iterations > 100) return bad("krylov_iterations", "must be in 0..100");
   if (gha_epochs < 1 || gha_epochs > 100000) return bad("gha_epochs", "must be in 1..100000");
   if (gha_batch < 1) return bad("gha_batch", "must be >= 1");
   if (!(gha_rate > 0 && gha_rate < 2)) return bad("gha_rate", "must be in (0, 2)");
@@ -55,13 +56,16 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
   const detail::ColumnStats stats = detail::column_stats(X);
   detail::check_finite_rows(stats.finite);
   Solver s = opt.solver;
-  if (s == Solver::automatic) s = std::min(k, m) <= 1000 ? Solver::exact : Solver::randomized;
+  // automatic: exact up to 1,000 patterns (or values); beyond, block Krylov — at 2,000 × 76,800 it
+  // is faster than the power-iteration range finder and 8× more accurate (bench/compare.sh)
+  if (s == Solver::automatic) s = std::min(k, m) <= 1000 ? Solver::exact : Solver::krylov;
   detail::SolverOutput<T> out;
   switch (s) {
     case Solver::automatic:
     case Solver::exact: out = detail::solve_exact<T>(X, stats.mean, opt); break;
     case Solver::jacobi: out = detail::solve_jacobi<T>(X, stats.mean, opt); break;
     case Solver::randomized: out = detail::solve_randomized<T>(X, stats.mean, opt); break;
+    case Solver::krylov: out = detail::solve_krylov<T>(X, stats.mean, opt); break;
     case Solver::gha: out = detail::solve_gha<T>(X, stats.mean, opt); break;
   }
   if (!out.vectors.allFinite() || !out.spectrum.allFinite())

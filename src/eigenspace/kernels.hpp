@@ -114,6 +114,27 @@ M times_t(const RowMat& A, const M& Y) {
   return out;
 }
 
+// Aᵀ Y for a float A, accumulated in double across blocks of kRows rows: each block's product is
+// a float GEMM (its rounding grows with √kRows, not √k), the blocks are added in double. The
+// Rayleigh–Ritz step's precision bounds the eigenvectors' (the range finder's can stay in float);
+// measured at 2000 × 76,800: 2.4e-6 → ~2e-7 rad for the same passes.
+template <typename RowMat, typename M>
+Eigen::MatrixXd times_t_blocked(const RowMat& A, const M& Y) {
+  constexpr Index kRows = 64;
+  Eigen::MatrixXd out(A.cols(), Y.cols());
+  for_chunks(A.cols(), [&](int, Index b, Index e) {
+    Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(Y.cols(), e - b);
+    M part;
+    for (Index r = 0; r < A.rows(); r += kRows) {
+      const Index h = std::min(kRows, A.rows() - r);
+      part.noalias() = Y.middleRows(r, h).transpose() * A.block(r, b, h, e - b);
+      acc += part.template cast<double>();
+    }
+    out.middleRows(b, e - b) = acc.transpose();
+  });
+  return out;
+}
+
 // Mean, total variance (trace of the covariance) and finiteness of the rows of X in one
 // threaded pass over chunks of columns, accumulated in double.
 struct ColumnStats {

@@ -1,6 +1,7 @@
-// The randomized solver: Halko, Martinsson & Tropp (2011), Alg. 4.4 (randomized range finder
-// with q power iterations) and Alg. 5.1 (Rayleigh–Ritz), on the implicitly centred patterns
-// Xc = X − 1 mᵀ, so no centred copy of X and no covariance matrix is ever formed.
+// The randomized solvers: Halko, Martinsson & Tropp (2011), Alg. 4.4 (randomized range finder
+// with q power iterations) and Alg. 5.1 (Rayleigh–Ritz), and block Krylov (Musco & Musco 2015),
+// on the implicitly centred patterns Xc = X − 1 mᵀ, so no centred copy of X and no covariance
+// matrix is ever formed.
 #include <Eigen/Eigenvalues>
 
 #include "kernels.hpp"
@@ -8,30 +9,37 @@
 
 namespace eigenskill::detail {
 
+namespace {
+// Products with the implicitly centred patterns Xc = X − 1 mᵀ.
 template <typename T>
-SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean,
-                                 const EigenspaceOptions& o) {
+struct Centred {
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  const Index k = X.rows(), m = X.cols(), n = o.components;
-  const Index l = std::min<Index>(n + o.oversampling, std::min(k, m));
-  const Eigen::Matrix<T, Eigen::Dynamic, 1> mean_t = mean.cast<T>();
-  const Eigen::Matrix<T, 1, Eigen::Dynamic> mean_row = mean_t.transpose();
-  std::mt19937_64 rng(o.seed);
-  const Matrix omega = gaussian<Matrix>(m, l, rng);
-  auto Xc_times = [&](const Matrix& Q) -> Matrix {  // Xc Q, k×l
-    Matrix Y = times(X, Q);
-    Y.rowwise() -= mean_row * Q;
+  const Eigen::Ref<const RowMat<T>>& X;
+  Eigen::Matrix<T, Eigen::Dynamic, 1> mean;
+  Matrix times(const Matrix& Q) const {  // Xc Q, k×l
+    Matrix Y = detail::times(X, Q);
+    Y.rowwise() -= mean.transpose() * Q;
     return Y;
-  };
-  auto Xct_times = [&](const Matrix& Y) -> Matrix {  // Xcᵀ Y, m×l
-    Matrix Z = times_t(X, Y);
-    Z -= mean_t * Y.colwise().sum();
+  }
+  Matrix times_t(const Matrix& Y) const {  // Xcᵀ Y, m×l
+    Matrix Z = detail::times_t(X, Y);
+    Z -= mean * Y.colwise().sum();
     return Z;
-  };
-  Matrix Qk = orth(Xc_times(omega));
-  for (int it = 0; it < o.power_iterations; ++it) Qk = orth(Xc_times(orth(Xct_times(Qk))));
-  // B = Qkᵀ Xc = (Xcᵀ Qk)ᵀ; its right singular vectors via the small l×l problem B Bᵀ.
-  const Eigen::MatrixXd Bt = Xct_times(Qk).template cast<double>();  // m×l
+  }
+};
+
+// Rayleigh–Ritz on the orthonormal k×l basis Q of (most of) Xc's range: B = Qᵀ Xc = (Xcᵀ Q)ᵀ, its
+// right singular vectors through the small l×l problem B Bᵀ (HMT Alg. 5.1).
+template <typename T>
+SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::Matrix& Q, Index n, Index k,
+                              bool in_double = false) {
+  Eigen::MatrixXd Bt;  // m×l
+  if (in_double) {
+    Bt = detail::times_t_blocked(xc.X, Q);
+    Bt -= xc.mean.template cast<double>() * Q.template cast<double>().colwise().sum();
+  } else {
+    Bt = xc.times_t(Q).template cast<double>();
+  }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Bt.transpose() * Bt);
   if (es.info() != Eigen::Success) throw NumericalError("eigenspace: the Rayleigh–Ritz eigen solver did not converge");
   const Eigen::VectorXd s2 = es.eigenvalues().reverse().cwiseMax(0.0);
@@ -44,6 +52,22 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
   orthonormalise(out.vectors);
   out.spectrum = s2 / static_cast<double>(k - 1);
   out.values = out.spectrum.head(n);
+  return out;
+}
+}  // namespace
+
+template <typename T>
+SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean,
+                                 const EigenspaceOptions& o) {
+  using Matrix = typename Centred<T>::Matrix;
+  const Index k = X.rows(), m = X.cols(), n = o.components;
+  const Index l = std::min<Index>(n + o.oversampling, std::min(k, m));
+  const Centred<T> xc{X, mean.cast<T>()};
+  std::mt19937_64 rng(o.seed);
+  const Matrix omega = gaussian<Matrix>(m, l, rng);
+  Matrix Qk = orth(xc.times(omega));
+  for (int it = 0; it < o.power_iterations; ++it) Qk = orth(xc.times(orth(xc.times_t(Qk))));
+  SolverOutput<T> out = rayleigh_ritz(xc, Qk, n, k);
   out.summary = {"randomized", Termination::completed,
                  "range finder with " + std::to_string(l) + " vectors, " + std::to_string(o.power_iterations) +
                      " power iterations",
@@ -51,9 +75,40 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
   return out;
 }
 
+// Block Krylov (Musco & Musco 2015, Alg. 2): the Rayleigh–Ritz basis is the whole Krylov space
+// [Xc Ω, (Xc Xcᵀ) Xc Ω, …, (Xc Xcᵀ)^q Xc Ω] of q + 1 blocks of b = n + 2 vectors, not only its last
+// block: the power iterations' earlier blocks are kept instead of thrown away, so a few narrow
+// passes reach the accuracy that power iteration needs many wide ones for. Each block is
+// orthonormalised as it is made (the span is unchanged, the numbers stay bounded).
+template <typename T>
+SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o) {
+  using Matrix = typename Centred<T>::Matrix;
+  const Index k = X.rows(), m = X.cols(), n = o.components, r = std::min(k, m);
+  const Index b = std::min<Index>(n + 2, r);
+  const int q = static_cast<int>(std::min<Index>(o.krylov_iterations, std::max<Index>(r / b - 1, 0)));
+  const Centred<T> xc{X, mean.cast<T>()};
+  std::mt19937_64 rng(o.seed);
+  Matrix block = orth(xc.times(gaussian<Matrix>(m, b, rng)));
+  Matrix K(k, b * (q + 1));
+  K.leftCols(b) = block;
+  for (int it = 1; it <= q; ++it) {
+    block = orth(xc.times(orth(xc.times_t(block))));
+    K.middleCols(it * b, b) = block;
+  }
+  SolverOutput<T> out = rayleigh_ritz(xc, orth(K), n, k, std::is_same_v<T, float>);
+  out.summary = {"krylov", Termination::completed,
+                 "block Krylov space of " + std::to_string(q + 1) + " blocks of " + std::to_string(b) + " vectors",
+                 2 * q + 2};
+  return out;
+}
+
 template SolverOutput<float> solve_randomized(const Eigen::Ref<const RowMat<float>>&, const Eigen::VectorXd&,
                                               const EigenspaceOptions&);
 template SolverOutput<double> solve_randomized(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&,
                                                const EigenspaceOptions&);
+template SolverOutput<float> solve_krylov(const Eigen::Ref<const RowMat<float>>&, const Eigen::VectorXd&,
+                                          const EigenspaceOptions&);
+template SolverOutput<double> solve_krylov(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&,
+                                           const EigenspaceOptions&);
 
 }  // namespace eigenskill::detail
