@@ -520,15 +520,18 @@ PYBIND11_MODULE(_eigenskill, mod) {
 
   py::class_<sim::ScenarioCell>(mod, "Cell", "The simulated robot cell (MuJoCo, offscreen): scenario 'grasp' (§4) or 'hole' (§5).")
       .def(py::init([](const std::string& scenario, const std::string& scene, const std::string& camera, const std::string& body,
-                       double noise, double light_jitter, double actuation_noise, double screw_turn, bool rgb, std::uint64_t seed) {
+                       double noise, double light_jitter, double actuation_noise, double screw_turn, bool rgb, std::uint64_t seed,
+                       const std::vector<std::string>& dof, const std::vector<double>& range) {
              sim::CellOptions o;
              o.scene = scene, o.camera = camera, o.body = body, o.camera_noise = noise, o.light_jitter = light_jitter;
              o.actuation_noise = actuation_noise, o.screw_turn = screw_turn, o.gray = !rgb, o.seed = seed;
+             o.dof = dof, o.range = range;
              return std::make_unique<sim::ScenarioCell>(sim::scenario_from_string(scenario), o);
            }),
            py::arg("scenario") = "grasp", py::kw_only(), py::arg("scene") = "", py::arg("camera") = "", py::arg("body") = "",
            py::arg("noise") = 0.0, py::arg("light_jitter") = 0.0, py::arg("actuation_noise") = 0.0, py::arg("screw_turn") = 20.0,
-           py::arg("rgb") = false, py::arg("seed") = 1)
+           py::arg("rgb") = false, py::arg("seed") = 1, py::arg("dof") = std::vector<std::string>{},
+           py::arg("range") = std::vector<double>{})
       .def("sense", &sim::ScenarioCell::sense, "one frame at the current pose (image + wrist F/T)")
       .def("move", &sim::ScenarioCell::move, py::arg("correction"), "a relative move in the scenario's units")
       .def("confirm", &sim::ScenarioCell::confirm, "hole: the force check of the insertion; grasp: None")

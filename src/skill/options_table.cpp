@@ -68,7 +68,7 @@ const std::vector<Entry>& entries() {
          o.basis.clear();
          for (const auto& x : names(v)) o.basis.push_back(to_int("basis", x));
        }},
-      {{"solver", "text", "", "eigenspace solver: auto, exact, jacobi (the paper's), randomized, gha (perceptron)"},
+      {{"solver", "text", "", "eigenspace solver: auto, exact, jacobi (the paper's), randomized, krylov (block Krylov; auto beyond 1,000 frames), gha (perceptron)"},
        [](const O& o) { return to_string(o.eigenspace.solver); },
        [](O& o, const std::string& v) { o.eigenspace.solver = solver_from_string(v); }},
       {{"streaming", "flag", "", "fit the eigenspace from disk batch by batch (data larger than memory)"},

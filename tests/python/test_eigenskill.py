@@ -176,3 +176,16 @@ def test_a_python_robot_loop_around_the_simulated_cell_converges(tmp_path):
     cell.set_displacement(np.array([-2.5, 1.5, -3.0]))
     r = es.run_servo(m, robot, tolerance=tol)
     assert r["converged"] and robot.moves == r["steps"] and r["true_error"] is not None
+
+
+def test_the_cell_takes_more_axes_and_ranges():
+    cell = es.Cell("grasp", dof=["x", "y", "z", "theta"], range=[10, 10, 10, 15])
+    assert cell.spec["outputs"] == ["dx", "dy", "dz", "dth"] and cell.spec["units"] == ["mm", "mm", "mm", "deg"]
+    assert list(cell.spec["range"]) == [10, 10, 10, 15]
+    near = cell.sense().image
+    cell.set_displacement(np.array([0.0, 0.0, 8.0, 0.0]))  # the hand 8 mm higher: the view changes
+    assert not np.array_equal(cell.sense().image, near)
+    with pytest.raises(es.OptionError, match="not an axis"):
+        es.Cell("grasp", dof=["x", "q"])
+    with pytest.raises(es.OptionError, match="one per axis"):
+        es.Cell("grasp", dof=["x", "y"], range=[1])
