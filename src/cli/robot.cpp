@@ -66,7 +66,7 @@ std::string RobotAdapter::ask(const std::string& request) const {
   for (std::size_t done = 0; done < line.size();) {
     const ssize_t w = ::write(to_, line.data() + done, line.size() - done);
     if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) throw Error("robot '" + command_ + "': cannot send '" + request + "' (the program ended?)");
+    if (w <= 0) break;  // the program ended: what it wrote before still counts, else "ended without answering"
     done += static_cast<std::size_t>(w);
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_);
