@@ -138,12 +138,9 @@ namespace {
 using F16 = float __attribute__((vector_size(64)));
 constexpr int kBlock = 12;
 
-inline F16 load16(const float* p) {
-  F16 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline double sum16(F16 v) {
+// (by reference: a 64-byte vector by value changes the ABI where AVX-512 is off, -Wpsabi)
+inline void load16(F16& v, const float* p) { std::memcpy(&v, p, sizeof v); }
+inline double sum16(const F16& v) {
   double s = 0;
   for (int i = 0; i < 16; ++i) s += static_cast<double>(v[i]);
   return s;
@@ -155,9 +152,13 @@ void dots(const float* x, const float* cols, Index stride, Index m, bool with_xx
   for (auto& a : acc) a = F16{};
   const Index m16 = m / 16 * 16;
   for (Index j = 0; j < m16; j += 16) {
-    const F16 xv = load16(x + j);
+    F16 xv, a;
+    load16(xv, x + j);
 #pragma GCC unroll 12
-    for (int c = 0; c < C; ++c) acc[c] += load16(cols + c * stride + j) * xv;
+    for (int c = 0; c < C; ++c) {
+      load16(a, cols + c * stride + j);
+      acc[c] += a * xv;
+    }
     if (with_xx) sq += xv * xv;
   }
   for (int c = 0; c < C; ++c) {
