@@ -7,7 +7,14 @@ function(eigenskill_test name)
   target_link_libraries(${name} PRIVATE eigenskill GTest::gtest GTest::gtest_main ${ARGN})
   target_compile_definitions(${name} PRIVATE EIGENSKILL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              EIGENSKILL_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 600)
+  set(env "")
+  if(EIGENSKILL_SANITIZE AND name STREQUAL "sim_test")
+    # LeakSanitizer's stop-the-world tracer can crash at exit while Mesa's llvmpipe threads wind
+    # down ("Tracer caught signal 11", a failure of the sanitizer, not a leak): the simulator's
+    # tests keep AddressSanitizer's checks and skip the leak check; every other test keeps both.
+    set(env ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 600 ${env})
 endfunction()
 
 eigenskill_test(image_test)

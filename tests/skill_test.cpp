@@ -308,9 +308,12 @@ TEST(SkillNumeric, KnownDomainSetsTheKnotRange) {
 // --auto: every candidate is tried and scored by its own k-fold validation error; the one kept
 // is the best of them, and the model is the one a plain fit with that choice gives.
 TEST_F(Fixture, AutoSelectKeepsTheCandidateWithTheLeastValidationError) {
-  const Dataset train = Dataset::open((*dir / "train").string());
+  make_dataset(*dir / "auto", 125, 3, true);  // small, and few folds: this runs under the sanitizers too
+  const Dataset train = Dataset::open((*dir / "auto").string());
   SkillOptions o;
   o.auto_select = true;
+  o.validation_folds = 3;
+  o.novelty_folds = 0;
   const SkillModel m = SkillModel::fit(train, o);
   const auto& c = m.fit_summary().candidates;
   ASSERT_EQ(c.size(), 6u);  // n = 3, 5, 7, each with the default grid and one 2/3 as fine
@@ -323,6 +326,8 @@ TEST_F(Fixture, AutoSelectKeepsTheCandidateWithTheLeastValidationError) {
   for (const auto& x : c) EXPECT_LE(c[static_cast<std::size_t>(chosen)].score, x.score);
   EXPECT_EQ(m.components(), c[static_cast<std::size_t>(chosen)].components);
   SkillOptions plain;
+  plain.validation_folds = 3;
+  plain.novelty_folds = 0;
   plain.eigenspace.components = c[static_cast<std::size_t>(chosen)].components;
   plain.basis = c[static_cast<std::size_t>(chosen)].basis;
   const SkillModel p = SkillModel::fit(train, plain);
