@@ -157,17 +157,11 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
   Eigen::VectorXd lambda(q);
-  // GCV on the directions the data spans: a pattern recorded twice (the goal pose in two grids)
-  // makes G singular, and its null direction would count as a free degree of freedom with zero
-  // residual, so GCV → 0 as λ → 0 and the fit interpolates. Such directions say nothing about
-  // the noise; they are left out of the trace and the residual alike.
-  Index first = 0;
-  while (first < K && sigma[first] <= 1e-12 * sigma[K - 1]) ++first;  // ascending eigenvalues
-  const Index spanned = K - first;
+  const Index distinct = opt.choose_smoothness ? K - repeated_rows(d) : K;
   for (Index o = 0; o < q; ++o) {
     if (opt.choose_smoothness) {
-      const Eigen::MatrixXd t = U.rightCols(spanned).transpose() * R.col(o);
-      lambda[o] = gcv_choose(sigma.tail(spanned), t, 0.0, spanned, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      const Eigen::MatrixXd t = U.transpose() * R.col(o);
+      lambda[o] = gcv_choose(sigma, t, 0.0, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda[o] / pen.tau;
     } else {
       lambda[o] = opt.smoothness * pen.tau;

@@ -130,17 +130,6 @@ double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double
   return std::pow(10.0, best);
 }
 
-namespace {
-std::string smoothness_text(const VertexFit& f) {
-  std::string s = f.chosen ? "smoothness chosen by GCV:" : "smoothness";
-  for (Index o = 0; o < f.smoothness.size(); ++o) s += " " + sci(f.smoothness[o]);
-  return s;
-}
-
-// Dense normal equations (A + λ_o S) u = Bᵀ r_o, A = BᵀB, S = DᵀD + c₀ I, per output.
-namespace {
-// Samples whose design row repeats an earlier one exactly (a pose recorded twice). For GCV they
-// are no new degrees of freedom: with labels that agree, counting them lets GCV → 0 as λ → 0.
 Index repeated_rows(const Design& d) {
   using Row = std::pair<std::vector<Index>, std::vector<double>>;
   std::vector<Row> rows(static_cast<std::size_t>(d.samples));
@@ -151,8 +140,15 @@ Index repeated_rows(const Design& d) {
   std::sort(rows.begin(), rows.end());
   return static_cast<Index>(rows.end() - std::unique(rows.begin(), rows.end()));
 }
-}  // namespace
 
+namespace {
+std::string smoothness_text(const VertexFit& f) {
+  std::string s = f.chosen ? "smoothness chosen by GCV:" : "smoothness";
+  for (Index o = 0; o < f.smoothness.size(); ++o) s += " " + sci(f.smoothness[o]);
+  return s;
+}
+
+// Dense normal equations (A + λ_o S) u = Bᵀ r_o, A = BᵀB, S = DᵀD + c₀ I, per output.
 VertexFit dense_least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& Y, const Penalty& pen,
                               const TrainingOptions& opt, Eigen::MatrixXd& V) {
   const Index R = d.rules, K = Y.rows(), q = Y.cols();

@@ -45,6 +45,10 @@ inline constexpr Index kDenseGcvMaxRules = 1500;  // the dense GCV eigendecompos
 // σ_i / (σ_i + λ); t holds r's coordinates in that eigenbasis, `rest` the part of ‖r‖² outside it.
 double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double rest, Index K, double lo, double hi,
                   double* score);
+// Samples whose design row repeats an earlier one exactly (a pose recorded twice). GCV counts K
+// minus these: a repeat is no new degree of freedom, and with labels that agree it would let
+// GCV → 0 as λ → 0 (an interpolating fit).
+Index repeated_rows(const Design& d);
 
 // min ‖B c − y‖² + λ ‖D c‖² + ρ ‖c − ȳ‖² per output column of Y (P: the samples B was built
 // from), into V (rules × outputs). The solver follows the shape: a dense LDLᵀ of the R×R normal
