@@ -30,6 +30,11 @@ const Axis* find_axis(const std::string& name) {
     if (name == a.name || (name == "yaw" && std::string(a.name) == "theta")) return &a;
   return nullptr;
 }
+const Axis* axis_of_output(const std::string& column) {
+  for (const auto& a : kAxes)
+    if (column == a.output) return &a;
+  return nullptr;
+}
 std::vector<std::string> default_dof(Scenario s) {
   return s == Scenario::grasp ? std::vector<std::string>{"x", "y", "theta"} : std::vector<std::string>{"x", "y"};
 }
@@ -38,11 +43,9 @@ std::vector<std::string> default_dof(Scenario s) {
 std::vector<std::string> dof_of_outputs(const std::vector<std::string>& outputs) {
   std::vector<std::string> dof;
   for (const auto& o : outputs) {
-    const Axis* hit = nullptr;
-    for (const auto& a : kAxes)
-      if (o == a.output) hit = &a;
-    if (!hit) return {};
-    dof.push_back(hit->name);
+    const Axis* a = axis_of_output(o);
+    if (!a) return {};
+    dof.push_back(a->name);
   }
   return dof;
 }
@@ -52,6 +55,7 @@ ScenarioSpec spec(Scenario s, const std::vector<std::string>& dof_in) {
   if (s == Scenario::hole && dof != default_dof(s))
     throw OptionError("CellOptions.dof", "the hole scenario moves the screw's gripper in x, y only");
   ScenarioSpec p;
+  std::vector<double> range, tolerance;
   int seen = 0;
   for (const auto& name : dof) {
     const Axis* a = find_axis(name);
@@ -61,15 +65,11 @@ ScenarioSpec spec(Scenario s, const std::vector<std::string>& dof_in) {
     p.outputs.push_back(a->output);
     p.units.push_back(a->unit);
     p.grid.push_back(a->grid);
+    range.push_back(a->range);
+    tolerance.push_back(a->tolerance);
   }
-  const auto n = static_cast<Eigen::Index>(dof.size());
-  p.range.resize(n);
-  p.tolerance.resize(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const Axis* a = find_axis(dof[static_cast<std::size_t>(i)]);
-    p.range[i] = a->range;
-    p.tolerance[i] = a->tolerance;
-  }
+  p.range = Eigen::Map<const Eigen::VectorXd>(range.data(), static_cast<Eigen::Index>(range.size()));
+  p.tolerance = Eigen::Map<const Eigen::VectorXd>(tolerance.data(), static_cast<Eigen::Index>(tolerance.size()));
   if (s == Scenario::hole) {
     p.range.setConstant(4);
     p.tolerance.setConstant(0.3);  // the 8 mm head enters the 9 mm hole: 0.5 mm radial clearance
@@ -102,7 +102,7 @@ ScenarioCell::ScenarioCell(Scenario s, const CellOptions& options)
     : impl_(std::make_unique<Impl>()), scenario_(s), spec_(sim::spec(s, options.dof)) {
   auto& I = *impl_;
   I.opt = options;
-  for (const auto& name : options.dof.empty() ? default_dof(s) : options.dof) I.pose_index.push_back(find_axis(name)->pose);
+  for (const auto& o : spec_.outputs) I.pose_index.push_back(axis_of_output(o)->pose);
   if (!options.range.empty()) {
     if (options.range.size() != spec_.outputs.size())
       throw OptionError("CellOptions.range", std::to_string(options.range.size()) + " values; give one per axis (" +
