@@ -5,7 +5,6 @@
 #include <cmath>
 #include <vector>
 
-#include "../util/files.hpp"
 #include "int8_dot.hpp"
 
 namespace eigenskill::detail {

@@ -46,6 +46,8 @@ constexpr std::size_t kHuge = std::size_t{1} << 21;
 std::size_t huge_round(std::size_t bytes) { return (bytes + kHuge - 1) / kHuge * kHuge; }
 }  // namespace
 
+// (MappedFile keeps its own 2 MB-aligned reservation, untrimmed: reading the file into a trimmed
+// huge_alloc mapping measured ~2 ms slower per one-shot predict on this VM, A/B over 3 rounds.)
 void* huge_alloc(std::size_t bytes) noexcept {
   if (bytes == 0 || bytes > (std::size_t{1} << 46)) return nullptr;
   const std::size_t size = huge_round(bytes), reserved = size + kHuge;  // room to start on a 2 MB boundary

@@ -2,9 +2,9 @@
 // comma-separated lists and numbers that must be read whole (no trailing junk, no silent wrap).
 #pragma once
 
-#include <cstdio>
 #include <charconv>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -35,13 +35,14 @@ inline std::string join(const std::vector<std::string>& items, std::string_view 
   return s;
 }
 
-// The whole of s as a number (from_chars: no locale, no leading '+', no trailing characters).
-inline std::string num(double v) {  // short, for messages
+// A number in 6 significant digits, for messages.
+inline std::string num(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.6g", v);
   return b;
 }
 
+// The whole of s as a number (from_chars: no locale, no leading '+', no trailing characters).
 inline bool parse_double(std::string_view s, double& v) {
   if (s.empty()) return false;
   const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
