@@ -295,9 +295,17 @@ Eigen::VectorXd cross_validate(const SkillOptions& opt, const Eigen::MatrixXd& P
   return (sum2 / static_cast<double>(P.rows())).cwiseSqrt();
 }
 
-// SkillOptions::auto_select: n and the basis counts with the least k-fold validation error.
-void auto_select(SkillOptions& opt, const Eigen::MatrixXd& all, const Eigen::MatrixXd& Y, FitSummary& summary,
-                 const ProgressFn& progress) {
+// The controller of one fit with its training summary and k-fold validation RMS.
+struct ControllerFit {
+  std::unique_ptr<Controller> controller;
+  TrainingSummary summary;
+  Eigen::VectorXd validation_rms;
+};
+
+// SkillOptions::auto_select: n and the basis counts with the least k-fold validation error; sets
+// them in opt and returns the chosen candidate's fit (all: every projection column there is).
+ControllerFit auto_select(SkillOptions& opt, const Eigen::MatrixXd& all, const Eigen::MatrixXd& Y, FitSummary& summary,
+                          const ProgressFn& progress) {
   const bool pca = opt.eigenspace.components > 0;
   std::vector<Index> ns;
   for (const Index n : {3, 5, 7})
@@ -314,25 +322,27 @@ void auto_select(SkillOptions& opt, const Eigen::MatrixXd& all, const Eigen::Mat
       if (shapes.empty() || shapes.back().second != basis) shapes.emplace_back(n, basis);
     }
   std::size_t best = 0;
+  ControllerFit kept;
   for (std::size_t i = 0; i < shapes.size(); ++i) {
     if (progress) progress({"auto", i, shapes.size()});
     SkillOptions o = opt;
     if (pca) o.eigenspace.components = static_cast<int>(shapes[i].first);
     o.basis = shapes[i].second;
     const Eigen::MatrixXd P = all.leftCols(shapes[i].first);
-    TrainingSummary ts;
-    const auto c = fit_controller(o, P, Y, ts);
-    FitSummary::Candidate cand{static_cast<int>(shapes[i].first), o.basis, cross_validate(o, P, Y, *c, {}), 0, false};
-    if (cand.validation_rms.size() == 0)
+    ControllerFit f;
+    f.controller = fit_controller(o, P, Y, f.summary);
+    f.validation_rms = cross_validate(o, P, Y, *f.controller, {});
+    if (f.validation_rms.size() == 0)
       throw OptionError("SkillOptions.auto_select", "chooses by k-fold validation: give validation_folds >= 2 and at least "
                                                     "2 × folds frames");
-    cand.score = (cand.validation_rms.array() / sd.array()).square().sum();
-    summary.candidates.push_back(std::move(cand));
-    if (summary.candidates[i].score < summary.candidates[best].score) best = i;
+    const double score = (f.validation_rms.array() / sd.array()).square().sum();
+    summary.candidates.push_back({static_cast<int>(shapes[i].first), o.basis, f.validation_rms, score, false});
+    if (i == 0 || score < summary.candidates[best].score) best = i, kept = std::move(f);
   }
   summary.candidates[best].chosen = true;
   if (pca) opt.eigenspace.components = summary.candidates[best].components;
   opt.basis = summary.candidates[best].basis;
+  return kept;
 }
 }  // namespace
 
@@ -521,18 +531,24 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       return Eigenspace::fit(Xf, eo);
     };
     m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, opt, fit_fold, progress);
-    if (opt.auto_select) auto_select(opt, m.novelty_.projections, Y, m.summary_, progress);
-    P = m.novelty_.projections.leftCols(opt.eigenspace.components);
+    P = m.novelty_.projections;  // all N columns: the controller takes the first n (auto_select may choose n)
     m.summary_.eigenspace = m.eigenspace_.summary();
   }
   m.fingerprint_ = fp;
 
-  if (opt.auto_select && n == 0) auto_select(opt, P, Y, m.summary_, progress);
-  if (progress) progress({"controller", 0, 1});
-  m.controller_ = fit_controller(opt, P, Y, m.summary_.controller);
+  ControllerFit fit;
+  if (opt.auto_select) fit = auto_select(opt, P, Y, m.summary_, progress);
+  if (n > 0) P = P.leftCols(opt.eigenspace.components).eval();
+  if (!fit.controller) {
+    if (progress) progress({"controller", 0, 1});
+    fit.controller = fit_controller(opt, P, Y, fit.summary);
+    fit.validation_rms = cross_validate(opt, P, Y, *fit.controller, progress);
+  }
+  m.controller_ = std::move(fit.controller);
+  m.summary_.controller = std::move(fit.summary);
   m.summary_.frames = static_cast<std::size_t>(k);
   m.summary_.training_rms = rms_on(*m.controller_, P, Y);
-  m.summary_.validation_rms = cross_validate(opt, P, Y, *m.controller_, progress);
+  m.summary_.validation_rms = std::move(fit.validation_rms);
   m.summary_.validation_folds = m.summary_.validation_rms.size() ? opt.validation_folds : 0;
   choose_projection(m, data, Y);
   m.training_report_ = m.summary_.full();
