@@ -117,7 +117,7 @@ M times_t(const RowMat& A, const M& Y) {
 // Aᵀ Y for a float A, accumulated in double across blocks of kRows rows: each block's product is
 // a float GEMM (its rounding grows with √kRows, not √k), the blocks are added in double. The
 // Rayleigh–Ritz step's precision bounds the eigenvectors' (the range finder's can stay in float);
-// measured at 2000 × 76,800: 2.4e-6 → ~2e-7 rad for the same passes.
+// measured at 2000 × 76,800 with block Krylov, q = 4: 3.3e-6 → 2.6e-6 rad; q = 5 then reaches 7.5e-7.
 template <typename RowMat, typename M>
 Eigen::MatrixXd times_t_blocked(const RowMat& A, const M& Y) {
   constexpr Index kRows = 64;

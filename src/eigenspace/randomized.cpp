@@ -29,7 +29,10 @@ struct Centred {
 };
 
 // Rayleigh–Ritz on the orthonormal k×l basis Q of (most of) Xc's range: B = Qᵀ Xc = (Xcᵀ Q)ᵀ, its
-// right singular vectors through the small l×l problem B Bᵀ (HMT Alg. 5.1).
+// right singular vectors through the small l×l problem B Bᵀ (HMT Alg. 5.1). in_double: Bᵀ
+// accumulated in double across row blocks — worth it only where Q is good enough for the
+// product's float rounding to dominate (block Krylov: 3.3e-6 → 2.6e-6 rad at q = 4; the
+// power-iteration basis: 5.8e-6 → 5.5e-6 rad for a third more time, so it stays in float).
 template <typename T>
 SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::Matrix& Q, Index n, Index k,
                               bool in_double = false) {
