@@ -266,7 +266,7 @@ TEST(SkillNumeric, DefaultSmoothnessIsNearTheBestForTheGrid) {
     for (const double sm : {0.0, 1e-6, 1e-5, 1e-4, 3e-4, 1e-3, 2e-3, 3e-3, 5e-3, 1e-2, 2e-2, 3e-2, 1e-1, 1.0})
       o.training.smoothness = sm, best = std::min(best, SkillModel::fit(train, o).evaluate(test).rms[0]);
     EXPECT_LT(by_default, 1.10 * best) << (domain ? "with" : "without") << " the domain";
-    EXPECT_GT(by_default, 0.999 * best);  // the scan's best is a lower bound (it looked at the test set)
+    EXPECT_GT(by_default, 0.999 * best);  // the scan picked on the test set itself: the default cannot be clearly better
   }
   std::filesystem::remove_all(dir);
 }
