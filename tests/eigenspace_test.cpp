@@ -4,6 +4,7 @@
 #include <Eigen/QR>
 #include <numeric>
 
+#include "../src/eigenspace/kernels.hpp"
 #include "helpers.hpp"
 
 using namespace eigenskill;
@@ -206,6 +207,45 @@ TEST(Eigenspace, FloatProjectionMatchesDoubleProducts) {
       EXPECT_LE((p.cast<double>() - want).cwiseAbs().maxCoeff(), 1e-5 * scale) << dim << " " << n;
       EXPECT_NEAR(residual, (c - A * want).norm(), 1e-3 * scale) << dim << " " << n;
     }
+  }
+}
+
+// The float products the randomized and Krylov solvers run on (kernels.hpp): every shape's odd
+// edges — row counts that leave a remainder of the 2- and 8-row blocks, widths off the 16-value
+// vectors and across the threads' chunks and spans, 1 to 60 columns (beyond the 12 held in
+// registers) and a pattern matrix with a row stride of its own — against the same products in double.
+TEST(EigenspaceKernels, SkinnyFloatProductsMatchDoubleProducts) {
+  using RowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  struct Case {
+    int k, m, l;
+  };
+  for (const Case c : {Case{1, 1, 1}, Case{2, 15, 3}, Case{3, 17, 12}, Case{9, 100, 13}, Case{17, 4111, 5},
+                       Case{64, 9000, 25}, Case{71, 20000, 60}, Case{130, 33, 10}}) {
+    RowF storage(c.k, c.m + 5);  // the patterns are a block of it: row stride m + 5
+    for (Eigen::Index i = 0; i < storage.size(); ++i) storage.data()[i] = u(rng);
+    const Eigen::Ref<const RowF> X = storage.leftCols(c.m);
+    Eigen::MatrixXf Q(c.m, c.l), Y(c.k, c.l);
+    for (Eigen::Index i = 0; i < Q.size(); ++i) Q.data()[i] = u(rng);
+    for (Eigen::Index i = 0; i < Y.size(); ++i) Y.data()[i] = u(rng);
+    const Eigen::MatrixXd Xd = X.cast<double>();
+    const Eigen::MatrixXd want_xq = Xd * Q.cast<double>(), want_xty = Xd.transpose() * Y.cast<double>();
+    const std::string what = std::to_string(c.k) + "×" + std::to_string(c.m) + ", l " + std::to_string(c.l);
+    // float sums of up to m (or k) terms of size ≤ 1: rounding ~ 1e-7 × the number of terms
+    const double tol_xq = 1e-6 * c.m + 1e-6, tol_xty = 1e-6 * c.k + 1e-6;
+    EXPECT_LE((detail::times(X, Q).cast<double>() - want_xq).cwiseAbs().maxCoeff(), tol_xq) << what;
+    EXPECT_LE((detail::times_t(X, Y).cast<double>() - want_xty).cwiseAbs().maxCoeff(), tol_xty) << what;
+    Eigen::MatrixXd spans = Eigen::MatrixXd::Constant(c.m, c.l, std::nan(""));
+    Eigen::VectorXi visits = Eigen::VectorXi::Zero(c.m);
+    detail::times_t_spans(X, Y, [&](int, Eigen::Index s, Eigen::MatrixXd& S) {
+      ASSERT_EQ(S.cols(), c.l);
+      spans.middleRows(s, S.rows()) = S;
+      visits.segment(s, S.rows()).array() += 1;
+    });
+    EXPECT_EQ(visits.minCoeff(), 1) << what;  // every row of Xᵀ Y once
+    EXPECT_EQ(visits.maxCoeff(), 1) << what;
+    EXPECT_LE((spans - want_xty).cwiseAbs().maxCoeff(), tol_xty) << what;
   }
 }
 

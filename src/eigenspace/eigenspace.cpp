@@ -135,12 +135,11 @@ namespace {
 // each 16-value chunk of x is loaded once and multiplied into every column's accumulator
 // (Eigen's product reads x once per 4 columns, and xᵀx was a pass of its own). GCC vector
 // types: AVX-512 where the library is built for it, narrower registers elsewhere.
-using F16 = float __attribute__((vector_size(64)));
+using detail::simd::F16;
+using detail::simd::load16;
 constexpr int kBlock = 12;
 
-// (by reference: a 64-byte vector by value changes the ABI where AVX-512 is off, -Wpsabi)
-inline void load16(F16& v, const float* p) { std::memcpy(&v, p, sizeof v); }
-inline double sum16(const F16& v) {
+inline double sum16d(const F16& v) {
   double s = 0;
   for (int i = 0; i < 16; ++i) s += static_cast<double>(v[i]);
   return s;
@@ -164,12 +163,12 @@ void dots(const float* x, const float* cols, Index stride, Index m, bool with_xx
   for (int c = 0; c < C; ++c) {
     double tail = 0;
     for (Index j = m16; j < m; ++j) tail += static_cast<double>(cols[c * stride + j]) * x[j];
-    out[c] = sum16(acc[c]) + tail;
+    out[c] = sum16d(acc[c]) + tail;
   }
   if (with_xx) {
     double tail = 0;
     for (Index j = m16; j < m; ++j) tail += static_cast<double>(x[j]) * x[j];
-    xx = sum16(sq) + tail;
+    xx = sum16d(sq) + tail;
   }
 }
 

@@ -7,8 +7,11 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <thread>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "eigenskill/error.hpp"
@@ -90,49 +93,223 @@ Eigen::MatrixXd centred_gram(const RowMat& X, const Vec& mean) {
   return G.template selfadjointView<Eigen::Lower>();
 }
 
+// Float products of the k×m patterns with a skinny l-column side, for the randomized and block
+// Krylov solvers. Eigen packs both sides into blocks for every call (k×m times m×10 spent half its
+// time packing, measured), so these kernels read X in place, once per product, with GCC vector
+// types (AVX-512 where the library is built for it, narrower registers elsewhere).
+namespace simd {
+using F16 = float __attribute__((vector_size(64)));
+// (by reference: a 64-byte vector by value changes the ABI where AVX-512 is off, -Wpsabi)
+inline void load16(F16& v, const float* p) { std::memcpy(&v, p, sizeof v); }
+inline void store16(float* p, const F16& v) { std::memcpy(p, &v, sizeof v); }
+inline float sum16(const F16& v) {
+  float s = 0;
+  for (int i = 0; i < 16; ++i) s += v[i];
+  return s;
+}
+
+// Y(i, c) += Σ_{j ∈ [b, e)} X(i, j) Q(j, c) for c < L, two rows of X at a time; X row-major
+// (ldx), Q and Y column-major (ldq, ldy). The 16 partial sums of each dot stay in a register
+// across a span of kSpan columns. Q's span is first copied 16 values × L columns at a time, so
+// the inner loop reads it contiguously: Q's columns lie m floats apart, a multiple of 4 KB for
+// 76,800, and L of them would share a few L1 sets.
+template <int L>
+void dot_rows(const float* X, Index ldx, Index k, const float* Q, Index ldq, Index b, Index e, float* Y, Index ldy) {
+  constexpr Index kSpan = 8192;  // long runs of each row for the prefetcher, few sums (measured 4,096–12,800 best)
+  std::vector<float> packed(static_cast<std::size_t>(kSpan * L));
+  for (Index s = b; s < e; s += kSpan) {
+    const Index se = std::min(e, s + kSpan), n16 = (se - s) / 16 * 16;
+    for (Index j = 0; j < n16; j += 16)
+      for (int c = 0; c < L; ++c) std::memcpy(&packed[static_cast<std::size_t>(j * L + c * 16)], Q + c * ldq + s + j, 64);
+    for (Index i = 0; i < k; i += 2) {
+      const bool two = i + 1 < k;
+      const float* x0 = X + i * ldx;
+      const float* x1 = two ? x0 + ldx : x0;
+      F16 a0[L], a1[L];
+      for (int c = 0; c < L; ++c) a0[c] = a1[c] = F16{};
+      if (i + 3 < k)  // the next two rows' span, requested at once: two streams alone leave memory idle (45 → 29 ms)
+        for (Index j = s; j < se; j += 16) {
+          __builtin_prefetch(x0 + 2 * ldx + j);
+          __builtin_prefetch(x0 + 3 * ldx + j);
+        }
+      for (Index j = 0; j < n16; j += 16) {
+        F16 u, v, w;
+        load16(u, x0 + s + j);
+        load16(v, x1 + s + j);
+#pragma GCC unroll 12
+        for (int c = 0; c < L; ++c) {
+          load16(w, &packed[static_cast<std::size_t>(j * L + c * 16)]);
+          a0[c] += u * w;
+          a1[c] += v * w;
+        }
+      }
+      for (int c = 0; c < L; ++c) {
+        float t0 = sum16(a0[c]), t1 = sum16(a1[c]);
+        for (Index j = s + n16; j < se; ++j) {
+          t0 += x0[j] * Q[c * ldq + j];
+          t1 += x1[j] * Q[c * ldq + j];
+        }
+        Y[c * ldy + i] += t0;
+        if (two) Y[c * ldy + i + 1] += t1;
+      }
+    }
+  }
+}
+
+template <int... C>
+void dot_rows_n(int L, std::integer_sequence<int, C...>, const float* X, Index ldx, Index k, const float* Q, Index ldq,
+                Index b, Index e, float* Y, Index ldy) {
+  ((L == C + 1 ? dot_rows<C + 1>(X, ldx, k, Q, ldq, b, e, Y, ldy) : void()), ...);
+}
+
+// Y += X[:, b:e] Q[b:e, :] for any l, 12 columns of Q at a time (24 accumulators + 3 in 32 registers).
+inline void times_span(const float* X, Index ldx, Index k, const float* Q, Index ldq, Index l, Index b, Index e, float* Y,
+                       Index ldy) {
+  constexpr int kCols = 12;
+  for (Index c0 = 0; c0 < l; c0 += kCols) {
+    const int L = static_cast<int>(std::min<Index>(kCols, l - c0));
+    dot_rows_n(L, std::make_integer_sequence<int, kCols>{}, X, ldx, k, Q + c0 * ldq, ldq, b, e, Y + c0 * ldy, ldy);
+  }
+}
+
+// P(j, c) += Σ_{i ∈ [r0, r1)} X(i, j) Y(i, c) for j < w: X row-major from its first column (ldx),
+// Y row-major k×l, P column-major (ldp). Eight rows at a time: their 16 values of X sit in
+// registers while every column of P is loaded, gets eight multiply-adds (Y broadcast) and is stored.
+inline void axpy_rows(const float* X, Index ldx, Index r0, Index r1, const float* Y, Index l, Index w, float* P, Index ldp) {
+  constexpr int R = 8;
+  const Index w16 = w / 16 * 16;
+  Index i = r0;
+  for (; i + R <= r1; i += R) {
+    const float* y = Y + i * l;
+    const float* x = X + i * ldx;
+    for (Index j = 0; j < w16; j += 16) {
+      F16 xr[R];
+#pragma GCC unroll 8
+      for (int r = 0; r < R; ++r) load16(xr[r], x + r * ldx + j);
+      for (Index c = 0; c < l; ++c) {
+        F16 z;
+        load16(z, P + c * ldp + j);
+#pragma GCC unroll 8
+        for (int r = 0; r < R; ++r) z += xr[r] * y[r * l + c];
+        store16(P + c * ldp + j, z);
+      }
+    }
+    for (Index j = w16; j < w; ++j)
+      for (Index c = 0; c < l; ++c)
+        for (int r = 0; r < R; ++r) P[c * ldp + j] += x[r * ldx + j] * y[r * l + c];
+  }
+  for (; i < r1; ++i) {
+    const float* y = Y + i * l;
+    const float* x = X + i * ldx;
+    for (Index j = 0; j < w; ++j)
+      for (Index c = 0; c < l; ++c) P[c * ldp + j] += x[j] * y[c];
+  }
+}
+
+// Columns of Xᵀ Y per span of columns: the span's l × w panel (about 64 KB, cache-resident, its
+// columns padded off 4 KB strides) accumulates rows [0, k) in blocks of `rows`; add(panel, ldp, w)
+// takes each block's panel and flush(s, w) ends the span — the caller adds the blocks in double,
+// or takes the one block of k rows as it is.
+template <typename Add, typename Flush>
+void times_t_spans(const float* X, Index ldx, Index k, const float* Y, Index l, Index b, Index e, Index rows, Add&& add,
+                   Flush&& flush) {
+  const Index span = std::max<Index>(16, 16384 / std::max<Index>(l, 1) / 16 * 16), ldp = span + 16;
+  std::vector<float> panel(static_cast<std::size_t>(ldp * l));
+  for (Index s = b; s < e; s += span) {
+    const Index w = std::min(e, s + span) - s;
+    for (Index r = 0; r < k; r += rows) {
+      std::fill(panel.begin(), panel.end(), 0.0f);
+      axpy_rows(X + s, ldx, r, std::min(k, r + rows), Y, l, w, panel.data(), ldp);
+      add(panel.data(), ldp, w);
+    }
+    flush(s, w);
+  }
+}
+}  // namespace simd
+
+template <typename RowMat>
+constexpr bool kFloatRows = std::is_same_v<typename RowMat::Scalar, float> && bool(RowMat::IsRowMajor);
+
 // A B for A k×m (row-major), B m×l: Σ over chunks of m.
 template <typename RowMat, typename M>
 M times(const RowMat& A, const M& B) {
   std::vector<M> part(kChunks);
   for_chunks(A.cols(), [&](int c, Index b, Index e) {
-    part[static_cast<std::size_t>(c)].noalias() = A.middleCols(b, e - b) * B.middleRows(b, e - b);
+    M& P = part[static_cast<std::size_t>(c)];
+    if constexpr (kFloatRows<RowMat>) {
+      P.setZero(A.rows(), B.cols());
+      simd::times_span(A.data(), A.outerStride(), A.rows(), B.data(), B.outerStride(), B.cols(), b, e, P.data(), P.outerStride());
+    } else {
+      P.noalias() = A.middleCols(b, e - b) * B.middleRows(b, e - b);
+    }
   });
   M out = part[0];
   for (int c = 1; c < kChunks; ++c) out += part[static_cast<std::size_t>(c)];
   return out;
 }
 
-// Aᵀ Y for A k×m (row-major), Y k×l: chunks of the m result rows, each as (Yᵀ A_c)ᵀ — Eigen
-// runs Aᵀ Y on a row-major A about 5× slower than this (measured: 600 vs 130 ms at 2000×76800).
+// Aᵀ Y for A k×m (row-major), Y k×l: chunks of the m result rows. (For double, as (Yᵀ A_c)ᵀ:
+// Eigen runs Aᵀ Y on a row-major A about 5× slower than that.)
 template <typename RowMat, typename M>
 M times_t(const RowMat& A, const M& Y) {
   M out(A.cols(), Y.cols());
-  for_chunks(A.cols(), [&](int, Index b, Index e) {
-    const M t = Y.transpose() * A.middleCols(b, e - b);
-    out.middleRows(b, e - b) = t.transpose();
-  });
+  if constexpr (kFloatRows<RowMat>) {
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Yr = Y;
+    const Index l = Y.cols(), ldo = out.outerStride();
+    for_chunks(A.cols(), [&](int, Index b, Index e) {
+      const float* p = nullptr;
+      Index ldp = 0;
+      simd::times_t_spans(
+          A.data(), A.outerStride(), A.rows(), Yr.data(), l, b, e, A.rows(),
+          [&](const float* panel, Index ld, Index) { p = panel, ldp = ld; },
+          [&](Index s, Index w) {
+            for (Index c = 0; c < l; ++c) std::copy(p + c * ldp, p + c * ldp + w, out.data() + c * ldo + s);
+          });
+    });
+  } else {
+    for_chunks(A.cols(), [&](int, Index b, Index e) {
+      const M t = Y.transpose() * A.middleCols(b, e - b);
+      out.middleRows(b, e - b) = t.transpose();
+    });
+  }
   return out;
 }
 
-// Aᵀ Y for a float A, accumulated in double across blocks of kRows rows: each block's product is
-// a float GEMM (its rounding grows with √kRows, not √k), the blocks are added in double. The
-// Rayleigh–Ritz step's precision bounds the eigenvectors' (the range finder's can stay in float);
-// measured at 2000 × 76,800 with block Krylov, q = 4: 3.3e-6 → 2.6e-6 rad; q = 5 then reaches 7.5e-7.
-template <typename RowMat, typename M>
-Eigen::MatrixXd times_t_blocked(const RowMat& A, const M& Y) {
-  constexpr Index kRows = 64;
-  Eigen::MatrixXd out(A.cols(), Y.cols());
-  for_chunks(A.cols(), [&](int, Index b, Index e) {
-    Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(Y.cols(), e - b);
-    M part;
-    for (Index r = 0; r < A.rows(); r += kRows) {
-      const Index h = std::min(kRows, A.rows() - r);
-      part.noalias() = Y.middleRows(r, h).transpose() * A.block(r, b, h, e - b);
-      acc += part.template cast<double>();
-    }
-    out.middleRows(b, e - b) = acc.transpose();
-  });
-  return out;
+// Aᵀ Y visited span by span of its rows, in double: use(chunk, s, S) gets rows [s, s + S.rows())
+// of Aᵀ Y as a w × l matrix it may change. For a float A each span is summed in float over blocks
+// of kRows patterns (its rounding grows with √kRows, not √k) and the blocks are added in double:
+// the Rayleigh–Ritz step's precision bounds the eigenvectors' (the range finder's can stay in
+// float; measured at 2000 × 76,800 with block Krylov, q = 5: 2.7e-6 rad in float, 7.4e-7 so). The
+// m × l product itself is never stored (at 76,800 × 60 doubles its page faults alone took ~90 ms).
+template <typename RowMat, typename M, typename Use>
+void times_t_spans(const RowMat& A, const M& Y, Use&& use) {
+  if constexpr (!kFloatRows<RowMat>) {
+    for_chunks(A.cols(), [&](int c, Index b, Index e) {
+      Eigen::MatrixXd S = (Y.transpose() * A.middleCols(b, e - b)).transpose().template cast<double>();
+      use(c, b, S);
+    });
+  } else {
+    constexpr Index kRows = 64;
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Yr = Y;
+    const Index l = Y.cols();
+    for_chunks(A.cols(), [&](int c, Index b, Index e) {
+      Eigen::MatrixXd acc;
+      simd::times_t_spans(
+          A.data(), A.outerStride(), A.rows(), Yr.data(), l, b, e, kRows,
+          [&](const float* p, Index ldp, Index w) {
+            if (acc.rows() != w) acc.setZero(w, l);
+            for (Index j = 0; j < l; ++j) {
+              double* a = acc.col(j).data();
+              const float* q = p + j * ldp;
+              for (Index i = 0; i < w; ++i) a[i] += static_cast<double>(q[i]);
+            }
+          },
+          [&](Index s, Index) {
+            use(c, s, acc);
+            acc.setZero();
+          });
+    });
+  }
 }
 
 // Mean, total variance (trace of the covariance) and finiteness of the rows of X in one
@@ -148,13 +325,37 @@ ColumnStats column_stats(const RowMat& X) {
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(X.cols());
   std::vector<double> sq(kChunks, 0.0);
   for_chunks(X.cols(), [&](int c, Index b, Index e) {
-    auto seg = sum.segment(b, e - b);
-    double q = 0;
-    for (Index i = 0; i < k; ++i) {
-      seg += X.row(i).segment(b, e - b).transpose().template cast<double>();
-      q += X.row(i).segment(b, e - b).template cast<double>().squaredNorm();
+    // eight rows per sweep of the chunk's sums (one sweep per row was bound by their loads and
+    // stores: ~90 ms of a 2000 × 76,800 fit), squares summed per column so that the loop vectorises
+    constexpr Index R = 8;
+    double* sm = sum.data();
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(e - b);
+    double* qm = q.data();
+    for (Index i = 0; i < k; i += R) {
+      const Index h = std::min(R, k - i);
+      const typename RowMat::Scalar* x[R];
+      for (Index r = 0; r < R; ++r) x[r] = X.row(i + std::min(r, h - 1)).data();
+      if (h == R) {
+        for (Index j = b; j < e; ++j) {
+          double s = 0, t = 0;
+          for (Index r = 0; r < R; ++r) {
+            const double v = static_cast<double>(x[r][j]);
+            s += v;
+            t += v * v;
+          }
+          sm[j] += s;
+          qm[j - b] += t;
+        }
+      } else {
+        for (Index r = 0; r < h; ++r)
+          for (Index j = b; j < e; ++j) {
+            const double v = static_cast<double>(x[r][j]);
+            sm[j] += v;
+            qm[j - b] += v * v;
+          }
+      }
     }
-    sq[static_cast<std::size_t>(c)] = q;
+    sq[static_cast<std::size_t>(c)] = q.sum();
   });
   ColumnStats st;
   st.mean = sum / static_cast<double>(k);

@@ -23,33 +23,40 @@ struct Centred {
   }
   Matrix times_t(const Matrix& Y) const {  // Xcᵀ Y, m×l
     Matrix Z = detail::times_t(X, Y);
-    Z -= mean * Y.colwise().sum();
+    const Eigen::Matrix<T, 1, Eigen::Dynamic> ysum = Y.colwise().sum();  // evaluated once, not per row of Z
+    Z.noalias() -= mean * ysum;
     return Z;
   }
 };
 
-// Rayleigh–Ritz on the orthonormal k×l basis Q of (most of) Xc's range: B = Qᵀ Xc = (Xcᵀ Q)ᵀ, its
-// right singular vectors through the small l×l problem B Bᵀ (HMT Alg. 5.1). in_double: Bᵀ
-// accumulated in double across row blocks — worth it only where Q is good enough for the
-// product's float rounding to dominate (block Krylov: 3.3e-6 → 2.6e-6 rad at q = 4; the
-// power-iteration basis: 5.8e-6 → 5.5e-6 rad for a third more time, so it stays in float).
+// Rayleigh–Ritz on the orthonormal k×l basis Q of (most of) Xc's range (HMT Alg. 5.1): the right
+// singular vectors of B = Qᵀ Xc through the small l×l problem B Bᵀ = U Σ² Uᵀ, then the
+// eigenvectors Xcᵀ (Q U) Σ⁻¹. Two passes over X, both summed in double (times_t_spans): the first
+// adds B Bᵀ span by span, the second makes the n eigenvectors, so B itself (m × l) is never stored.
 template <typename T>
-SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::Matrix& Q, Index n, Index k,
-                              bool in_double = false) {
-  Eigen::MatrixXd Bt;  // m×l
-  if (in_double) {
-    Bt = detail::times_t_blocked(xc.X, Q);
-    Bt -= xc.mean.template cast<double>() * Q.template cast<double>().colwise().sum();
-  } else {
-    Bt = xc.times_t(Q).template cast<double>();
-  }
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Bt.transpose() * Bt);
+SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::Matrix& Q, Index n, Index k) {
+  const Index l = Q.cols(), m = xc.X.cols();
+  const Eigen::VectorXd mean = xc.mean.template cast<double>();
+  const Eigen::RowVectorXd qsum = Q.template cast<double>().colwise().sum();  // Xcᵀ Q = Xᵀ Q − m (1ᵀ Q)
+  std::vector<Eigen::MatrixXd> part(kChunks, Eigen::MatrixXd::Zero(l, l));
+  times_t_spans(xc.X, Q, [&](int c, Index s, Eigen::MatrixXd& S) {
+    S.noalias() -= mean.segment(s, S.rows()) * qsum;
+    part[static_cast<std::size_t>(c)].noalias() += S.transpose() * S;
+  });
+  Eigen::MatrixXd BBt = part[0];
+  for (int c = 1; c < kChunks; ++c) BBt += part[static_cast<std::size_t>(c)];
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(BBt);
   if (es.info() != Eigen::Success) throw NumericalError("eigenspace: the Rayleigh–Ritz eigen solver did not converge");
   const Eigen::VectorXd s2 = es.eigenvalues().reverse().cwiseMax(0.0);
-  const Eigen::MatrixXd U = es.eigenvectors().rightCols(n).rowwise().reverse();
-  Eigen::MatrixXd A = Bt * U;
+  Eigen::MatrixXd U = es.eigenvectors().rightCols(n).rowwise().reverse();
   for (Index j = 0; j < n; ++j)
-    if (s2[j] > 0) A.col(j) /= std::sqrt(s2[j]);
+    if (s2[j] > 0) U.col(j) /= std::sqrt(s2[j]);
+  const typename Centred<T>::Matrix W = (Q.template cast<double>() * U).template cast<T>();
+  const Eigen::RowVectorXd wsum = W.template cast<double>().colwise().sum();
+  Eigen::MatrixXd A(m, n);
+  times_t_spans(xc.X, W, [&](int, Index s, Eigen::MatrixXd& S) {
+    A.middleRows(s, S.rows()) = S - mean.segment(s, S.rows()) * wsum;
+  });
   SolverOutput<T> out;
   out.vectors = A.cast<T>();
   orthonormalise(out.vectors);
@@ -98,7 +105,7 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
     block = orth(xc.times(orth(xc.times_t(block))));
     K.middleCols(it * b, b) = block;
   }
-  SolverOutput<T> out = rayleigh_ritz(xc, orth(K), n, k, std::is_same_v<T, float>);
+  SolverOutput<T> out = rayleigh_ritz(xc, orth(K), n, k);
   out.summary = {"krylov", Termination::completed,
                  "block Krylov space of " + std::to_string(q + 1) + " blocks of " + std::to_string(b) + " vectors",
                  2 * q + 2};
