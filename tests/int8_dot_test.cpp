@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -33,10 +34,17 @@ void check_random(int max_q) {
     const ByteRegion r{img.data(), stride, rows, row_bytes};
     for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
       std::vector<std::int64_t> got(static_cast<std::size_t>(cols), 0);
-      if constexpr (sizeof(Q) == 1) k->dot8(r, q.data(), dim, cols, got.data());
-      else k->dot16(r, q.data(), dim, cols, got.data());
+      if constexpr (sizeof(Q) == 1) {
+        k->dot8(r, q.data(), dim, cols, got.data());
+      } else {  // with and without the energy in the same pass
+        k->dot16(r, q.data(), dim, cols, got.data(), nullptr);
+        ASSERT_EQ(got, want) << k->name << " trial " << trial;
+        std::fill(got.begin(), got.end(), 0);
+        std::int64_t energy = 0;
+        k->dot16(r, q.data(), dim, cols, got.data(), &energy);
+        ASSERT_EQ(energy, want_energy) << k->name << " trial " << trial;
+      }
       ASSERT_EQ(got, want) << k->name << " trial " << trial;
-      ASSERT_EQ(k->energy(r), want_energy) << k->name;
     }
   }
 }
@@ -49,11 +57,14 @@ void check_extremes(Q top) {
   std::vector<Q> q(img.size(), top);
   const ByteRegion r{img.data(), row_bytes, rows, row_bytes};
   for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
-    std::int64_t d = 0;
-    if constexpr (sizeof(Q) == 1) k->dot8(r, q.data(), img.size(), 1, &d);
-    else k->dot16(r, q.data(), img.size(), 1, &d);
+    std::int64_t d = 0, energy = 0;
+    if constexpr (sizeof(Q) == 1) {
+      k->dot8(r, q.data(), img.size(), 1, &d);
+    } else {
+      k->dot16(r, q.data(), img.size(), 1, &d, &energy);
+      EXPECT_EQ(energy, std::int64_t{255} * 255 * row_bytes * rows) << k->name;
+    }
     EXPECT_EQ(d, std::int64_t{255} * top * row_bytes * rows) << k->name;
-    EXPECT_EQ(k->energy(r), std::int64_t{255} * 255 * row_bytes * rows) << k->name;
   }
 }
 }  // namespace

@@ -70,7 +70,6 @@ Decomposition cyclic_jacobi(Eigen::MatrixXd A, int max_sweeps) {
 template <typename T, typename Decompose>
 SolverOutput<T> via_small_matrix(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean,
                                  const EigenspaceOptions& o, const std::string& name, Decompose decompose) {
-  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
   const Index k = X.rows(), m = X.cols(), n = o.components;
   const Eigen::Matrix<T, Eigen::Dynamic, 1> mean_t = mean.cast<T>();
   SolverOutput<T> out;
@@ -84,13 +83,12 @@ SolverOutput<T> via_small_matrix(const Eigen::Ref<const RowMat<T>>& X, const Eig
     const Decomposition d = decompose(centred_gram(X, mean_t));
     const Eigen::MatrixXd V = d.vectors.rightCols(n).rowwise().reverse();
     const Eigen::VectorXd mu = d.values.tail(n).reverse().cwiseMax(0.0);
-    const Matrix Vt = V.template cast<T>();
-    Matrix A = times_t(X, Vt);  // Xcᵀ V = Xᵀ V − m (1ᵀ V)
-    A -= mean_t * Vt.colwise().sum();
+    // Xcᵀ V, summed in double
+    Eigen::MatrixXd A = centred_times_t(X, mean, Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>(V.template cast<T>()));
     for (Index j = 0; j < n; ++j)
-      if (mu[j] > 0) A.col(j) /= static_cast<T>(std::sqrt(mu[j]));
-    orthonormalise(A);
-    out.vectors = std::move(A);
+      if (mu[j] > 0) A.col(j) /= std::sqrt(mu[j]);
+    out.vectors = A.cast<T>();
+    orthonormalise(out.vectors);
     // The Gram matrix of k centred patterns has rank <= k−1: its smallest eigenvalue is rounding.
     out.spectrum = d.values.reverse().head(k - 1).cwiseMax(0.0) / static_cast<double>(k - 1);
     out.summary = {name, d.termination, d.message, 2};

@@ -312,6 +312,17 @@ void times_t_spans(const RowMat& A, const M& Y, Use&& use) {
   }
 }
 
+// Xcᵀ Y = Xᵀ Y − m (1ᵀ Y) for the implicitly centred patterns, m × l, summed in double as above.
+template <typename RowMat, typename M>
+Eigen::MatrixXd centred_times_t(const RowMat& X, const Eigen::VectorXd& mean, const M& Y) {
+  const Eigen::RowVectorXd ysum = Y.template cast<double>().colwise().sum();
+  Eigen::MatrixXd out(X.cols(), Y.cols());
+  times_t_spans(X, Y, [&](int, Index s, Eigen::MatrixXd& S) {
+    out.middleRows(s, S.rows()) = S - mean.segment(s, S.rows()) * ysum;
+  });
+  return out;
+}
+
 // Mean, total variance (trace of the covariance) and finiteness of the rows of X in one
 // threaded pass over chunks of columns, accumulated in double.
 struct ColumnStats {

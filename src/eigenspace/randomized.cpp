@@ -35,7 +35,7 @@ struct Centred {
 // adds B Bᵀ span by span, the second makes the n eigenvectors, so B itself (m × l) is never stored.
 template <typename T>
 SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::Matrix& Q, Index n, Index k) {
-  const Index l = Q.cols(), m = xc.X.cols();
+  const Index l = Q.cols();
   const Eigen::VectorXd mean = xc.mean.template cast<double>();
   const Eigen::RowVectorXd qsum = Q.template cast<double>().colwise().sum();  // Xcᵀ Q = Xᵀ Q − m (1ᵀ Q)
   std::vector<Eigen::MatrixXd> part(kChunks, Eigen::MatrixXd::Zero(l, l));
@@ -52,13 +52,8 @@ SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::M
   for (Index j = 0; j < n; ++j)
     if (s2[j] > 0) U.col(j) /= std::sqrt(s2[j]);
   const typename Centred<T>::Matrix W = (Q.template cast<double>() * U).template cast<T>();
-  const Eigen::RowVectorXd wsum = W.template cast<double>().colwise().sum();
-  Eigen::MatrixXd A(m, n);
-  times_t_spans(xc.X, W, [&](int, Index s, Eigen::MatrixXd& S) {
-    A.middleRows(s, S.rows()) = S - mean.segment(s, S.rows()) * wsum;
-  });
   SolverOutput<T> out;
-  out.vectors = A.cast<T>();
+  out.vectors = centred_times_t(xc.X, mean, W).template cast<T>();
   orthonormalise(out.vectors);
   out.spectrum = s2 / static_cast<double>(k - 1);
   out.values = out.spectrum.head(n);

@@ -4,6 +4,7 @@
 #include "int8_dot.hpp"
 
 #include <algorithm>
+#include <utility>
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
@@ -39,16 +40,14 @@ void dot_loop(const ByteRegion& r, const Q* q, std::size_t col_stride, int cols,
 void dot_portable(const ByteRegion& r, const std::int8_t* q, std::size_t s, int cols, std::int64_t* dots) {
   dot_loop(r, q, s, cols, dots);
 }
-void dot_portable(const ByteRegion& r, const std::int16_t* q, std::size_t s, int cols, std::int64_t* dots) {
+void dot_portable(const ByteRegion& r, const std::int16_t* q, std::size_t s, int cols, std::int64_t* dots,
+                  std::int64_t* energy) {
   dot_loop(r, q, s, cols, dots);
-}
-std::int64_t energy_portable(const ByteRegion& r) {
-  std::int64_t e = 0;
+  if (!energy) return;
   for (int y = 0; y < r.rows; ++y) {
     const std::uint8_t* u = r.data + y * r.row_stride;
-    for (int j = 0; j < r.row_bytes; ++j) e += u[j] * u[j];
+    for (int j = 0; j < r.row_bytes; ++j) *energy += u[j] * u[j];
   }
-  return e;
 }
 
 #ifdef EIGENSKILL_HAVE_VNNI_KERNEL
@@ -78,85 +77,91 @@ VNNI inline void step8(__m512i* acc, const std::uint8_t* u, const std::int8_t* q
   const __m512i U = _mm512_maskz_loadu_epi8(m, u);
   for (int k = 0; k < G; ++k) acc[k] = _mm512_dpbusd_epi32(acc[k], U, _mm512_maskz_loadu_epi8(m, q + k * stride));
 }
-// 32 pixels widened to 16 bits × 32 entries (16-bit) of G columns: one VPDPWSSD each (2 products).
-template <int G>
+// 32 pixels widened to 16 bits × 32 entries (16-bit) of G columns: one VPDPWSSD each (2 products);
+// with E, one more for Σ u² (per lane ≤ 2 · 255² per step: 1.3e8 over a lane segment, < 2^31).
+template <int G, bool E>
 VNNI inline void step16(__m512i* acc, const std::uint8_t* u, const std::int16_t* q, std::size_t stride, __mmask32 m) {
   const __m512i U = _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(m, u));
   for (int k = 0; k < G; ++k) acc[k] = _mm512_dpwssd_epi32(acc[k], U, _mm512_maskz_loadu_epi16(m, q + k * stride));
+  if constexpr (E) acc[G] = _mm512_dpwssd_epi32(acc[G], U, U);
 }
 
-template <int G, typename Q>
+// G columns in one pass over the region (and with E, the energy in dots[G]).
+template <int G, typename Q, bool E = false>
 VNNI void group(const ByteRegion& r, const Q* q, std::size_t stride, std::int64_t* dots) {
   constexpr int W = std::is_same_v<Q, std::int8_t> ? 64 : 32;  // pixels per step
-  __m512i acc[G];
-  for (int k = 0; k < G; ++k) acc[k] = _mm512_setzero_si512();
+  constexpr int A = G + (E ? 1 : 0);
+  __m512i acc[A];
+  for (int k = 0; k < A; ++k) acc[k] = _mm512_setzero_si512();
   int since = 0;  // bytes summed since the last drain
   for (int y = 0; y < r.rows; ++y) {
     const std::uint8_t* u = r.data + y * r.row_stride;
     const Q* qy = q + static_cast<std::size_t>(y) * static_cast<std::size_t>(r.row_bytes);
     for (int j0 = 0; j0 < r.row_bytes; j0 += kLaneSegment<Q>) {
       const int end = std::min(r.row_bytes, j0 + kLaneSegment<Q>);
-      if (since + (end - j0) > kLaneSegment<Q>) drain<G>(acc, dots), since = 0;
+      if (since + (end - j0) > kLaneSegment<Q>) drain<A>(acc, dots), since = 0;
       int j = j0;
       for (; j + W <= end; j += W) {
         if constexpr (W == 64) step8<G>(acc, u + j, qy + j, stride, ~__mmask64{0});
-        else step16<G>(acc, u + j, qy + j, stride, ~__mmask32{0});
+        else step16<G, E>(acc, u + j, qy + j, stride, ~__mmask32{0});
       }
       if (j < end) {  // the row's tail: masked loads read nothing beyond it
         if constexpr (W == 64) step8<G>(acc, u + j, qy + j, stride, (~std::uint64_t{0}) >> (64 - (end - j)));
-        else step16<G>(acc, u + j, qy + j, stride, static_cast<__mmask32>((~std::uint32_t{0}) >> (32 - (end - j))));
+        else step16<G, E>(acc, u + j, qy + j, stride, static_cast<__mmask32>((~std::uint32_t{0}) >> (32 - (end - j))));
       }
       since += end - j0;
     }
   }
-  drain<G>(acc, dots);
+  drain<A>(acc, dots);
 }
 
+// Up to kMaxGroup columns per pass (8-bit: 16 accumulators; 16-bit: 8), the rest by a group of
+// their own count.
 template <typename Q>
-VNNI void dot_vnni(const ByteRegion& r, const Q* q, std::size_t stride, int cols, std::int64_t* dots) {
-  int c = 0;
-  for (; c + 8 <= cols; c += 8) group<8>(r, q + static_cast<std::size_t>(c) * stride, stride, dots + c);
-  const Q* qc = q + static_cast<std::size_t>(c) * stride;
-  switch (cols - c) {
-    case 7: group<7>(r, qc, stride, dots + c); break;
-    case 6: group<6>(r, qc, stride, dots + c); break;
-    case 5: group<5>(r, qc, stride, dots + c); break;
-    case 4: group<4>(r, qc, stride, dots + c); break;
-    case 3: group<3>(r, qc, stride, dots + c); break;
-    case 2: group<2>(r, qc, stride, dots + c); break;
-    case 1: group<1>(r, qc, stride, dots + c); break;
-    default: break;
-  }
+constexpr int kMaxGroup = std::is_same_v<Q, std::int8_t> ? 16 : 8;
+template <typename Q, int... C>
+VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r, const Q* q, std::size_t stride,
+                   std::int64_t* dots) {
+  ((g == C + 1 ? group<C + 1>(r, q, stride, dots) : void()), ...);
 }
 
-VNNI std::int64_t energy_vnni(const ByteRegion& r) {
-  std::int64_t e = 0;
-  for (int y = 0; y < r.rows; ++y) {
-    const std::uint8_t* u = r.data + y * r.row_stride;
-    __m512i acc = _mm512_setzero_si512();  // per lane ≤ 2 · 255² · row_bytes / 32 < 2^31
-    int j = 0;
-    for (; j + 32 <= r.row_bytes; j += 32) {
-      const __m512i w = _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(u + j)));
-      acc = _mm512_add_epi32(acc, _mm512_madd_epi16(w, w));
-    }
-    std::int64_t row = lanes_sum(acc);
-    for (; j < r.row_bytes; ++j) row += u[j] * u[j];
-    e += row;
+VNNI void dot8_vnni(const ByteRegion& r, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots) {
+  constexpr int M = kMaxGroup<std::int8_t>;
+  for (int c = 0; c < cols; c += M)
+    group_of(std::min(M, cols - c), std::make_integer_sequence<int, M>{}, r, q + static_cast<std::size_t>(c) * stride,
+             stride, dots + c);
+}
+
+VNNI void dot16_vnni(const ByteRegion& r, const std::int16_t* q, std::size_t stride, int cols, std::int64_t* dots,
+                     std::int64_t* energy) {
+  constexpr int M = kMaxGroup<std::int16_t>;
+  int c = 0;
+  if (energy) {  // the first group carries the energy: the bytes are read once for both
+    std::int64_t d[M + 1] = {};
+    const int g = std::min(M, cols);
+    [&]<int... C>(std::integer_sequence<int, C...>) {
+      ((g == C ? group<C, std::int16_t, true>(r, q, stride, d) : void()), ...);
+    }(std::make_integer_sequence<int, M + 1>{});
+    for (int k = 0; k < g; ++k) dots[k] += d[k];
+    *energy += d[g];
+    c = g;
   }
-  return e;
+  for (; c < cols; c += M)
+    group_of(std::min(M, cols - c), std::make_integer_sequence<int, M>{}, r, q + static_cast<std::size_t>(c) * stride,
+             stride, dots + c);
 }
 #undef VNNI
 }  // namespace
 #endif
 
 const DotKernels& portable_dot_kernels() {
-  static const DotKernels k{dot_portable, dot_portable, energy_portable, "portable"};
+  static const DotKernels k{dot_portable, dot_portable, "portable"};
   return k;
 }
 
 const DotKernels& best_dot_kernels() {
 #ifdef EIGENSKILL_HAVE_VNNI_KERNEL
-  static const DotKernels vnni{dot_vnni<std::int8_t>, dot_vnni<std::int16_t>, energy_vnni, "avx512-vnni"};
+  static const DotKernels vnni{dot8_vnni, dot16_vnni, "avx512-vnni"};
   static const bool have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
                            __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512vnni");
   if (have) return vnni;

@@ -18,17 +18,18 @@ struct ByteRegion {
 // 16-bit entries are limited to ±kMax16 so that the sums fit the kernels' 32-bit lanes.
 inline constexpr int kMax16 = 4095;
 
-// dots[c] += Σ_j q[c · col_stride + j] · u_j over the region's bytes u in row order, for c < cols.
-template <typename Q>
-using DotKernel = void (*)(const ByteRegion& r, const Q* q, std::size_t col_stride, int cols, std::int64_t* dots);
+// dots[c] += Σ_j q[c · col_stride + j] · u_j over the region's bytes u in row order, for c < cols;
+// the 16-bit kernel also adds Σ u² to *energy where it is given (in the same pass over the bytes).
+using DotKernel8 = void (*)(const ByteRegion& r, const std::int8_t* q, std::size_t col_stride, int cols, std::int64_t* dots);
+using DotKernel16 = void (*)(const ByteRegion& r, const std::int16_t* q, std::size_t col_stride, int cols, std::int64_t* dots,
+                             std::int64_t* energy);
 void dot_portable(const ByteRegion& r, const std::int8_t* q, std::size_t col_stride, int cols, std::int64_t* dots);
-void dot_portable(const ByteRegion& r, const std::int16_t* q, std::size_t col_stride, int cols, std::int64_t* dots);
-std::int64_t energy_portable(const ByteRegion& r);  // Σ u²
+void dot_portable(const ByteRegion& r, const std::int16_t* q, std::size_t col_stride, int cols, std::int64_t* dots,
+                  std::int64_t* energy);
 
 struct DotKernels {
-  DotKernel<std::int8_t> dot8;
-  DotKernel<std::int16_t> dot16;
-  std::int64_t (*energy)(const ByteRegion&);
+  DotKernel8 dot8;
+  DotKernel16 dot16;
   const char* name;  // "avx512-vnni" or "portable"
 };
 const DotKernels& best_dot_kernels();  // AVX-512 VNNI where the CPU has it, else the portable ones

@@ -89,12 +89,12 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     const ImageView& v = frame.images[static_cast<std::size_t>(m.source)];
     const ByteRegion region{v.row(m.y0) + static_cast<std::ptrdiff_t>(m.x0) * v.pixel_stride, v.row_stride, m.height,
                             m.width * m.channels};
-    const std::int64_t energy = k.energy(region);
-    if (energy == 0) return PatternStatus::no_energy;
     // d: the wide columns (0 … n−1, the mean) first, then the narrow ones (n … N−1)
     std::fill_n(d.begin(), cols_, 0);
     const auto dim = static_cast<std::size_t>(image_dim_);
-    k.dot16(region, wide_.data() + m.offset, dim, n_ + 1, d.data());
+    std::int64_t energy = 0;
+    k.dot16(region, wide_.data() + m.offset, dim, n_ + 1, d.data(), &energy);
+    if (energy == 0) return PatternStatus::no_energy;
     k.dot8(region, narrow_.data() + m.offset, dim, N - n_, d.data() + n_ + 1);
     // §3.1: the block normed to scale · sqrt(size), i.e. x = s · u
     const double s = m.scale * std::sqrt(static_cast<double>(m.size) / static_cast<double>(energy));
