@@ -57,7 +57,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
   detail::check_finite_rows(stats.finite);
   Solver s = opt.solver;
   // automatic: exact up to 1,000 patterns (or values); beyond, block Krylov — at 2,000 × 76,800 it
-  // is faster than the power-iteration range finder and 8× more accurate (bench/compare.sh)
+  // is faster than the power-iteration range finder and 6× more accurate (bench/compare.sh)
   if (s == Solver::automatic) s = std::min(k, m) <= 1000 ? Solver::exact : Solver::krylov;
   detail::SolverOutput<T> out;
   switch (s) {
