@@ -12,6 +12,7 @@
 #include "eigenskill/eigenspace.hpp"
 #include "eigenskill/preprocess.hpp"
 #include "eigenskill/skill.hpp"
+#include "../src/skill/projection.hpp"
 
 using namespace eigenskill;
 
@@ -86,6 +87,27 @@ void BM_Project8bitWithNormalisation(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_Project8bitWithNormalisation)->Unit(benchmark::kMicrosecond);
+
+// The reduced-precision path alone: the fixed-point projection of the same frame, read straight
+// from its bytes (8 eigenvectors and the mean; Arg: how many eigenvectors are 16-bit, the rest 8-bit).
+void BM_ProjectFixedPoint(benchmark::State& st) {
+  const Eigenspace e = fitted_small();
+  Image8 img(192, 144, 1);
+  std::mt19937 rng(3);
+  for (auto& v : img.pixels) v = static_cast<std::uint8_t>(rng() % 200 + 20);
+  Preprocessor pre(PreprocessOptions{});
+  pre.fit(Frame{{img}, {}}, Eigen::MatrixXd(1, 0));
+  const eigenskill::detail::QuantizedProjection q(e, static_cast<int>(st.range(0)), pre);
+  const ImageView view = img;
+  const FrameView f{std::span<const ImageView>(&view, 1), {}};
+  float p[8];
+  double residual = 0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(q.project(f, p, residual));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_ProjectFixedPoint)->Arg(8)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 std::vector<KnotVector> grid(const std::vector<int>& counts) {
   std::vector<KnotVector> k;

@@ -188,6 +188,20 @@ TEST(Eigenspace, FloatAgreesWithDouble) {
   EXPECT_LE((G - Eigen::MatrixXf::Identity(6, 6)).cwiseAbs().maxCoeff(), 1e-5f);
 }
 
+// The float solvers end to end on the threaded products (m ≥ 4,096): exact, randomized and block
+// Krylov against the double exact eigenspace, each within its own accuracy.
+TEST(Eigenspace, FloatSolversOnTheThreadedProductsAgreeWithDouble) {
+  const RowMatrixD X = spectrum_data(150, 5003, 6);
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Xf = X.cast<float>();
+  const auto d = EigenspaceD::fit(X, with(Solver::exact, 6));
+  const std::pair<Solver, double> cases[] = {{Solver::exact, 1e-4}, {Solver::krylov, 1e-4}, {Solver::randomized, 1e-3}};
+  for (const auto& [s, tol] : cases) {
+    const auto f = Eigenspace::fit(Xf, with(s, 6));
+    EXPECT_LE(largest_principal_angle(d.eigenvectors(), f.eigenvectors().cast<double>()), tol) << to_string(s);
+    EXPECT_NEAR(f.eigenvalues()[0] / d.eigenvalues()[0], 1.0, 1e-4) << to_string(s);
+  }
+}
+
 // The float projection's fused kernel (one pass over x per block of up to 12 columns, 16 values
 // at a time) against the same products in double: every block count (up to 21 columns: n + 1
 // with the novelty tests' 20 eigenvectors) and lengths that are not multiples of 16.
@@ -222,7 +236,8 @@ TEST(EigenspaceKernels, SkinnyFloatProductsMatchDoubleProducts) {
     int k, m, l;
   };
   for (const Case c : {Case{1, 1, 1}, Case{2, 15, 3}, Case{3, 17, 12}, Case{9, 100, 13}, Case{17, 4111, 5},
-                       Case{64, 9000, 25}, Case{71, 20000, 60}, Case{130, 33, 10}}) {
+                       Case{64, 9000, 25}, Case{71, 20000, 60}, Case{130, 33, 10},
+                       Case{5, 40000, 3}}) {  // (the last: two spans per thread's chunk)
     RowF storage(c.k, c.m + 5);  // the patterns are a block of it: row stride m + 5
     for (Eigen::Index i = 0; i < storage.size(); ++i) storage.data()[i] = u(rng);
     const Eigen::Ref<const RowF> X = storage.leftCols(c.m);

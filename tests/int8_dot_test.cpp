@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <random>
+#include <utility>
 #include <vector>
 
 using namespace eigenskill::detail;
@@ -67,9 +68,37 @@ void check_extremes(Q top) {
     EXPECT_EQ(d, std::int64_t{255} * top * row_bytes * rows) << k->name;
   }
 }
+
+// Narrow and odd widths at the extremes: a row's masked tail step puts all its bytes in the first
+// lanes, so a drain counted in bytes let those lanes overflow (33 × 992 at 16-bit gave 29.9e9
+// instead of 34.2e9, 3 × 1100 a negative sum). Several columns, so drains happen mid-region.
+template <typename Q>
+void check_narrow_extremes(Q top, int row_bytes, int rows) {
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(row_bytes) * rows, 255);
+  const std::size_t dim = img.size();
+  std::vector<Q> q(3 * dim, top);
+  const ByteRegion r{img.data(), row_bytes, rows, row_bytes};
+  const std::int64_t want = std::int64_t{255} * top * row_bytes * rows;
+  for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
+    std::int64_t d[3] = {0, 0, 0}, energy = 0;
+    if constexpr (sizeof(Q) == 1) {
+      k->dot8(r, q.data(), dim, 3, d);
+    } else {
+      k->dot16(r, q.data(), dim, 3, d, &energy);
+      EXPECT_EQ(energy, std::int64_t{255} * 255 * row_bytes * rows) << k->name << " " << row_bytes << "×" << rows;
+    }
+    for (const std::int64_t v : d) EXPECT_EQ(v, want) << k->name << " " << row_bytes << "×" << rows;
+  }
+}
 }  // namespace
 
 TEST(IntegerDot, EveryKernelGivesTheExactSums8) { check_random<std::int8_t>(127); }
 TEST(IntegerDot, EveryKernelGivesTheExactSums16) { check_random<std::int16_t>(kMax16); }
 TEST(IntegerDot, ExtremeValuesDoNotOverflow8) { check_extremes<std::int8_t>(127); }
 TEST(IntegerDot, ExtremeValuesDoNotOverflow16) { check_extremes<std::int16_t>(static_cast<std::int16_t>(kMax16)); }
+TEST(IntegerDot, NarrowAndOddWidthsDoNotOverflow) {
+  const std::pair<int, int> wide[] = {{33, 992}, {150, 218}, {3, 1100}, {1, 32768}, {64, 512}};
+  for (const auto& [w, h] : wide) check_narrow_extremes<std::int16_t>(static_cast<std::int16_t>(kMax16), w, h);
+  const std::pair<int, int> narrow[] = {{65, 16131}, {1, 70000}, {3, 40000}};
+  for (const auto& [w, h] : narrow) check_narrow_extremes<std::int8_t>(127, w, h);
+}

@@ -229,6 +229,9 @@ void times_t_spans(const float* X, Index ldx, Index k, const float* Y, Index l, 
 
 template <typename RowMat>
 constexpr bool kFloatRows = std::is_same_v<typename RowMat::Scalar, float> && bool(RowMat::IsRowMajor);
+// the skinny side of the float kernels: column-major and contiguous
+template <typename M>
+constexpr bool kColumns = !bool(M::IsRowMajor) && int(M::InnerStrideAtCompileTime) == 1;
 
 // A B for A k×m (row-major), B m×l: Σ over chunks of m.
 template <typename RowMat, typename M>
@@ -237,6 +240,7 @@ M times(const RowMat& A, const M& B) {
   for_chunks(A.cols(), [&](int c, Index b, Index e) {
     M& P = part[static_cast<std::size_t>(c)];
     if constexpr (kFloatRows<RowMat>) {
+      static_assert(kColumns<M>);
       P.setZero(A.rows(), B.cols());
       simd::times_span(A.data(), A.outerStride(), A.rows(), B.data(), B.outerStride(), B.cols(), b, e, P.data(), P.outerStride());
     } else {
@@ -254,6 +258,7 @@ template <typename RowMat, typename M>
 M times_t(const RowMat& A, const M& Y) {
   M out(A.cols(), Y.cols());
   if constexpr (kFloatRows<RowMat>) {
+    static_assert(kColumns<M>);
     const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Yr = Y;
     const Index l = Y.cols(), ldo = out.outerStride();
     for_chunks(A.cols(), [&](int, Index b, Index e) {
@@ -263,7 +268,9 @@ M times_t(const RowMat& A, const M& Y) {
           A.data(), A.outerStride(), A.rows(), Yr.data(), l, b, e, A.rows(),
           [&](const float* panel, Index ld, Index) { p = panel, ldp = ld; },
           [&](Index s, Index w) {
-            for (Index c = 0; c < l; ++c) std::copy(p + c * ldp, p + c * ldp + w, out.data() + c * ldo + s);
+            for (Index c = 0; c < l; ++c)
+              if (p) std::copy(p + c * ldp, p + c * ldp + w, out.data() + c * ldo + s);
+              else std::fill_n(out.data() + c * ldo + s, w, 0.0f);  // no rows: Xᵀ Y = 0
           });
     });
   } else {
@@ -289,6 +296,7 @@ void times_t_spans(const RowMat& A, const M& Y, Use&& use) {
       use(c, b, S);
     });
   } else {
+    static_assert(kColumns<M>);
     constexpr Index kRows = 64;
     const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Yr = Y;
     const Index l = Y.cols();
@@ -304,7 +312,8 @@ void times_t_spans(const RowMat& A, const M& Y, Use&& use) {
               for (Index i = 0; i < w; ++i) a[i] += static_cast<double>(q[i]);
             }
           },
-          [&](Index s, Index) {
+          [&](Index s, Index w) {
+            if (acc.rows() != w) acc.setZero(w, l);  // (no rows at all: zeros)
             use(c, s, acc);
             acc.setZero();
           });

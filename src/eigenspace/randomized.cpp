@@ -48,12 +48,13 @@ SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::M
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(BBt);
   if (es.info() != Eigen::Success) throw NumericalError("eigenspace: the Rayleigh–Ritz eigen solver did not converge");
   const Eigen::VectorXd s2 = es.eigenvalues().reverse().cwiseMax(0.0);
-  Eigen::MatrixXd U = es.eigenvectors().rightCols(n).rowwise().reverse();
+  const Eigen::MatrixXd U = es.eigenvectors().rightCols(n).rowwise().reverse();
+  const typename Centred<T>::Matrix W = (Q.template cast<double>() * U).template cast<T>();  // unit columns
+  Eigen::MatrixXd A = centred_times_t(xc.X, mean, W);
   for (Index j = 0; j < n; ++j)
-    if (s2[j] > 0) U.col(j) /= std::sqrt(s2[j]);
-  const typename Centred<T>::Matrix W = (Q.template cast<double>() * U).template cast<T>();
+    if (s2[j] > 0) A.col(j) /= std::sqrt(s2[j]);  // in double: W's columns stay of unit norm whatever the scale
   SolverOutput<T> out;
-  out.vectors = centred_times_t(xc.X, mean, W).template cast<T>();
+  out.vectors = A.cast<T>();
   orthonormalise(out.vectors);
   out.spectrum = s2 / static_cast<double>(k - 1);
   out.values = out.spectrum.head(n);

@@ -13,8 +13,9 @@
 
 namespace eigenskill::detail {
 namespace {
-// Bytes a 32-bit sum may take before it is drained: n · 255 · |q|max < 2^31 for one sum; a VNNI
-// lane holds 1/16 of the products, so it may take 16 times more.
+// Bytes a 32-bit sum may take before it is drained: n · 255 · |q|max < 2^31 for one sum. A VNNI
+// lane takes 1/16 of each full step's products, so it may take 16 times more, counted in whole
+// steps: a row's masked tail puts all its bytes in the first lanes (kernels count it as a step).
 template <typename Q>
 constexpr int kSegment = std::is_same_v<Q, std::int8_t> ? 65536 : 2048;  // 255·127·65536, 255·4095·2048 < 2^31
 template <typename Q>
@@ -44,10 +45,12 @@ void dot_portable(const ByteRegion& r, const std::int16_t* q, std::size_t s, int
                   std::int64_t* energy) {
   dot_loop(r, q, s, cols, dots);
   if (!energy) return;
+  std::int64_t e = 0;
   for (int y = 0; y < r.rows; ++y) {
     const std::uint8_t* u = r.data + y * r.row_stride;
-    for (int j = 0; j < r.row_bytes; ++j) *energy += u[j] * u[j];
+    for (int j = 0; j < r.row_bytes; ++j) e += u[j] * u[j];
   }
+  *energy += e;
 }
 
 #ifdef EIGENSKILL_HAVE_VNNI_KERNEL
@@ -78,7 +81,7 @@ VNNI inline void step8(__m512i* acc, const std::uint8_t* u, const std::int8_t* q
   for (int k = 0; k < G; ++k) acc[k] = _mm512_dpbusd_epi32(acc[k], U, _mm512_maskz_loadu_epi8(m, q + k * stride));
 }
 // 32 pixels widened to 16 bits × 32 entries (16-bit) of G columns: one VPDPWSSD each (2 products);
-// with E, one more for Σ u² (per lane ≤ 2 · 255² per step: 1.3e8 over a lane segment, < 2^31).
+// with E, one more for Σ u² (per lane ≤ 2 · 255² per step, 1,024 steps per lane segment: 1.3e8).
 template <int G, bool E>
 VNNI inline void step16(__m512i* acc, const std::uint8_t* u, const std::int16_t* q, std::size_t stride, __mmask32 m) {
   const __m512i U = _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(m, u));
@@ -93,13 +96,14 @@ VNNI void group(const ByteRegion& r, const Q* q, std::size_t stride, std::int64_
   constexpr int A = G + (E ? 1 : 0);
   __m512i acc[A];
   for (int k = 0; k < A; ++k) acc[k] = _mm512_setzero_si512();
-  int since = 0;  // bytes summed since the last drain
+  int since = 0;  // bytes summed since the last drain, in whole steps of W
   for (int y = 0; y < r.rows; ++y) {
     const std::uint8_t* u = r.data + y * r.row_stride;
     const Q* qy = q + static_cast<std::size_t>(y) * static_cast<std::size_t>(r.row_bytes);
     for (int j0 = 0; j0 < r.row_bytes; j0 += kLaneSegment<Q>) {
       const int end = std::min(r.row_bytes, j0 + kLaneSegment<Q>);
-      if (since + (end - j0) > kLaneSegment<Q>) drain<A>(acc, dots), since = 0;
+      const int taken = (end - j0 + W - 1) / W * W;
+      if (since + taken > kLaneSegment<Q>) drain<A>(acc, dots), since = 0;
       int j = j0;
       for (; j + W <= end; j += W) {
         if constexpr (W == 64) step8<G>(acc, u + j, qy + j, stride, ~__mmask64{0});
@@ -109,7 +113,7 @@ VNNI void group(const ByteRegion& r, const Q* q, std::size_t stride, std::int64_
         if constexpr (W == 64) step8<G>(acc, u + j, qy + j, stride, (~std::uint64_t{0}) >> (64 - (end - j)));
         else step16<G, E>(acc, u + j, qy + j, stride, static_cast<__mmask32>((~std::uint32_t{0}) >> (32 - (end - j))));
       }
-      since += end - j0;
+      since += taken;
     }
   }
   drain<A>(acc, dots);
