@@ -71,14 +71,22 @@ void BM_ProjectFloat(benchmark::State& st) {
 }
 BENCHMARK(BM_ProjectFloat)->Unit(benchmark::kMicrosecond);
 
+// One 8-bit 192×144 frame and the default preprocessor fitted to it.
+struct ByteFrame {
+  Image8 img{192, 144, 1};
+  Preprocessor pre{PreprocessOptions{}};
+  ByteFrame() {
+    std::mt19937 rng(3);
+    for (auto& v : img.pixels) v = static_cast<std::uint8_t>(rng() % 200 + 20);
+    pre.fit(Frame{{img}, {}}, Eigen::MatrixXd(1, 0));
+  }
+};
+
 void BM_Project8bitWithNormalisation(benchmark::State& st) {
   const Eigenspace e = fitted_small();
-  Image8 img(192, 144, 1);
-  std::mt19937 rng(3);
-  for (auto& v : img.pixels) v = static_cast<std::uint8_t>(rng() % 200 + 20);
-  Preprocessor pre(PreprocessOptions{});
-  pre.fit(Frame{{img}, {}}, Eigen::MatrixXd(1, 0));
-  const Frame f{{img}, {}};
+  const ByteFrame b;
+  const Preprocessor& pre = b.pre;
+  const Frame f{{b.img}, {}};
   Eigen::VectorXf buf(pre.dim()), p(8);
   for (auto _ : st) {
     pre.apply(f, std::span<float>(buf.data(), static_cast<std::size_t>(buf.size())));
@@ -92,13 +100,9 @@ BENCHMARK(BM_Project8bitWithNormalisation)->Unit(benchmark::kMicrosecond);
 // from its bytes (8 eigenvectors and the mean; Arg: how many eigenvectors are 16-bit, the rest 8-bit).
 void BM_ProjectFixedPoint(benchmark::State& st) {
   const Eigenspace e = fitted_small();
-  Image8 img(192, 144, 1);
-  std::mt19937 rng(3);
-  for (auto& v : img.pixels) v = static_cast<std::uint8_t>(rng() % 200 + 20);
-  Preprocessor pre(PreprocessOptions{});
-  pre.fit(Frame{{img}, {}}, Eigen::MatrixXd(1, 0));
-  const eigenskill::detail::QuantizedProjection q(e, static_cast<int>(st.range(0)), pre);
-  const ImageView view = img;
+  const ByteFrame b;
+  const eigenskill::detail::QuantizedProjection q(e, static_cast<int>(st.range(0)), b.pre);
+  const ImageView view = b.img;
   const FrameView f{std::span<const ImageView>(&view, 1), {}};
   float p[8];
   double residual = 0;

@@ -286,8 +286,9 @@ M times_t(const RowMat& A, const M& Y) {
 // of Aᵀ Y as a w × l matrix it may change. For a float A each span is summed in float over blocks
 // of kRows patterns (its rounding grows with √kRows, not √k) and the blocks are added in double:
 // the Rayleigh–Ritz step's precision bounds the eigenvectors' (the range finder's can stay in
-// float; measured at 2000 × 76,800 with block Krylov, q = 5: 2.7e-6 rad in float, 7.4e-7 so). The
-// m × l product itself is never stored (at 76,800 × 60 doubles its page faults alone took ~90 ms).
+// float; measured at 2000 × 76,800 with block Krylov, q = 5: 2.7e-6 rad in float, 8.4e-7 so). The
+// m × l product itself is never stored (at 76,800 × 60 doubles, 37 MB of fresh pages: ~9,000 page
+// faults at ~10 µs each on this VM).
 template <typename RowMat, typename M, typename Use>
 void times_t_spans(const RowMat& A, const M& Y, Use&& use) {
   if constexpr (!kFloatRows<RowMat>) {
@@ -346,7 +347,8 @@ ColumnStats column_stats(const RowMat& X) {
   std::vector<double> sq(kChunks, 0.0);
   for_chunks(X.cols(), [&](int c, Index b, Index e) {
     // eight rows per sweep of the chunk's sums (one sweep per row was bound by their loads and
-    // stores: ~90 ms of a 2000 × 76,800 fit), squares summed per column so that the loop vectorises
+    // stores: ~90 ms of a 2000 × 76,800 fit in a profile), squares summed per column so that the
+    // loop vectorises
     constexpr Index R = 8;
     double* sm = sum.data();
     Eigen::VectorXd q = Eigen::VectorXd::Zero(e - b);
@@ -354,7 +356,7 @@ ColumnStats column_stats(const RowMat& X) {
     for (Index i = 0; i < k; i += R) {
       const Index h = std::min(R, k - i);
       const typename RowMat::Scalar* x[R];
-      for (Index r = 0; r < R; ++r) x[r] = X.row(i + std::min(r, h - 1)).data();
+      for (Index r = 0; r < h; ++r) x[r] = X.row(i + r).data();
       if (h == R) {
         for (Index j = b; j < e; ++j) {
           double s = 0, t = 0;

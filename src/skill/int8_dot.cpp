@@ -120,39 +120,40 @@ VNNI void group(const ByteRegion& r, const Q* q, std::size_t stride, std::int64_
 }
 
 // Up to kMaxGroup columns per pass (8-bit: 16 accumulators; 16-bit: 8), the rest by a group of
-// their own count.
+// their own count; with E the first group also carries the energy (it may then have no columns).
 template <typename Q>
 constexpr int kMaxGroup = std::is_same_v<Q, std::int8_t> ? 16 : 8;
-template <typename Q, int... C>
+template <typename Q, bool E, int... C>
 VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r, const Q* q, std::size_t stride,
                    std::int64_t* dots) {
-  ((g == C + 1 ? group<C + 1>(r, q, stride, dots) : void()), ...);
+  constexpr int first = E ? 0 : 1;
+  ((g == C + first ? group<C + first, Q, E>(r, q, stride, dots) : void()), ...);
 }
 
-VNNI void dot8_vnni(const ByteRegion& r, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots) {
-  constexpr int M = kMaxGroup<std::int8_t>;
-  for (int c = 0; c < cols; c += M)
-    group_of(std::min(M, cols - c), std::make_integer_sequence<int, M>{}, r, q + static_cast<std::size_t>(c) * stride,
-             stride, dots + c);
-}
-
-VNNI void dot16_vnni(const ByteRegion& r, const std::int16_t* q, std::size_t stride, int cols, std::int64_t* dots,
-                     std::int64_t* energy) {
-  constexpr int M = kMaxGroup<std::int16_t>;
+template <typename Q>
+VNNI void dots_vnni(const ByteRegion& r, const Q* q, std::size_t stride, int cols, std::int64_t* dots,
+                    std::int64_t* energy) {
+  constexpr int M = kMaxGroup<Q>;
   int c = 0;
-  if (energy) {  // the first group carries the energy: the bytes are read once for both
+  if (energy) {  // the bytes are read once for both
     std::int64_t d[M + 1] = {};
     const int g = std::min(M, cols);
-    [&]<int... C>(std::integer_sequence<int, C...>) {
-      ((g == C ? group<C, std::int16_t, true>(r, q, stride, d) : void()), ...);
-    }(std::make_integer_sequence<int, M + 1>{});
+    group_of<Q, true>(g, std::make_integer_sequence<int, M + 1>{}, r, q, stride, d);
     for (int k = 0; k < g; ++k) dots[k] += d[k];
     *energy += d[g];
     c = g;
   }
   for (; c < cols; c += M)
-    group_of(std::min(M, cols - c), std::make_integer_sequence<int, M>{}, r, q + static_cast<std::size_t>(c) * stride,
-             stride, dots + c);
+    group_of<Q, false>(std::min(M, cols - c), std::make_integer_sequence<int, M>{}, r,
+                       q + static_cast<std::size_t>(c) * stride, stride, dots + c);
+}
+
+VNNI void dot8_vnni(const ByteRegion& r, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots) {
+  dots_vnni(r, q, stride, cols, dots, nullptr);
+}
+VNNI void dot16_vnni(const ByteRegion& r, const std::int16_t* q, std::size_t stride, int cols, std::int64_t* dots,
+                     std::int64_t* energy) {
+  dots_vnni(r, q, stride, cols, dots, energy);
 }
 #undef VNNI
 }  // namespace
