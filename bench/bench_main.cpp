@@ -106,8 +106,9 @@ void BM_ProjectFixedPoint(benchmark::State& st) {
   const FrameView f{std::span<const ImageView>(&view, 1), {}};
   float p[8];
   double residual = 0;
+  std::vector<std::uint8_t> scratch(q.scratch_bytes());
   for (auto _ : st) {
-    benchmark::DoNotOptimize(q.project(f, p, residual));
+    benchmark::DoNotOptimize(q.project(f, p, residual, scratch.data()));
     benchmark::ClobberMemory();
   }
 }

@@ -224,6 +224,42 @@ TEST(Eigenspace, FloatProjectionMatchesDoubleProducts) {
   }
 }
 
+// The residual of a pattern near the mean but far from the origin — an energy-normalised image:
+// ‖x‖² ~ dim, ‖x − m‖ ~ 2, the residual 0.03 … 3 — against its construction x = m + A p₀ + ε u,
+// u ⟂ A. Summing xᵀx − 2mᵀx + mᵀm in float lanes left errors of ~1e-3 … 0.1 in r² at this size
+// (the residual of a noise-free training frame came out anywhere between 0 and 1.5× its value);
+// centred, r² is as accurate as float sums of ‖x − m‖² allow.
+TEST(Eigenspace, FloatResidualOfAPatternFarFromTheOriginIsExact) {
+  const int dim = 27648, n = 20, k = 120;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> nd;
+  // 30 directions with decaying weights, plus noise, about a mean of ~1 per value
+  Eigen::MatrixXd Z(k, 30), V(30, dim), X(k, dim);
+  for (int i = 0; i < Z.size(); ++i) Z.data()[i] = nd(rng) * 3.0 / (1 + i / k);
+  for (auto& v : V.reshaped()) v = nd(rng) / 100;
+  X = Z * V;
+  for (auto& v : X.reshaped()) v += 1 + 0.01 * nd(rng);
+  const auto e = Eigenspace::fit(Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>(X.cast<float>()),
+                                 with(Solver::exact, n));
+  const Eigen::MatrixXd A = e.eigenvectors().cast<double>();
+  const Eigen::VectorXd m = e.mean().cast<double>();
+  Eigen::VectorXf p(n);
+  for (const double eps : {0.03, 0.3, 3.0}) {
+    Eigen::VectorXd u(dim), p0(n);
+    for (auto& v : u) v = nd(rng);
+    for (auto& v : p0) v = 0.5 * nd(rng);
+    u -= A * (A.transpose() * u);
+    const Eigen::VectorXf x = (m + A * p0 + eps * u.normalized()).cast<float>();
+    // the truth for the float pattern as given (its rounding moves the residual by ~1e-5)
+    const Eigen::VectorXd c = x.cast<double>() - m, want = A.transpose() * c;
+    const double truth = (c - A * want).norm();
+    ASSERT_NEAR(truth, eps, 1e-3 + 1e-3 * eps);
+    const double residual = e.project(x.data(), p.data());
+    EXPECT_NEAR(residual * residual, truth * truth, 1e-6 * c.squaredNorm()) << eps;
+    EXPECT_LE((p.cast<double>() - want).cwiseAbs().maxCoeff(), 1e-4) << eps;
+  }
+}
+
 // The float products the randomized and Krylov solvers run on (kernels.hpp): every shape's odd
 // edges — row counts that leave a remainder of the 2- and 8-row blocks, widths off the 16-value
 // vectors and across the threads' chunks and spans, 1 to 60 columns (beyond the 12 held in

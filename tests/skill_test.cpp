@@ -519,14 +519,30 @@ TEST_F(Fixture, Int8ProjectionAgreesWithFloat) {
     q.predict(fr, pq);
     loaded.predict(fr, pl);
     EXPECT_EQ(pq.action, pl.action);  // the quantisation is rebuilt identically on load
+    // the same pixels every other byte of a wider buffer (a strided numpy view): the same answer
+    std::vector<std::uint8_t> wide(2 * fr.images[0].pixels.size());
+    for (std::size_t j = 0; j < fr.images[0].pixels.size(); ++j) wide[2 * j] = fr.images[0].pixels[j];
+    ImageView sv = ImageView::contiguous(wide.data(), W, H, 1);
+    sv.row_stride *= 2;
+    sv.pixel_stride = 2;
+    Prediction ps = q.make_prediction();
+    q.predict(FrameView{std::span<const ImageView>(&sv, 1), {}}, ps);
+    EXPECT_EQ(ps.action, pq.action);
+    EXPECT_EQ(ps.residual, pq.residual);
     // documented tolerance: components within 1% of the float components' spread, actions within 1% of the range
     EXPECT_LE((pq.components - pf.components).cwiseAbs().maxCoeff(), 0.01 * pf.components.cwiseAbs().maxCoeff() + 1e-3);
     EXPECT_LE((pq.action - pf.action).cwiseAbs().maxCoeff(), 0.01 * range) << "frame " << i;
+    // the novelty distances too: 17 of the 20 eigenvectors are 8-bit, yet the residuals of these
+    // noise-free frames (~0.1–0.4, threshold ~0.4) stay within 3% of the threshold — the residual
+    // is taken off the quantised columns' own span (their Gram matrix), and the float path centres
+    // x before summing (it moved them by up to 70%, so the automatic choice had kept float)
+    EXPECT_NEAR(pq.residual, pf.residual, 0.03 * q.novelty().residual_threshold) << "frame " << i;
+    EXPECT_NEAR(pq.distance, pf.distance, 0.03 * q.novelty().distance_threshold) << "frame " << i;
   }
-  // These noise-free frames have residuals far below the rounding of 8-bit eigenvectors (their
-  // thresholds are ~0.4): the automatic choice sees the novelty distances move and keeps float.
   o.projection = Projection::automatic;
-  EXPECT_EQ(SkillModel::fit(train, o).projection(), Projection::float32);
+  const SkillModel a = SkillModel::fit(train, o);
+  EXPECT_EQ(a.projection(), Projection::fixed);
+  EXPECT_LE(a.fit_summary().projection_novelty_shift, 0.1);
   // a float frame is projected the float way
   const Frame fr = f.load_frame(test, 0);
   std::vector<float> fl(fr.images[0].pixels.begin(), fr.images[0].pixels.end());

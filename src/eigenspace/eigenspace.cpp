@@ -131,10 +131,12 @@ Eigen::VectorXd BasicEigenspace<T>::cumulative_explained_variance() const {
 }
 
 namespace {
-// [A | m]ᵀx and xᵀx for float patterns in one pass over x per block of up to kBlock columns:
-// each 16-value chunk of x is loaded once and multiplied into every column's accumulator
-// (Eigen's product reads x once per 4 columns, and xᵀx was a pass of its own). GCC vector
-// types: AVX-512 where the library is built for it, narrower registers elsewhere.
+// Aᵀ(x − m) and ‖x − m‖² for float patterns in one pass over x per block of up to kBlock
+// columns: each 16-value chunk of x − m is formed once and multiplied into every column's
+// accumulator (Eigen's product reads x once per 4 columns). Centred before the sums: the residual
+// ‖x − m‖² − ‖p‖² is small beside ‖x‖² ~ dim, and xᵀx − 2mᵀx + mᵀm summed in float lanes lost it
+// to rounding (on noise-free frames the residual came out anywhere between 0 and 1.5× its value).
+// GCC vector types: AVX-512 where the library is built for it, narrower registers elsewhere.
 using detail::simd::F16;
 using detail::simd::load16;
 constexpr int kBlock = 12;
@@ -146,43 +148,50 @@ inline double sum16d(const F16& v) {
 }
 
 template <int C>
-void dots(const float* x, const float* cols, Index stride, Index m, bool with_xx, double* out, double& xx) {
+void centred_dots(const float* x, const float* mean, const float* cols, Index stride, Index m, bool with_dd,
+                  double* out, double& dd) {
   F16 acc[C], sq{};
   for (auto& a : acc) a = F16{};
   const Index m16 = m / 16 * 16;
   for (Index j = 0; j < m16; j += 16) {
-    F16 xv, a;
+    F16 xv, mv, a;
     load16(xv, x + j);
+    load16(mv, mean + j);
+    xv -= mv;
 #pragma GCC unroll 12
     for (int c = 0; c < C; ++c) {
       load16(a, cols + c * stride + j);
       acc[c] += a * xv;
     }
-    if (with_xx) sq += xv * xv;
+    if (with_dd) sq += xv * xv;
   }
   for (int c = 0; c < C; ++c) {
     double tail = 0;
-    for (Index j = m16; j < m; ++j) tail += static_cast<double>(cols[c * stride + j]) * x[j];
+    for (Index j = m16; j < m; ++j) tail += static_cast<double>(cols[c * stride + j]) * (x[j] - mean[j]);
     out[c] = sum16d(acc[c]) + tail;
   }
-  if (with_xx) {
+  if (with_dd) {
     double tail = 0;
-    for (Index j = m16; j < m; ++j) tail += static_cast<double>(x[j]) * x[j];
-    xx = sum16d(sq) + tail;
+    for (Index j = m16; j < m; ++j) tail += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
+    dd = sum16d(sq) + tail;
   }
 }
 
 template <int... C>
-void dots_n(int n, std::integer_sequence<int, C...>, const float* x, const float* cols, Index stride, Index m, bool with_xx,
-            double* out, double& xx) {
-  ((n == C + 1 ? dots<C + 1>(x, cols, stride, m, with_xx, out, xx) : void()), ...);
+void centred_dots_n(int n, std::integer_sequence<int, C...>, const float* x, const float* mean, const float* cols,
+                    Index stride, Index m, bool with_dd, double* out, double& dd) {
+  ((n == C + 1 ? centred_dots<C + 1>(x, mean, cols, stride, m, with_dd, out, dd) : void()), ...);
 }
 
-// r = [A | m]ᵀx (n + 1 values) and xᵀx
-void fused_products(const float* x, const float* basis, Index m, Index cols, double* r, double& xx) {
+// p = Aᵀ(x − m) (cols values) and ‖x − m‖²; basis is [A | m], column-major
+void centred_products(const float* x, const float* basis, Index m, Index cols, double* p, double& dd) {
+  const float* mean = basis + cols * m;
+  dd = 0;
+  if (cols == 0)
+    for (Index j = 0; j < m; ++j) dd += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
   for (Index c0 = 0; c0 < cols; c0 += kBlock) {
     const int n = static_cast<int>(std::min<Index>(kBlock, cols - c0));
-    dots_n(n, std::make_integer_sequence<int, kBlock>{}, x, basis + c0 * m, m, m, c0 == 0, r + c0, xx);
+    centred_dots_n(n, std::make_integer_sequence<int, kBlock>{}, x, mean, basis + c0 * m, m, m, c0 == 0, p + c0, dd);
   }
 }
 }  // namespace
@@ -190,23 +199,27 @@ void fused_products(const float* x, const float* basis, Index m, Index cols, dou
 template <typename T>
 T BasicEigenspace<T>::project(const T* x, T* p) const noexcept {
   const Index m = dim(), n = components();
-  // r = [A | m]ᵀ x in one pass over x: p = Aᵀx − Aᵀm, and mᵀx for the residual
-  // ‖x − m‖² − ‖p‖² = xᵀx − 2 mᵀx + mᵀm − ‖p‖² (A has orthonormal columns).
-  double r[kMaxComponents + 1], xx = 0;
+  // the residual ‖x − m‖² − ‖p‖² (A has orthonormal columns)
+  double r2 = 0;
   if constexpr (std::is_same_v<T, float>) {
-    fused_products(x, basis_.data(), m, n + 1, r, xx);
-  } else {
+    double r[kMaxComponents], dd = 0;
+    centred_products(x, basis_.data(), m, n, r, dd);
+    r2 = dd;
+    for (Index c = 0; c < n; ++c) {
+      p[c] = static_cast<T>(r[c]);
+      r2 -= r[c] * r[c];
+    }
+  } else {  // in double, xᵀx − 2mᵀx + mᵀm keeps the residual: [A | m]ᵀx in one product
+    double r[kMaxComponents + 1];
     Eigen::Map<const Vector> xv(x, m);
     Eigen::Map<Eigen::VectorXd>(r, n + 1).noalias() = basis_.transpose() * xv;
-    xx = xv.squaredNorm();
+    r2 = xv.squaredNorm() - 2.0 * r[n] + mean_norm2_;
+    for (Index c = 0; c < n; ++c) {
+      const double pc = r[c] - static_cast<double>(atm_[c]);
+      p[c] = static_cast<T>(pc);
+      r2 -= pc * pc;
+    }
   }
-  double pp = 0;
-  for (Index c = 0; c < n; ++c) {
-    const double pc = r[c] - static_cast<double>(atm_[c]);
-    p[c] = static_cast<T>(pc);
-    pp += pc * pc;
-  }
-  const double r2 = xx - 2.0 * r[n] + mean_norm2_ - pp;
   return static_cast<T>(std::sqrt(std::max(r2, 0.0)));
 }
 

@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <Eigen/Cholesky>
+
 #include "eigenskill/eigenspace.hpp"
 #include "eigenskill/preprocess.hpp"
 #include "../util/files.hpp"
@@ -23,10 +25,12 @@ class QuantizedProjection {
   // 1-channel images).
   QuantizedProjection(const Eigenspace& e, int controller_components, const Preprocessor& pre);
   bool empty() const { return cols_ == 0; }
-  // The frame's images are 8-bit with packed pixels (the frame's shapes checked before).
+  // The frame's images are 8-bit (the frame's shapes checked before).
   bool applies(const FrameView& frame) const noexcept;
   // The N components into p; returns the residual. no_energy / not_finite as the preprocessor.
-  PatternStatus project(const FrameView& frame, float* p, double& residual) const noexcept;
+  // Images whose pixels lie apart are packed into scratch first (scratch_bytes() of it).
+  PatternStatus project(const FrameView& frame, float* p, double& residual, std::uint8_t* scratch) const noexcept;
+  std::size_t scratch_bytes() const noexcept { return static_cast<std::size_t>(image_dim_); }
 
  private:
   struct Modality {
@@ -45,8 +49,9 @@ class QuantizedProjection {
   std::vector<double> col_scale_;   // per column (in the eigenspace's order)
   Eigen::MatrixXf numeric_rows_;    // the numeric block's rows of [A | m]
   Preprocessor pre_;                // for the numeric block (standardisation)
-  Eigen::VectorXd atm_;             // Ãᵀm, with the quantised columns
+  Eigen::VectorXd atm_;             // Ãᵀm̃, with the quantised columns
   double mean_norm2_ = 0;           // ‖m̃‖²
+  Eigen::LLT<Eigen::MatrixXd> gram_;  // ÃᵀÃ = L Lᵀ (N × N)
 };
 
 }  // namespace eigenskill::detail

@@ -657,7 +657,10 @@ PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) 
   }
   if (has_eigenspace() && fixed_ && fixed_->applies(frame)) {  // 8-bit eigenvectors on the frame's bytes
     out.pattern = pre_.check(frame);
-    if (out.pattern == PatternStatus::ok) out.pattern = fixed_->project(frame, out.projection_.data(), out.residual);
+    // the pattern buffer (dim ≥ scratch_bytes() floats) is free on this path: scratch for strided pixels
+    auto* scratch = reinterpret_cast<std::uint8_t*>(out.pattern_.data());
+    if (out.pattern == PatternStatus::ok)
+      out.pattern = fixed_->project(frame, out.projection_.data(), out.residual, scratch);
     if (out.pattern != PatternStatus::ok) return out.status = PredictStatus::bad_input;
     for (Index j = 0; j < out.components.size(); ++j) out.components[j] = out.projection_[j];
   } else if (has_eigenspace()) {
