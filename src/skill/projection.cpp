@@ -27,11 +27,11 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
   cols_ = static_cast<int>(N + 1);
   n_ = std::min(controller_components, static_cast<int>(N));
   const auto dim = static_cast<std::size_t>(image_dim_);
-  wide_.resize(static_cast<std::size_t>(n_ + 1) * dim);
-  narrow_.resize(static_cast<std::size_t>(N - n_) * dim);
+  bytes_.resize(static_cast<std::size_t>(byte_columns()) * dim);
   col_scale_.resize(static_cast<std::size_t>(cols_));
-  // Quantise column c to q = round(v / s), s = max|v| / top. At load time too, so float arithmetic
-  // and nearbyint (vectorised) rather than lround.
+  // Quantise column c to q = round(v / s), s = max|v| / top; a 16-bit q is stored as its two bytes
+  // (split16). At load time too, so float arithmetic and nearbyint (vectorised) rather than lround.
+  std::vector<float> qf(dim);
   for (int c = 0; c <= N; ++c) {
     const bool wide = c < n_ || c == N;
     const auto col = e.basis().col(c).head(image_dim_);
@@ -39,13 +39,12 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
     const float s = peak > 0 ? peak / static_cast<float>(wide ? kMax16 : 127) : 1.0f, inv = 1 / s;
     col_scale_[static_cast<std::size_t>(c)] = s;
     const float* v = col.data();
-    if (wide) {
-      std::int16_t* q = wide_.data() + static_cast<std::size_t>(c == N ? n_ : c) * dim;
-      for (std::size_t j = 0; j < dim; ++j) q[j] = static_cast<std::int16_t>(std::nearbyint(v[j] * inv));
-    } else {
-      std::int8_t* q = narrow_.data() + static_cast<std::size_t>(c - n_) * dim;
-      for (std::size_t j = 0; j < dim; ++j) q[j] = static_cast<std::int8_t>(std::nearbyint(v[j] * inv));
-    }
+    for (std::size_t j = 0; j < dim; ++j) qf[j] = std::nearbyint(v[j] * inv);
+    std::int8_t* q = bytes_.data() + static_cast<std::size_t>(byte_column(c)) * dim;
+    if (wide)
+      for (std::size_t j = 0; j < dim; ++j) split16(static_cast<int>(qf[j]), q[j], q[dim + j]);
+    else
+      for (std::size_t j = 0; j < dim; ++j) q[j] = static_cast<std::int8_t>(qf[j]);
   }
   // The Gram matrix of what project() uses, [Ã | m̃] — the dequantised columns s·q (exact in
   // double) over the image rows, the float numeric rows — a block of rows at a time: Ãᵀm̃, ‖m̃‖²
@@ -59,17 +58,17 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
   mean_norm2_ = 0;
   constexpr std::size_t kRows = 2048;
   Eigen::MatrixXd D(static_cast<Index>(std::min(dim, kRows)), N + 1);
+  using Bytes = Eigen::Map<const Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1>>;
   for (std::size_t j0 = 0; j0 < dim; j0 += kRows) {
     const auto rows = static_cast<Index>(std::min(kRows, dim - j0));
     for (int c = 0; c <= N; ++c) {
       const double s = col_scale_[static_cast<std::size_t>(c)];
+      const std::int8_t* q = bytes_.data() + static_cast<std::size_t>(byte_column(c)) * dim + j0;
       auto d = D.col(c).head(rows);
       if (c < n_ || c == N)
-        d = s * Eigen::Map<const Eigen::Matrix<std::int16_t, Eigen::Dynamic, 1>>(
-                    wide_.data() + static_cast<std::size_t>(c == N ? n_ : c) * dim + j0, rows).cast<double>();
+        d = s * (256 * Bytes(q, rows).cast<double>() + Bytes(q + dim, rows).cast<double>());
       else
-        d = s * Eigen::Map<const Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1>>(
-                    narrow_.data() + static_cast<std::size_t>(c - n_) * dim + j0, rows).cast<double>();
+        d = s * Bytes(q, rows).cast<double>();
     }
     atm_.noalias() += D.topLeftCorner(rows, N).transpose() * D.col(N).head(rows);
     G.selfadjointView<Eigen::Lower>().rankUpdate(D.topLeftCorner(rows, N).transpose());
@@ -98,7 +97,7 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
                                            std::uint8_t* scratch) const noexcept {
   static const DotKernels& k = best_dot_kernels();
   std::array<double, kMaxComponents + 1> r{};
-  std::array<std::int64_t, kMaxComponents + 1> d{};
+  std::array<std::int64_t, 2 * kMaxComponents + 2> d{};  // byte_columns() ≤ N + n + 2
   const int N = cols_ - 1;
   double xx = 0;
   for (const auto& m : modalities_) {
@@ -113,18 +112,19 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
             *out++ = region.data[y * region.row_stride + x * v.pixel_stride + ch];
       region = {scratch + m.offset, region.row_bytes, m.height, region.row_bytes};
     }
-    // d: the wide columns (0 … n−1, the mean) first, then the narrow ones (n … N−1)
-    std::fill_n(d.begin(), cols_, 0);
-    const auto dim = static_cast<std::size_t>(image_dim_);
+    // d: the byte columns (two per 16-bit column), then Σ u·q per eigenspace column
+    const int B = byte_columns();
+    std::fill_n(d.begin(), B, 0);
     std::int64_t energy = 0;
-    k.dot16(region, wide_.data() + m.offset, dim, n_ + 1, d.data(), &energy);
+    k.dot(region, bytes_.data() + m.offset, static_cast<std::size_t>(image_dim_), B, d.data(), &energy);
     if (energy == 0) return PatternStatus::no_energy;
-    k.dot8(region, narrow_.data() + m.offset, dim, N - n_, d.data() + n_ + 1);
     // §3.1: the block normed to scale · sqrt(size), i.e. x = s · u
     const double s = m.scale * std::sqrt(static_cast<double>(m.size) / static_cast<double>(energy));
-    for (int c = 0; c < n_; ++c) r[static_cast<std::size_t>(c)] += s * static_cast<double>(d[static_cast<std::size_t>(c)]);
-    r[static_cast<std::size_t>(N)] += s * static_cast<double>(d[static_cast<std::size_t>(n_)]);
-    for (int c = n_; c < N; ++c) r[static_cast<std::size_t>(c)] += s * static_cast<double>(d[static_cast<std::size_t>(c + 1)]);
+    for (int c = 0; c <= N; ++c) {
+      const auto b = static_cast<std::size_t>(byte_column(c));
+      const std::int64_t dot = c < n_ || c == N ? 256 * d[b] + d[b + 1] : d[b];
+      r[static_cast<std::size_t>(c)] += s * static_cast<double>(dot);
+    }
     xx += s * s * static_cast<double>(energy);
   }
   for (int c = 0; c < cols_; ++c) r[static_cast<std::size_t>(c)] *= col_scale_[static_cast<std::size_t>(c)];

@@ -2,9 +2,9 @@
 // energy normalisation of §3.1 is a scale per modality, so Aᵀx = Σ_k s_k · A_kᵀu_k with u_k the
 // modality's raw bytes: one integer dot product per eigenvector over the bytes (int8_dot.hpp), no
 // pattern vector. The controller's n eigenvectors and the mean are 16-bit (a ≈ scale · q,
-// |q| ≤ 4095: 13 bits, their rounding far below the model's error), the novelty tests' other
-// N − n 8-bit (|q| ≤ 127: their thresholds are coarse); each column has its own scale. The numeric
-// sensor rows stay in float.
+// |q| ≤ 32,639, their rounding far below the model's error; summed as two byte columns), the
+// novelty tests' other N − n 8-bit (|q| ≤ 127: their thresholds are coarse); each column has its
+// own scale. The numeric sensor rows stay in float.
 #pragma once
 
 #include <cstdint>
@@ -42,10 +42,13 @@ class QuantizedProjection {
   Eigen::Index image_dim_ = 0;
   int cols_ = 0;                    // N + 1: the eigenvectors, then the mean
   int n_ = 0;                       // the controller's eigenvectors
-  template <typename T>
-  using Table = std::vector<T, util::HugePageAllocator<T>>;  // filled once at load: huge pages
-  Table<std::int16_t> wide_;  // columns 0 … n−1 and the mean, image_dim_ values each
-  Table<std::int8_t> narrow_; // columns n … N−1
+  // The tables, a column of image_dim_ bytes each: the 16-bit columns (0 … n−1, then the mean) as
+  // their high and low bytes, then the 8-bit ones (n … N−1). Filled once at load: huge pages.
+  std::vector<std::int8_t, util::HugePageAllocator<std::int8_t>> bytes_;
+  int byte_columns() const noexcept { return 2 * (n_ + 1) + (cols_ - 1 - n_); }
+  int byte_column(int c) const noexcept {  // the first byte column of eigenspace column c (N: the mean)
+    return c < n_ ? 2 * c : c == cols_ - 1 ? 2 * n_ : 2 * (n_ + 1) + (c - n_);
+  }
   std::vector<double> col_scale_;   // per column (in the eigenspace's order)
   Eigen::MatrixXf numeric_rows_;    // the numeric block's rows of [A | m]
   Preprocessor pre_;                // for the numeric block (standardisation)
