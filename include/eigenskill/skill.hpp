@@ -32,8 +32,9 @@ ControllerKind controller_from_string(const std::string& s);  // throws OptionEr
 // integer sums straight over an 8-bit frame's bytes, 16-bit eigenvectors for the controller's n
 // (and the mean), 8-bit for the novelty tests' others (a third of the memory traffic of float).
 enum class Projection {
-  automatic,  // fixed where it applies and moves no training prediction by more than 1% of the model's own
-              // expected error (else float)
+  automatic,  // fixed where it applies and, on the training frames, moves no action by more than 1% of the
+              // output's range or 5% of the model's expected error and no novelty distance by more than 10%
+              // of its threshold (else float)
   float32,
   fixed,
 };

@@ -36,7 +36,10 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
     const bool wide = c < n_ || c == N;
     const auto col = e.basis().col(c).head(image_dim_);
     const float peak = col.cwiseAbs().maxCoeff();
-    const float s = peak > 0 ? peak / static_cast<float>(wide ? kMax16 : 127) : 1.0f, inv = 1 / s;
+    // a peak so small that 1/s overflows (below ~1e-34: a column all but zero on the image rows)
+    // is quantised as zero, not as inf or NaN cast to an integer
+    const float fit = peak / static_cast<float>(wide ? kMax16 : 127);
+    const float s = fit > 0 && std::isfinite(1 / fit) ? fit : 1.0f, inv = 1 / s;
     col_scale_[static_cast<std::size_t>(c)] = s;
     const float* v = col.data();
     for (std::size_t j = 0; j < dim; ++j) qf[j] = std::nearbyint(v[j] * inv);
