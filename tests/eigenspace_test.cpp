@@ -225,10 +225,11 @@ TEST(Eigenspace, FloatProjectionMatchesDoubleProducts) {
 }
 
 // The residual of a pattern near the mean but far from the origin — an energy-normalised image:
-// ‖x‖² ~ dim, ‖x − m‖ ~ 2, the residual 0.03 … 3 — against its construction x = m + A p₀ + ε u,
-// u ⟂ A. Summing xᵀx − 2mᵀx + mᵀm in float lanes left errors of ~1e-3 … 0.1 in r² at this size
-// (the residual of a noise-free training frame came out anywhere between 0 and 1.5× its value);
-// centred, r² is as accurate as float sums of ‖x − m‖² allow.
+// ‖x‖² ~ dim, ‖x − m‖ ≈ 2 or 67, the residual 0.03 … 3 — against its construction
+// x = m + A p₀ + ε u, u ⟂ A. Summing xᵀx − 2mᵀx + mᵀm in float lanes left errors of ~1e-3 … 0.1
+// in r² (the residual of a noise-free training frame came out anywhere between 0 and 1.5× its
+// value); centred but summed in float over the whole pattern, up to 4.6e-7 ‖x − m‖²; with the
+// lanes added in double per block, ≤ 2.6e-8 ‖x − m‖² here.
 TEST(Eigenspace, FloatResidualOfAPatternFarFromTheOriginIsExact) {
   const int dim = 27648, n = 20, k = 120;
   std::mt19937_64 rng(11);
@@ -244,20 +245,21 @@ TEST(Eigenspace, FloatResidualOfAPatternFarFromTheOriginIsExact) {
   const Eigen::MatrixXd A = e.eigenvectors().cast<double>();
   const Eigen::VectorXd m = e.mean().cast<double>();
   Eigen::VectorXf p(n);
-  for (const double eps : {0.03, 0.3, 3.0}) {
-    Eigen::VectorXd u(dim), p0(n);
-    for (auto& v : u) v = nd(rng);
-    for (auto& v : p0) v = 0.5 * nd(rng);
-    u -= A * (A.transpose() * u);
-    const Eigen::VectorXf x = (m + A * p0 + eps * u.normalized()).cast<float>();
-    // the truth for the float pattern as given (its rounding moves the residual by ~1e-5)
-    const Eigen::VectorXd c = x.cast<double>() - m, want = A.transpose() * c;
-    const double truth = (c - A * want).norm();
-    ASSERT_NEAR(truth, eps, 1e-3 + 1e-3 * eps);
-    const double residual = e.project(x.data(), p.data());
-    EXPECT_NEAR(residual * residual, truth * truth, 1e-6 * c.squaredNorm()) << eps;
-    EXPECT_LE((p.cast<double>() - want).cwiseAbs().maxCoeff(), 1e-4) << eps;
-  }
+  for (const double spread : {0.5, 15.0})  // ‖x − m‖ ≈ 2.2 and ≈ 67 (‖x‖ ≈ 166)
+    for (const double eps : {0.03, 0.3, 3.0}) {
+      Eigen::VectorXd u(dim), p0(n);
+      for (auto& v : u) v = nd(rng);
+      for (auto& v : p0) v = spread * nd(rng);
+      u -= A * (A.transpose() * u);
+      const Eigen::VectorXf x = (m + A * p0 + eps * u.normalized()).cast<float>();
+      // the truth for the float pattern as given (its rounding moves the residual by ~1e-5)
+      const Eigen::VectorXd c = x.cast<double>() - m, want = A.transpose() * c;
+      const double truth = (c - A * want).norm();
+      ASSERT_NEAR(truth, eps, 1e-3 + 1e-3 * eps);
+      const double residual = e.project(x.data(), p.data());
+      EXPECT_NEAR(residual * residual, truth * truth, 1e-7 * c.squaredNorm()) << spread << " " << eps;
+      EXPECT_LE((p.cast<double>() - want).cwiseAbs().maxCoeff(), 1e-4 * (1 + spread)) << spread << " " << eps;
+    }
 }
 
 // The float products the randomized and Krylov solvers run on (kernels.hpp): every shape's odd

@@ -141,39 +141,51 @@ using detail::simd::F16;
 using detail::simd::load16;
 constexpr int kBlock = 12;
 
-inline double sum16d(const F16& v) {
-  double s = 0;
-  for (int i = 0; i < 16; ++i) s += static_cast<double>(v[i]);
-  return s;
+// Float lanes over blocks of kSpan values, the blocks added in double: a lane then sums 64 terms
+// instead of m/16, so ‖x − m‖² − ‖p‖² keeps ~30× more of a small residual beside a large ‖x − m‖
+// (about 1e-7 ‖x − m‖² lost with whole-pattern float lanes: a residual of 0.03 came out as 0 at
+// ‖x − m‖ = 84 with 27,648 values). The double sums cost a few additions per block.
+constexpr Index kSpan = 64 * 16;
+
+inline void add16d(double* d, const F16& v) {
+  for (int i = 0; i < 16; ++i) d[i] += static_cast<double>(v[i]);
 }
 
 template <int C>
 void centred_dots(const float* x, const float* mean, const float* cols, Index stride, Index m, bool with_dd,
                   double* out, double& dd) {
-  F16 acc[C], sq{};
-  for (auto& a : acc) a = F16{};
+  double accd[C][16] = {}, sqd[16] = {};
   const Index m16 = m / 16 * 16;
-  for (Index j = 0; j < m16; j += 16) {
-    F16 xv, mv, a;
-    load16(xv, x + j);
-    load16(mv, mean + j);
-    xv -= mv;
+  for (Index j0 = 0; j0 < m16; j0 += kSpan) {
+    F16 acc[C], sq{};
+    for (auto& a : acc) a = F16{};
+    const Index j1 = std::min(m16, j0 + kSpan);
+    for (Index j = j0; j < j1; j += 16) {
+      F16 xv, mv, a;
+      load16(xv, x + j);
+      load16(mv, mean + j);
+      xv -= mv;
 #pragma GCC unroll 12
-    for (int c = 0; c < C; ++c) {
-      load16(a, cols + c * stride + j);
-      acc[c] += a * xv;
+      for (int c = 0; c < C; ++c) {
+        load16(a, cols + c * stride + j);
+        acc[c] += a * xv;
+      }
+      if (with_dd) sq += xv * xv;
     }
-    if (with_dd) sq += xv * xv;
+    for (int c = 0; c < C; ++c) add16d(accd[c], acc[c]);
+    if (with_dd) add16d(sqd, sq);
   }
   for (int c = 0; c < C; ++c) {
-    double tail = 0;
-    for (Index j = m16; j < m; ++j) tail += static_cast<double>(cols[c * stride + j]) * (x[j] - mean[j]);
-    out[c] = sum16d(acc[c]) + tail;
+    double s = 0;
+    for (Index j = m16; j < m; ++j) s += static_cast<double>(cols[c * stride + j]) * (x[j] - mean[j]);
+    for (const double v : accd[c]) s += v;
+    out[c] = s;
   }
   if (with_dd) {
-    double tail = 0;
-    for (Index j = m16; j < m; ++j) tail += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
-    dd = sum16d(sq) + tail;
+    double s = 0;
+    for (Index j = m16; j < m; ++j) s += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
+    for (const double v : sqd) s += v;
+    dd = s;
   }
 }
 
