@@ -534,8 +534,8 @@ TEST_F(Fixture, Int8ProjectionAgreesWithFloat) {
     EXPECT_LE((pq.action - pf.action).cwiseAbs().maxCoeff(), 0.01 * range) << "frame " << i;
     // the novelty distances too: 17 of the 20 eigenvectors are 8-bit, yet the residuals of these
     // noise-free frames (~0.1–0.4, threshold ~0.4) stay within 3% of the threshold — the residual
-    // is taken off the quantised columns' own span (their Gram matrix), and the float path centres
-    // x before summing (it moved them by up to 70%, so the automatic choice had kept float)
+    // is taken off the quantised columns' own span (their Gram matrix; without it the 8-bit
+    // columns' rounding moved them by up to 32% here, and the automatic choice kept float)
     EXPECT_NEAR(pq.residual, pf.residual, 0.03 * q.novelty().residual_threshold) << "frame " << i;
     EXPECT_NEAR(pq.distance, pf.distance, 0.03 * q.novelty().distance_threshold) << "frame " << i;
   }

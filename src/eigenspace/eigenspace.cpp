@@ -142,9 +142,9 @@ using detail::simd::load16;
 constexpr int kBlock = 12;
 
 // Float lanes over blocks of kSpan values, the blocks added in double: a lane then sums 64 terms
-// instead of m/16, so ‖x − m‖² − ‖p‖² keeps ~30× more of a small residual beside a large ‖x − m‖
-// (about 1e-7 ‖x − m‖² lost with whole-pattern float lanes: a residual of 0.03 came out as 0 at
-// ‖x − m‖ = 84 with 27,648 values). The double sums cost a few additions per block.
+// instead of m/16, so ‖x − m‖² − ‖p‖² keeps a small residual beside a large ‖x − m‖ (measured at
+// 27,648 values: errors up to 4.6e-7 ‖x − m‖² with whole-pattern float lanes, ≤ 2.6e-8 ‖x − m‖²
+// so). The double sums cost a few additions per block.
 constexpr Index kSpan = 64 * 16;
 
 inline void add16d(double* d, const F16& v) {

@@ -104,8 +104,8 @@ VNNI void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, s
 // Up to kMaxGroup columns per pass, the passes balanced (27 columns: 7 + 7 + 7 + 6); with E the
 // first group also carries the energy (it may then have no columns). More columns per pass read
 // the pixels fewer times, but they stay in L1 and beyond ~8 concurrent streams of entries a pass
-// slows down more than that saves (measured: 12 columns in one pass took ~40% longer than 8 + 4;
-// 10 as 8 + 2 was as fast as 10 in one pass).
+// slows down more than that saves (measured in predict: 12 columns in one pass took ~50% longer
+// than 8 + 4; 10 as 8 + 2 was as fast as 10 in one pass).
 constexpr int kMaxGroup = 8;
 template <bool E, int... C>
 VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r, const std::int8_t* q,

@@ -33,25 +33,24 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
   // (split16). At load time too, so float arithmetic and nearbyint (vectorised) rather than lround.
   std::vector<float> qf(dim);
   for (int c = 0; c <= N; ++c) {
-    const bool wide = c < n_ || c == N;
     const auto col = e.basis().col(c).head(image_dim_);
     const float peak = col.cwiseAbs().maxCoeff();
     // a peak so small that 1/s overflows (below ~1e-34: a column all but zero on the image rows)
     // is quantised as zero, not as inf or NaN cast to an integer
-    const float fit = peak / static_cast<float>(wide ? kMax16 : 127);
+    const float fit = peak / static_cast<float>(wide(c) ? kMax16 : 127);
     const float s = fit > 0 && std::isfinite(1 / fit) ? fit : 1.0f, inv = 1 / s;
     col_scale_[static_cast<std::size_t>(c)] = s;
     const float* v = col.data();
     for (std::size_t j = 0; j < dim; ++j) qf[j] = std::nearbyint(v[j] * inv);
     std::int8_t* q = bytes_.data() + static_cast<std::size_t>(byte_column(c)) * dim;
-    if (wide)
+    if (wide(c))
       for (std::size_t j = 0; j < dim; ++j) split16(static_cast<int>(qf[j]), q[j], q[dim + j]);
     else
       for (std::size_t j = 0; j < dim; ++j) q[j] = static_cast<std::int8_t>(qf[j]);
   }
   // The Gram matrix of what project() uses, [Ã | m̃] — the dequantised columns s·q (exact in
   // double) over the image rows, the float numeric rows — a block of rows at a time: Ãᵀm̃, ‖m̃‖²
-  // and ÃᵀÃ, which differs from I by the rounding (~1e-2 for 8-bit columns). The residual
+  // and ÃᵀÃ, which differs from I by the rounding of the columns. The residual
   // ‖x − m̃‖² − ‖p‖² is a small difference of large terms; taking ‖p‖² as pᵀ(ÃᵀÃ)⁻¹p makes it the
   // exact distance from span(Ã) instead of keeping the rounding (the 8-bit novelty columns moved
   // the residuals of noise-free frames by up to 32% of their threshold, now ~1%).
@@ -68,7 +67,7 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
       const double s = col_scale_[static_cast<std::size_t>(c)];
       const std::int8_t* q = bytes_.data() + static_cast<std::size_t>(byte_column(c)) * dim + j0;
       auto d = D.col(c).head(rows);
-      if (c < n_ || c == N)
+      if (wide(c))
         d = s * (256 * Bytes(q, rows).cast<double>() + Bytes(q + dim, rows).cast<double>());
       else
         d = s * Bytes(q, rows).cast<double>();
@@ -125,7 +124,7 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     const double s = m.scale * std::sqrt(static_cast<double>(m.size) / static_cast<double>(energy));
     for (int c = 0; c <= N; ++c) {
       const auto b = static_cast<std::size_t>(byte_column(c));
-      const std::int64_t dot = c < n_ || c == N ? 256 * d[b] + d[b + 1] : d[b];
+      const std::int64_t dot = wide(c) ? 256 * d[b] + d[b + 1] : d[b];
       r[static_cast<std::size_t>(c)] += s * static_cast<double>(dot);
     }
     xx += s * s * static_cast<double>(energy);

@@ -46,6 +46,7 @@ class QuantizedProjection {
   // their high and low bytes, then the 8-bit ones (n … N−1). Filled once at load: huge pages.
   std::vector<std::int8_t, util::HugePageAllocator<std::int8_t>> bytes_;
   int byte_columns() const noexcept { return 2 * (n_ + 1) + (cols_ - 1 - n_); }
+  bool wide(int c) const noexcept { return c < n_ || c == cols_ - 1; }  // eigenspace column c is 16-bit
   int byte_column(int c) const noexcept {  // the first byte column of eigenspace column c (N: the mean)
     return c < n_ ? 2 * c : c == cols_ - 1 ? 2 * n_ : 2 * (n_ + 1) + (c - n_);
   }
