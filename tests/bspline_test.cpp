@@ -145,24 +145,43 @@ TEST(Controller, ReproducesAnyFunctionInItsSplineSpace) {
 }
 
 TEST(Controller, EvaluateIsTheExplicitTensorProductSum) {
+  // Each evaluation path: mixed orders with the last input's generic taps, order 3 last (the
+  // unrolled taps), and eight order-3 inputs — 3^7 combinations of the leading terms, more than the
+  // table holds, so the odometer. firing() must list the same rules and strengths.
   std::mt19937_64 rng(8);
   std::uniform_real_distribution<double> u(-1, 2);
-  std::vector<KnotVector> knots = {random_knots(3, 5, rng), random_knots(3, 4, rng), random_knots(2, 3, rng), random_knots(4, 6, rng)};
-  BsplineController c(knots, 3);
-  for (Eigen::Index i = 0; i < c.control_vertices().size(); ++i) c.control_vertices().data()[i] = u(rng);
-  for (int t = 0; t < 20; ++t) {
-    Eigen::VectorXd p(4);
-    for (int j = 0; j < 4; ++j) p[j] = u(rng);
-    Eigen::VectorXd want = Eigen::VectorXd::Zero(3);
-    std::vector<std::vector<double>> all;
-    for (int j = 0; j < 4; ++j) all.push_back(knots[static_cast<std::size_t>(j)].basis_all(p[j]));
-    for (Eigen::Index r = 0; r < c.rules(); ++r) {
-      const auto idx = c.term_indices(r);
-      double w = 1;
-      for (int j = 0; j < 4; ++j) w *= all[static_cast<std::size_t>(j)][static_cast<std::size_t>(idx[static_cast<std::size_t>(j)])];
-      want += w * c.control_vertices().row(r).transpose();
+  const std::vector<std::vector<std::pair<int, int>>> grids = {  // (order, count) per input
+      {{3, 5}, {3, 4}, {2, 3}, {4, 6}},
+      {{2, 4}, {4, 5}, {3, 3}, {3, 5}},
+      {{3, 4}, {3, 3}, {3, 3}, {3, 4}, {3, 3}, {3, 3}, {3, 3}, {3, 4}}};
+  for (const auto& g : grids) {
+    std::vector<KnotVector> knots;
+    for (const auto& [order, count] : g) knots.push_back(random_knots(order, count, rng));
+    const int n = static_cast<int>(knots.size());
+    BsplineController c(knots, 3);
+    for (Eigen::Index i = 0; i < c.control_vertices().size(); ++i) c.control_vertices().data()[i] = u(rng);
+    std::size_t most = 1;  // Π k_j firing rules
+    for (const auto& og : g) most *= static_cast<std::size_t>(og.first);
+    std::vector<Eigen::Index> rules(most);
+    std::vector<double> strengths(rules.size());
+    for (int t = 0; t < 20; ++t) {
+      Eigen::VectorXd p(n);
+      for (int j = 0; j < n; ++j) p[j] = u(rng);
+      Eigen::VectorXd want = Eigen::VectorXd::Zero(3);
+      std::vector<std::vector<double>> all;
+      for (int j = 0; j < n; ++j) all.push_back(knots[static_cast<std::size_t>(j)].basis_all(p[j]));
+      for (Eigen::Index r = 0; r < c.rules(); ++r) {
+        const auto idx = c.term_indices(r);
+        double w = 1;
+        for (int j = 0; j < n; ++j) w *= all[static_cast<std::size_t>(j)][static_cast<std::size_t>(idx[static_cast<std::size_t>(j)])];
+        want += w * c.control_vertices().row(r).transpose();
+      }
+      EXPECT_LE((c.evaluate(p) - want).cwiseAbs().maxCoeff(), 1e-12) << n << " inputs";
+      const int firing = c.firing(p.data(), rules.data(), strengths.data());
+      Eigen::VectorXd by_rules = Eigen::VectorXd::Zero(3);
+      for (int i = 0; i < firing; ++i) by_rules += strengths[static_cast<std::size_t>(i)] * c.control_vertices().row(rules[static_cast<std::size_t>(i)]).transpose();
+      EXPECT_LE((by_rules - want).cwiseAbs().maxCoeff(), 1e-12) << n << " inputs";
     }
-    EXPECT_LE((c.evaluate(p) - want).cwiseAbs().maxCoeff(), 1e-12);
   }
 }
 

@@ -163,7 +163,6 @@ class Prediction {
   friend class SkillModel;
   Eigen::VectorXf pattern_;     // the preprocessed frame
   Eigen::VectorXf projection_;  // the N components in the eigenspace's precision
-  Eigen::VectorXd distance2_;   // squared distances to the training projections
   Eigen::VectorXd coarse_action_, coarse_components_;  // a coarser scenario's answer, kept while a finer one is tried
 };
 
@@ -284,6 +283,7 @@ class SkillModel {
   Eigenspace eigenspace_;
   std::unique_ptr<Controller> controller_;
   Novelty novelty_;
+  Eigen::MatrixXf novelty_rows_;  // novelty_.projections as the distance test reads them (detail::distance_rows)
   Eigen::MatrixXd train_P_, train_Y_;
   FitSummary summary_;
   std::string training_report_;

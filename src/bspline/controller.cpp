@@ -82,42 +82,92 @@ Eigen::Index BsplineController::rule_index(const std::vector<int>& idx) const {
 }
 
 namespace {
-// Odometer over the firing rules: calls visit(rule, strength) for each of the Π k_j rules.
-template <typename Visit>
-std::uint32_t for_each_firing(const std::vector<KnotVector>& knots, const std::array<Eigen::Index, kMaxInputs>& strides,
-                              const double* p, Visit&& visit) {
-  const int n = static_cast<int>(knots.size());
+// Each input's firing terms: its k basis values at p_j (B[j]), and the first firing rule.
+struct Terms {
   double B[kMaxInputs][kMaxOrder];
   int order[kMaxInputs];
   Eigen::Index base = 0;
-  std::uint32_t outside = 0;
-  for (int j = 0; j < n; ++j) {
-    const auto& kv = knots[static_cast<std::size_t>(j)];
-    if (!(p[j] >= kv.lower() && p[j] <= kv.upper())) outside |= 1u << j;
-    base += kv.basis(p[j], B[j]) * strides[static_cast<std::size_t>(j)];
-    order[j] = kv.order();
+  std::uint32_t outside = 0;  // bit j: p_j outside input j's knot range (clamped)
+};
+
+Terms firing_terms(const std::vector<KnotVector>& knots, const std::array<Eigen::Index, kMaxInputs>& strides,
+                   const double* p) noexcept {
+  Terms t;
+  for (std::size_t j = 0; j < knots.size(); ++j) {
+    const auto& kv = knots[j];
+    if (!(p[j] >= kv.lower() && p[j] <= kv.upper())) t.outside |= 1u << j;
+    t.base += kv.basis(p[j], t.B[j]) * strides[j];
+    t.order[j] = kv.order();
   }
+  return t;
+}
+
+// Odometer over the firing rules: calls visit(rule, strength, B, k) for each of the Π_{j<n−1} k_j
+// combinations of the leading inputs' terms — the last input's k rules are contiguous from `rule`.
+template <typename Visit>
+void for_each_firing(const Terms& t, int n, const std::array<Eigen::Index, kMaxInputs>& strides, Visit&& visit) {
   int digit[kMaxInputs] = {};
   double partial[kMaxInputs + 1];
   Eigen::Index offs[kMaxInputs + 1];
   partial[0] = 1.0;
-  offs[0] = base;
+  offs[0] = t.base;
   for (int j = 0; j < n - 1; ++j) {
-    partial[j + 1] = partial[j] * B[j][0];
+    partial[j + 1] = partial[j] * t.B[j][0];
     offs[j + 1] = offs[j];
   }
   const int last = n - 1;
   for (;;) {
-    visit(offs[last], partial[last], B[last], order[last]);  // the innermost input's k rules are contiguous
+    visit(offs[last], partial[last], t.B[last], t.order[last]);
     int j = last - 1;
-    while (j >= 0 && ++digit[j] == order[j]) digit[j--] = 0;
+    while (j >= 0 && ++digit[j] == t.order[j]) digit[j--] = 0;
     if (j < 0) break;
     for (int jj = j; jj < last; ++jj) {
-      partial[jj + 1] = partial[jj] * B[jj][digit[jj]];
+      partial[jj + 1] = partial[jj] * t.B[jj][digit[jj]];
       offs[jj + 1] = offs[jj] + digit[jj] * strides[static_cast<std::size_t>(jj)];
     }
   }
-  return outside;
+}
+
+// y_o = Σ_rules strength · v_o for the firing rules of the leading inputs expanded into a table
+// (term by term, no odometer), then per output one pass of gathers over it in four partial sums
+// (a fixed order: the same sums on every machine). false when the table would exceed kTable.
+constexpr int kTable = 256;  // e.g. 3^5 for five order-3 inputs; more falls back to the odometer
+bool evaluate_by_table(const Terms& t, int n, const std::array<Eigen::Index, kMaxInputs>& strides,
+                       const Eigen::MatrixXd& V, double* y) noexcept {
+  int M = 1;
+  for (int j = 0; j < n - 1; ++j) {
+    M *= t.order[j];
+    if (M > kTable) return false;
+  }
+  double W[kTable];
+  Eigen::Index O[kTable];
+  W[0] = 1, O[0] = t.base, M = 1;
+  for (int j = 0; j < n - 1; ++j) {  // the terms of input j times the table so far; term 0 last (in place)
+    const auto stride = strides[static_cast<std::size_t>(j)];
+    for (int s = t.order[j] - 1; s >= 0; --s)
+      for (int m = 0; m < M; ++m) {
+        W[s * M + m] = W[m] * t.B[j][s];
+        O[s * M + m] = O[m] + s * stride;
+      }
+    M *= t.order[j];
+  }
+  const double* b = t.B[n - 1];
+  const int k = t.order[n - 1];
+  for (Eigen::Index o = 0; o < V.cols(); ++o) {
+    const double* v = V.col(o).data();
+    double s[4] = {0, 0, 0, 0};
+    for (int m = 0; m < M; ++m) {
+      const double* r = v + O[m];
+      double a = 0;
+      if (k == 3)  // order 3, the paper's and the default: the taps unrolled
+        a = b[0] * r[0] + b[1] * r[1] + b[2] * r[2];
+      else
+        for (int i = 0; i < k; ++i) a += b[i] * r[i];
+      s[m & 3] += W[m] * a;
+    }
+    y[o] = (s[0] + s[1]) + (s[2] + s[3]);
+  }
+  return true;
 }
 }  // namespace
 
@@ -129,21 +179,24 @@ std::uint32_t BsplineController::evaluate(const double* p, double* y) const noex
       for (int o = 0; o < q; ++o) y[o] = std::numeric_limits<double>::quiet_NaN();
       return ~0u >> (32 - inputs());
     }
+  const Terms t = firing_terms(knots_, strides_, p);
+  if (evaluate_by_table(t, inputs(), strides_, vertices_, y)) return t.outside;
   const double* V = vertices_.data();
   const Eigen::Index R = vertices_.rows();
-  return for_each_firing(knots_, strides_, p, [&](Eigen::Index off, double w, const double* b, int k) {
+  for_each_firing(t, inputs(), strides_, [&](Eigen::Index off, double w, const double* b, int k) {
     for (int o = 0; o < q; ++o) {
       const double* v = V + o * R + off;
       double acc = 0;
-      for (int t = 0; t < k; ++t) acc += b[t] * v[t];
+      for (int i = 0; i < k; ++i) acc += b[i] * v[i];
       y[o] += w * acc;
     }
   });
+  return t.outside;
 }
 
 int BsplineController::firing(const double* p, Eigen::Index* rules, double* strengths) const noexcept {
   int count = 0;
-  for_each_firing(knots_, strides_, p, [&](Eigen::Index off, double w, const double* b, int k) {
+  for_each_firing(firing_terms(knots_, strides_, p), inputs(), strides_, [&](Eigen::Index off, double w, const double* b, int k) {
     for (int t = 0; t < k; ++t) {
       rules[count] = off + t;
       strengths[count++] = w * b[t];

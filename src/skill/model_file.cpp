@@ -14,6 +14,7 @@
 #include "../util/files.hpp"
 #include "../util/text.hpp"
 #include "controllers.hpp"
+#include "novelty.hpp"
 #include "eigenskill/skill.hpp"
 #include "projection.hpp"
 
@@ -476,6 +477,7 @@ class ModelFile {
     nv.distance_threshold = r.number_in("novelty.distance_threshold", 0, 1e300);
     nv.false_refusal = r.number_in("novelty.false_refusal", 0, 1);
     nv.projections = r.matrix<double>("novelty_projections", k, nv.components);
+    m.novelty_rows_ = detail::distance_rows(nv.projections);
     nv.held_out = r.matrix<double>("novelty_held_out", k, 2);
     m.options_.novelty_components = nv.components;
     m.options_.novelty_folds = nv.folds;

@@ -34,12 +34,27 @@ int novelty_components(const SkillOptions& opt, Index frames, Index dim) {
   return static_cast<int>(std::max<Index>(n, std::min<Index>(std::max(n, opt.novelty_components), cap)));
 }
 
-double nearest_distance(const Eigen::MatrixXd& P, const float* p, Eigen::Ref<Eigen::VectorXd> d2) noexcept {
-  if (P.rows() == 0) return 0;
-  // column by column: P is column-major, so each pass is one contiguous, vectorised sweep
-  d2.setZero();
-  for (Index j = 0; j < P.cols(); ++j) d2.array() += (P.col(j).array() - static_cast<double>(p[j])).square();
-  return std::sqrt(d2.minCoeff());
+Eigen::MatrixXf distance_rows(const Eigen::MatrixXd& P) {
+  const Index k = P.rows(), N = P.cols(), blocks = (k + kDistanceRows - 1) / kDistanceRows;
+  Eigen::MatrixXf R = Eigen::MatrixXf::Constant(kDistanceRows, blocks * N, INFINITY);
+  for (Index i = 0; i < k; ++i)
+    for (Index j = 0; j < N; ++j) R(i % kDistanceRows, i / kDistanceRows * N + j) = static_cast<float>(P(i, j));
+  return R;
+}
+
+double nearest_distance(const Eigen::MatrixXf& R, Index N, const float* p) noexcept {
+  constexpr Index B = kDistanceRows;
+  if (N == 0 || R.cols() == 0) return 0;
+  float best = INFINITY;
+  for (const float* c = R.data(); c < R.data() + R.size();) {  // a block: each row's sum over the columns in order (any vector width gives the same)
+    float d2[B] = {};
+    for (Index j = 0; j < N; ++j, c += B) {
+      const float pj = p[j];
+      for (Index i = 0; i < B; ++i) d2[i] += (c[i] - pj) * (c[i] - pj);
+    }
+    for (Index i = 0; i < B; ++i) best = std::min(best, d2[i]);
+  }
+  return std::sqrt(static_cast<double>(best));
 }
 
 Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns, Index k, const SkillOptions& opt,
@@ -59,7 +74,6 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
   const int folds = opt.novelty_folds >= 2 && k >= 2 * opt.novelty_folds ? opt.novelty_folds : 0;
   nv.folds = folds;
   nv.held_out.resize(k, 2);
-  Eigen::VectorXd d2;
   if (folds == 0) {  // no held-out frames: the frames' own residuals, the distance to their nearest other frame
     for (Index i = 0; i < k; ++i) {
       patterns(i, x.data());
@@ -81,11 +95,11 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
       ef.project(x.data(), p.data());
       Pf.row(static_cast<Index>(t)) = p.cast<double>().transpose();
     }
-    d2.resize(Pf.rows());
+    const Eigen::MatrixXf rows_f = distance_rows(Pf);
     for (Index i = f; i < k; i += folds) {
       patterns(i, x.data());
       nv.held_out(i, 0) = ef.project(x.data(), p.data());
-      nv.held_out(i, 1) = nearest_distance(Pf, p.data(), d2);
+      nv.held_out(i, 1) = nearest_distance(rows_f, N, p.data());
     }
     if (progress) progress({"novelty calibration", static_cast<std::size_t>(f + 1), static_cast<std::size_t>(folds)});
   }

@@ -24,8 +24,16 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
                           const std::function<Eigenspace(const std::vector<Eigen::Index>&)>& fit_fold,
                           const ProgressFn& progress);
 
-// Distance of projection p (N values) to the nearest row of P, using `d2` (P.rows() values) as
-// scratch. No allocation.
-double nearest_distance(const Eigen::MatrixXd& P, const float* p, Eigen::Ref<Eigen::VectorXd> d2) noexcept;
+// The training projections as the distance test reads them: float (the online projection is
+// float already), in blocks of kDistanceRows rows, each block's N columns one after the other
+// (column b·N + j of the result: rows b·kDistanceRows … of column j), the last block padded with
+// +inf. A block's squared distances then stay in registers across its N columns, the blocks are
+// one sequential stream, and a padded row is never the nearest.
+inline constexpr Eigen::Index kDistanceRows = 64;
+Eigen::MatrixXf distance_rows(const Eigen::MatrixXd& P);
+
+// Distance of projection p (N values) to the nearest training projection in R = distance_rows(P)
+// (0 when there is none). No allocation.
+double nearest_distance(const Eigen::MatrixXf& R, Eigen::Index N, const float* p) noexcept;
 
 }  // namespace eigenskill::detail

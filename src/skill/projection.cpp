@@ -5,6 +5,8 @@
 #include <cmath>
 #include <vector>
 
+#include <Eigen/Cholesky>
+
 #include "int8_dot.hpp"
 
 namespace eigenskill::detail {
@@ -82,8 +84,12 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
     mean_norm2_ += nr.col(N).squaredNorm();
     G.selfadjointView<Eigen::Lower>().rankUpdate(nr.leftCols(N).transpose());
   }
-  gram_.compute(G);  // positive definite: the columns are independent unless their rounding erased one
-  if (gram_.info() != Eigen::Success) gram_.compute(Eigen::MatrixXd::Identity(N, N));
+  // ÃᵀÃ is I up to the columns' rounding, so its explicit inverse is as accurate as a solve, and
+  // pᵀ(ÃᵀÃ)⁻¹p is then one vectorised N × N product instead of a forward substitution's chain of
+  // dependent steps. Positive definite unless the rounding erased a column: then I.
+  const Eigen::LLT<Eigen::MatrixXd> llt(G);  // reads the lower triangle, the one filled
+  gram_inv_ = llt.info() == Eigen::Success ? Eigen::MatrixXd(llt.solve(Eigen::MatrixXd::Identity(N, N)))
+                                           : Eigen::MatrixXd::Identity(N, N);
 }
 
 bool QuantizedProjection::applies(const FrameView& frame) const noexcept {
@@ -144,17 +150,13 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     r[static_cast<std::size_t>(c)] -= atm_[c];
     p[c] = static_cast<float>(r[static_cast<std::size_t>(c)]);
   }
-  // pᵀ(ÃᵀÃ)⁻¹p = ‖L⁻¹p‖², by forward substitution (r's first N values become L⁻¹p)
-  const auto& L = gram_.matrixLLT();
-  double pp = 0;
-  for (int c = 0; c < N; ++c) {
-    double v = r[static_cast<std::size_t>(c)];
-    for (int d = 0; d < c; ++d) v -= L(c, d) * r[static_cast<std::size_t>(d)];
-    v /= L(c, c);
-    r[static_cast<std::size_t>(c)] = v;
-    pp += v * v;
-  }
-  // ‖x − m̃‖² − pᵀ(ÃᵀÃ)⁻¹p = xᵀx − 2 m̃ᵀx + m̃ᵀm̃ − ‖L⁻¹p‖²: xᵀx and m̃ᵀx are exact integer sums,
+  // pᵀ(ÃᵀÃ)⁻¹p, into a stack buffer (no allocation)
+  std::array<double, kMaxComponents> g{};
+  const Eigen::Map<const Eigen::VectorXd> pv(r.data(), N);
+  Eigen::Map<Eigen::VectorXd> gp(g.data(), N);
+  gp.noalias() = gram_inv_ * pv;
+  const double pp = pv.dot(gp);
+  // ‖x − m̃‖² − pᵀ(ÃᵀÃ)⁻¹p = xᵀx − 2 m̃ᵀx + m̃ᵀm̃ − pp: xᵀx and m̃ᵀx are exact integer sums,
   // so the difference keeps the small residual (the float path centres x instead)
   residual = std::sqrt(std::max(xx - 2 * r[static_cast<std::size_t>(N)] + mean_norm2_ - pp, 0.0));
   return PatternStatus::ok;

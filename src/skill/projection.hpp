@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <vector>
 
-#include <Eigen/Cholesky>
+#include <Eigen/Core>
 
 #include "eigenskill/eigenspace.hpp"
 #include "eigenskill/preprocess.hpp"
@@ -55,7 +55,7 @@ class QuantizedProjection {
   Preprocessor pre_;                // for the numeric block (standardisation)
   Eigen::VectorXd atm_;             // Ãᵀm̃, with the quantised columns
   double mean_norm2_ = 0;           // ‖m̃‖²
-  Eigen::LLT<Eigen::MatrixXd> gram_;  // ÃᵀÃ = L Lᵀ (N × N)
+  Eigen::MatrixXd gram_inv_;        // (ÃᵀÃ)⁻¹ (N × N)
 };
 
 }  // namespace eigenskill::detail

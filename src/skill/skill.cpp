@@ -353,7 +353,7 @@ SkillModel& SkillModel::operator=(SkillModel&&) noexcept = default;
 SkillModel::SkillModel(const SkillModel& o)
     : options_(o.options_), image_columns_(o.image_columns_), output_units_(o.output_units_), pre_(o.pre_),
       eigenspace_(o.eigenspace_), controller_(o.controller_ ? o.controller_->clone() : nullptr),
-      novelty_(o.novelty_), train_P_(o.train_P_), train_Y_(o.train_Y_), summary_(o.summary_), training_report_(o.training_report_),
+      novelty_(o.novelty_), novelty_rows_(o.novelty_rows_), train_P_(o.train_P_), train_Y_(o.train_Y_), summary_(o.summary_), training_report_(o.training_report_),
       fingerprint_(o.fingerprint_), scenarios_(o.scenarios_), fixed_(o.fixed_) {}
 SkillModel& SkillModel::operator=(const SkillModel& o) {
   if (this != &o) *this = SkillModel(o);
@@ -531,6 +531,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       return Eigenspace::fit(Xf, eo);
     };
     m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, opt, fit_fold, progress);
+    m.novelty_rows_ = detail::distance_rows(m.novelty_.projections);
     P = m.novelty_.projections;  // all N columns: the controller takes the first n (auto_select may choose n)
     m.summary_.eigenspace = m.eigenspace_.summary();
   }
@@ -585,13 +586,9 @@ Prediction SkillModel::make_prediction() const {
   p.action.setZero(static_cast<Index>(options_.outputs.size()));
   p.components.setZero(controller_ ? controller_->inputs() : 0);
   p.pattern_.setZero(has_eigenspace() ? pre_.dim() : 0);
-  Index N = eigenspace_.components(), k = novelty_.projections.rows();
-  for (const auto& sc : scenarios_) {  // the scenarios share this Prediction
-    N = std::max(N, sc.model->eigenspace_.components());
-    k = std::max(k, sc.model->novelty_.projections.rows());
-  }
+  Index N = eigenspace_.components();
+  for (const auto& sc : scenarios_) N = std::max(N, sc.model->eigenspace_.components());  // the scenarios share this Prediction
   p.projection_.setZero(N);
-  p.distance2_.setZero(k);
   p.coarse_action_.setZero(p.action.size());
   p.coarse_components_.setZero(p.components.size());
   return p;
@@ -649,8 +646,7 @@ PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) 
   const bool sized = controller_ && out.action.size() == controller_->outputs() &&
                      out.components.size() == controller_->inputs() &&
                      (!has_eigenspace() || (out.pattern_.size() == pre_.dim() &&
-                                            out.projection_.size() >= eigenspace_.components() &&
-                                            out.distance2_.size() >= novelty_.projections.rows()));
+                                            out.projection_.size() >= eigenspace_.components()));
   if (!sized) {  // a Prediction made by another model
     out.pattern = PatternStatus::missing_input;
     return out.status = PredictStatus::bad_input;
@@ -683,8 +679,7 @@ PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) 
   }
   out.outside_mask = controller_->evaluate(out.components.data(), out.action.data());
   if (has_eigenspace()) {  // the novelty tests (docs/novelty.md); the larger excess names the test
-    out.distance = detail::nearest_distance(novelty_.projections, out.projection_.data(),
-                                            out.distance2_.head(novelty_.projections.rows()));
+    out.distance = detail::nearest_distance(novelty_rows_, novelty_.projections.cols(), out.projection_.data());
     const double rs = out.residual / novelty_.residual_threshold;
     const double ds = novelty_.distance_threshold > 0 ? out.distance / novelty_.distance_threshold : 0;
     if (rs > 1 || ds > 1) {
