@@ -61,18 +61,22 @@ void check_extremes(std::int8_t top) {
 
 // Narrow and odd widths at the extremes: a row's masked tail step puts all its bytes in the first
 // lanes, so a drain counted in bytes let those lanes overflow (33 × 992 at 16-bit gave 29.9e9
-// instead of 34.2e9, 3 × 1100 a negative sum). Several columns, so drains happen mid-region.
+// instead of 34.2e9, 3 × 1100 a negative sum). Several columns, so drains happen mid-region. The
+// rows a byte apart (each its own masked tail) and back to back (the kernels read them as one).
 void check_narrow_extremes(std::int8_t top, int row_bytes, int rows) {
-  std::vector<std::uint8_t> img(static_cast<std::size_t>(row_bytes) * rows, 255);
-  const std::size_t dim = img.size();
-  std::vector<std::int8_t> q(3 * dim, top);
-  const ByteRegion r{img.data(), row_bytes, rows, row_bytes};
-  const std::int64_t want = std::int64_t{255} * top * row_bytes * rows;
-  for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
-    std::int64_t d[3] = {0, 0, 0}, energy = 0;
-    k->dot(r, q.data(), dim, 3, d, &energy);
-    EXPECT_EQ(energy, std::int64_t{255} * 255 * row_bytes * rows) << k->name << " " << row_bytes << "×" << rows;
-    for (const std::int64_t v : d) EXPECT_EQ(v, want) << k->name << " " << row_bytes << "×" << rows;
+  for (const int gap : {1, 0}) {
+    const int stride = row_bytes + gap;
+    std::vector<std::uint8_t> img(static_cast<std::size_t>(stride) * rows, 255);
+    const std::size_t dim = static_cast<std::size_t>(row_bytes) * rows;
+    std::vector<std::int8_t> q(3 * dim, top);
+    const ByteRegion r{img.data(), stride, rows, row_bytes};
+    const std::int64_t want = std::int64_t{255} * top * row_bytes * rows;
+    for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
+      std::int64_t d[3] = {0, 0, 0}, energy = 0;
+      k->dot(r, q.data(), dim, 3, d, &energy);
+      EXPECT_EQ(energy, std::int64_t{255} * 255 * row_bytes * rows) << k->name << " " << row_bytes << "×" << rows << " gap " << gap;
+      for (const std::int64_t v : d) EXPECT_EQ(v, want) << k->name << " " << row_bytes << "×" << rows << " gap " << gap;
+    }
   }
 }
 }  // namespace

@@ -552,6 +552,15 @@ TEST_F(Fixture, Int8ProjectionAgreesWithFloat) {
     q.predict(FrameView{std::span<const ImageView>(&sv, 1), {}}, ps);
     EXPECT_EQ(ps.action, pq.action);
     EXPECT_EQ(ps.residual, pq.residual);
+    // rows apart (padded rows, as a region of interest has): the same answer
+    std::vector<std::uint8_t> padded(static_cast<std::size_t>(W + 7) * H);
+    for (int y = 0; y < H; ++y)
+      std::copy_n(fr.images[0].pixels.data() + static_cast<std::size_t>(y) * W, W, padded.data() + static_cast<std::size_t>(y) * (W + 7));
+    ImageView pv = ImageView::contiguous(padded.data(), W, H, 1);
+    pv.row_stride = W + 7;
+    q.predict(FrameView{std::span<const ImageView>(&pv, 1), {}}, ps);
+    EXPECT_EQ(ps.action, pq.action);
+    EXPECT_EQ(ps.residual, pq.residual);
     // documented tolerance: components within 1% of the float components' spread, actions within 1% of the range
     EXPECT_LE((pq.components - pf.components).cwiseAbs().maxCoeff(), 0.01 * pf.components.cwiseAbs().maxCoeff() + 1e-3);
     EXPECT_LE((pq.action - pf.action).cwiseAbs().maxCoeff(), 0.01 * range) << "frame " << i;

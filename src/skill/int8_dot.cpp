@@ -4,6 +4,8 @@
 #include "int8_dot.hpp"
 
 #include <algorithm>
+#include <cstdint>
+#include <limits>
 #include <utility>
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -19,10 +21,20 @@ namespace {
 // it as a step).
 constexpr int kSegment = 65536;
 constexpr int kLaneSegment = 16 * kSegment;
+
+// Rows that follow each other without a gap (a whole frame, an ROI as wide as the image) as one
+// long row: the kernels then pay their per-row work once, not per row (~0.5 µs of a 7-column pass
+// over 144 rows of 192 bytes).
+ByteRegion flattened(const ByteRegion& r) {
+  const auto bytes = static_cast<std::int64_t>(r.rows) * r.row_bytes;
+  if (r.rows <= 1 || r.row_stride != r.row_bytes || bytes > std::numeric_limits<int>::max()) return r;
+  return {r.data, static_cast<std::ptrdiff_t>(bytes), 1, static_cast<int>(bytes)};
+}
 }  // namespace
 
-void dot_portable(const ByteRegion& r, const std::int8_t* q, std::size_t col_stride, int cols, std::int64_t* dots,
+void dot_portable(const ByteRegion& region, const std::int8_t* q, std::size_t col_stride, int cols, std::int64_t* dots,
                   std::int64_t* energy) {
+  const ByteRegion r = flattened(region);
   std::int64_t e = 0;
   for (int y = 0; y < r.rows; ++y) {
     const std::uint8_t* u = r.data + y * r.row_stride;
@@ -45,13 +57,14 @@ void dot_portable(const ByteRegion& r, const std::int8_t* q, std::size_t col_str
 namespace {
 #define VNNI __attribute__((target("avx512f,avx512bw,avx512vl,avx512vnni")))
 
-// (GCC 12's _mm512_reduce_add_epi32 warns falsely under a target attribute: sum a stored copy.)
+// The 16 lanes summed in 64 bits, in registers (GCC 12's _mm512_reduce_add_epi32 warns falsely
+// under a target attribute; a copy through memory kept the accumulators on the stack in every step).
 VNNI inline std::int64_t lanes_sum(__m512i v) {
-  alignas(64) std::int32_t t[16];
-  _mm512_store_si512(t, v);
-  std::int64_t s = 0;
-  for (const std::int32_t x : t) s += x;
-  return s;
+  const __m512i w = _mm512_add_epi64(_mm512_cvtepi32_epi64(_mm512_castsi512_si256(v)),
+                                     _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(v, 1)));
+  const __m256i h = _mm256_add_epi64(_mm512_castsi512_si256(w), _mm512_extracti64x4_epi64(w, 1));
+  const __m128i x = _mm_add_epi64(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
+  return _mm_cvtsi128_si64(x) + _mm_extract_epi64(x, 1);
 }
 
 template <int A>
@@ -66,20 +79,45 @@ VNNI inline void drain(__m512i* acc, std::int64_t* dots) {
 // Σ u·(u − 128) + 128 Σ u — u − 128 is u ^ 0x80 read as a signed byte — in two more VPDPBUSD
 // instead of a pass with the pixels widened to 16 bits (per lane ≤ 4 · 255 · 127 per step, inside
 // the drain's bound; a masked byte is u = 0, so it adds 0 · (−128)).
-template <int G, bool E>
-VNNI inline void step(__m512i* acc, const std::uint8_t* u, const std::int8_t* q, std::size_t stride, __mmask64 m) {
-  const __m512i U = _mm512_maskz_loadu_epi8(m, u);
-  for (int k = 0; k < G; ++k) acc[k] = _mm512_dpbusd_epi32(acc[k], U, _mm512_maskz_loadu_epi8(m, q + k * stride));
+// (A masked load may read any memory as far as GCC knows, so the accumulators are kept in memory
+// around it: full steps load unmasked, and only the tail pays that, once.)
+template <int G, bool E, int A>
+VNNI inline void step(__m512i (&acc)[A], const std::uint8_t* u, const std::int8_t* q, std::size_t stride,
+                      const __mmask64* tail) {
+  const auto load = [&](const void* p) { return tail ? _mm512_maskz_loadu_epi8(*tail, p) : _mm512_loadu_si512(p); };
+  const __m512i U = load(u);
+#pragma GCC unroll 16
+  for (int k = 0; k < G; ++k) acc[k] = _mm512_dpbusd_epi32(acc[k], U, load(q + k * stride));
   if constexpr (E) {
     acc[G] = _mm512_dpbusd_epi32(acc[G], U, _mm512_xor_si512(U, _mm512_set1_epi8(static_cast<char>(0x80))));
     acc[G + 1] = _mm512_dpbusd_epi32(acc[G + 1], U, _mm512_set1_epi8(1));
   }
 }
 
+// The steps over `bytes` contiguous bytes, the accumulators copied in and out. A function of its
+// own, so the copy stays in registers: inlined into the pass, GCC kept the accumulators in memory
+// across its loops and stored each one in every step (20–30% of the time; one call per row costs
+// nothing on a whole frame, read as one row).
+template <int G, bool E>
+VNNI __attribute__((noinline)) void run(__m512i* acc, const std::uint8_t* u, const std::int8_t* q, std::size_t stride,
+                                        int bytes) {
+  constexpr int W = 64;  // pixels per step
+  constexpr int A = G + (E ? 2 : 0);
+  __m512i a[A];
+  for (int k = 0; k < A; ++k) a[k] = acc[k];
+  int j = 0;
+  for (; j + W <= bytes; j += W) step<G, E>(a, u + j, q + j, stride, nullptr);
+  if (j < bytes) {  // the tail: masked loads read nothing beyond it
+    const __mmask64 tail = (~std::uint64_t{0}) >> (64 - (bytes - j));
+    step<G, E>(a, u + j, q + j, stride, &tail);
+  }
+  for (int k = 0; k < A; ++k) acc[k] = a[k];
+}
+
 // G columns in one pass over the region (and with E, Σ u(u − 128) and Σ u in dots[G], dots[G + 1]).
 template <int G, bool E>
 VNNI void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, std::int64_t* dots) {
-  constexpr int W = 64;  // pixels per step
+  constexpr int W = 64;
   constexpr int A = G + (E ? 2 : 0);
   __m512i acc[A];
   for (int k = 0; k < A; ++k) acc[k] = _mm512_setzero_si512();
@@ -91,10 +129,7 @@ VNNI void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, s
       const int end = std::min(r.row_bytes, j0 + kLaneSegment);
       const int taken = (end - j0 + W - 1) / W * W;
       if (since + taken > kLaneSegment) drain<A>(acc, dots), since = 0;
-      int j = j0;
-      for (; j + W <= end; j += W) step<G, E>(acc, u + j, qy + j, stride, ~__mmask64{0});
-      if (j < end)  // the row's tail: masked loads read nothing beyond it
-        step<G, E>(acc, u + j, qy + j, stride, (~std::uint64_t{0}) >> (64 - (end - j)));
+      run<G, E>(acc, u + j0, qy + j0, stride, end - j0);
       since += taken;
     }
   }
@@ -103,9 +138,8 @@ VNNI void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, s
 
 // Up to kMaxGroup columns per pass, the passes balanced (27 columns: 7 + 7 + 7 + 6); with E the
 // first group also carries the energy (it may then have no columns). More columns per pass read
-// the pixels fewer times, but they stay in L1 and beyond ~8 concurrent streams of entries a pass
-// slows down more than that saves (measured in predict: 12 columns in one pass took ~50% longer
-// than 8 + 4; 10 as 8 + 2 was as fast as 10 in one pass).
+// the pixels fewer times, but they stay in L1: with the accumulators in registers, 9 or 14 per
+// pass measured the same as 8 in predict (within 3%).
 constexpr int kMaxGroup = 8;
 template <bool E, int... C>
 VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r, const std::int8_t* q,
@@ -114,8 +148,9 @@ VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r,
   ((g == C + first ? group<C + first, E>(r, q, stride, dots) : void()), ...);
 }
 
-VNNI void dot_vnni(const ByteRegion& r, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots,
+VNNI void dot_vnni(const ByteRegion& region, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots,
                    std::int64_t* energy) {
+  const ByteRegion r = flattened(region);
   constexpr int M = kMaxGroup;
   int passes = (cols + M - 1) / M, c = 0;
   if (energy) {  // the bytes are read once for both

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -112,12 +113,19 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     const ImageView& v = frame.images[static_cast<std::size_t>(m.source)];
     ByteRegion region{v.row(m.y0) + static_cast<std::ptrdiff_t>(m.x0) * v.pixel_stride, v.row_stride, m.height,
                       m.width * m.channels};
-    if (v.pixel_stride != v.channels) {  // pixels apart (a strided numpy view): packed into scratch first
+    // Pixels apart (a strided numpy view), or rows apart (a region of interest): packed into
+    // scratch first, so the kernels read one contiguous row (a call per row cost more than the copy)
+    if (v.pixel_stride != v.channels) {
       std::uint8_t* out = scratch + m.offset;
       for (int y = 0; y < m.height; ++y)
         for (int x = 0; x < m.width; ++x)
           for (int ch = 0; ch < m.channels; ++ch)
             *out++ = region.data[y * region.row_stride + x * v.pixel_stride + ch];
+      region = {scratch + m.offset, region.row_bytes, m.height, region.row_bytes};
+    } else if (m.height > 1 && region.row_stride != region.row_bytes) {
+      for (int y = 0; y < m.height; ++y)
+        std::memcpy(scratch + m.offset + static_cast<std::ptrdiff_t>(y) * region.row_bytes, region.data + y * region.row_stride,
+                    static_cast<std::size_t>(region.row_bytes));
       region = {scratch + m.offset, region.row_bytes, m.height, region.row_bytes};
     }
     // d: the byte columns (two per 16-bit column), then Σ u·q per eigenspace column

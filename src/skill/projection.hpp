@@ -28,7 +28,7 @@ class QuantizedProjection {
   // The frame's images are 8-bit (the frame's shapes checked before).
   bool applies(const FrameView& frame) const noexcept;
   // The N components into p; returns the residual. no_energy / not_finite as the preprocessor.
-  // Images whose pixels lie apart are packed into scratch first (scratch_bytes() of it).
+  // Images whose pixels or rows lie apart are packed into scratch first (scratch_bytes() of it).
   PatternStatus project(const FrameView& frame, float* p, double& residual, std::uint8_t* scratch) const noexcept;
   std::size_t scratch_bytes() const noexcept { return static_cast<std::size_t>(image_dim_); }
 
