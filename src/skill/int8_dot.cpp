@@ -57,14 +57,14 @@ void dot_portable(const ByteRegion& region, const std::int8_t* q, std::size_t co
 namespace {
 #define VNNI __attribute__((target("avx512f,avx512bw,avx512vl,avx512vnni")))
 
-// The 16 lanes summed in 64 bits, in registers (GCC 12's _mm512_reduce_add_epi32 warns falsely
-// under a target attribute; a copy through memory kept the accumulators on the stack in every step).
+// (GCC 12's _mm512_reduce_add_epi32 and the extract/convert intrinsics warn falsely under a target
+// attribute: sum a stored copy.)
 VNNI inline std::int64_t lanes_sum(__m512i v) {
-  const __m512i w = _mm512_add_epi64(_mm512_cvtepi32_epi64(_mm512_castsi512_si256(v)),
-                                     _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(v, 1)));
-  const __m256i h = _mm256_add_epi64(_mm512_castsi512_si256(w), _mm512_extracti64x4_epi64(w, 1));
-  const __m128i x = _mm_add_epi64(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
-  return _mm_cvtsi128_si64(x) + _mm_extract_epi64(x, 1);
+  alignas(64) std::int32_t t[16];
+  _mm512_store_si512(t, v);
+  std::int64_t s = 0;
+  for (const std::int32_t x : t) s += x;
+  return s;
 }
 
 template <int A>
@@ -81,13 +81,16 @@ VNNI inline void drain(__m512i* acc, std::int64_t* dots) {
 // the drain's bound; a masked byte is u = 0, so it adds 0 · (−128)).
 // (A masked load may read any memory as far as GCC knows, so the accumulators are kept in memory
 // around it: full steps load unmasked, and only the tail pays that, once.)
+VNNI inline __m512i load(const void* p, const __mmask64* tail) {
+  return tail ? _mm512_maskz_loadu_epi8(*tail, p) : _mm512_loadu_si512(p);
+}
+
 template <int G, bool E, int A>
 VNNI inline void step(__m512i (&acc)[A], const std::uint8_t* u, const std::int8_t* q, std::size_t stride,
                       const __mmask64* tail) {
-  const auto load = [&](const void* p) { return tail ? _mm512_maskz_loadu_epi8(*tail, p) : _mm512_loadu_si512(p); };
-  const __m512i U = load(u);
+  const __m512i U = load(u, tail);
 #pragma GCC unroll 16
-  for (int k = 0; k < G; ++k) acc[k] = _mm512_dpbusd_epi32(acc[k], U, load(q + k * stride));
+  for (int k = 0; k < G; ++k) acc[k] = _mm512_dpbusd_epi32(acc[k], U, load(q + k * stride, tail));
   if constexpr (E) {
     acc[G] = _mm512_dpbusd_epi32(acc[G], U, _mm512_xor_si512(U, _mm512_set1_epi8(static_cast<char>(0x80))));
     acc[G + 1] = _mm512_dpbusd_epi32(acc[G + 1], U, _mm512_set1_epi8(1));
