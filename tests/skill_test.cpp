@@ -476,21 +476,25 @@ TEST_F(Fixture, NoveltyTestsAreCalibratedOnHeldOutFrames) {
 TEST(Novelty, NearestDistanceIsTheBruteForceMinimumForAnyRowCount) {
   // the distance test's blocks of 64 rows padded with +inf: row counts around a block, every
   // column count, the nearest row anywhere (also in the last, partial block)
+  // and at any scale (the squares of projections of 1e20 overflow float, those of 1e-25 vanish)
   std::mt19937_64 rng(12);
-  std::normal_distribution<double> g(0, 3);
-  for (const Eigen::Index k : {1, 2, 63, 64, 65, 130, 400})
-    for (const Eigen::Index N : {1, 5, 20}) {
-      Eigen::MatrixXd P(k, N);
-      for (Eigen::Index i = 0; i < P.size(); ++i) P.data()[i] = g(rng);
-      const Eigen::MatrixXf R = detail::distance_rows(P);
-      for (int t = 0; t < 5; ++t) {
-        Eigen::VectorXf p(N);
-        const Eigen::Index near = static_cast<Eigen::Index>(rng() % static_cast<std::uint64_t>(k));
-        for (Eigen::Index j = 0; j < N; ++j) p[j] = static_cast<float>(t == 0 ? P(near, j) : P(near, j) + 0.1 * g(rng));
-        const double best = std::sqrt((P.rowwise() - p.cast<double>().transpose()).rowwise().squaredNorm().minCoeff());
-        EXPECT_NEAR(detail::nearest_distance(R, N, p.data()), best, 1e-5 * (1 + best)) << k << " rows, " << N << " columns";
+  std::normal_distribution<double> g0(0, 3);
+  for (const double scale : {1.0, 1e20, 1e-25}) {
+    for (const Eigen::Index k : {1, 2, 63, 64, 65, 130, 400})
+      for (const Eigen::Index N : {1, 5, 20}) {
+        const auto g = [&](std::mt19937_64& r) { return scale * g0(r); };
+        Eigen::MatrixXd P(k, N);
+        for (Eigen::Index i = 0; i < P.size(); ++i) P.data()[i] = g(rng);
+        const Eigen::MatrixXf R = detail::distance_rows(P);
+        for (int t = 0; t < 5; ++t) {
+          Eigen::VectorXf p(N);
+          const Eigen::Index near = static_cast<Eigen::Index>(rng() % static_cast<std::uint64_t>(k));
+          for (Eigen::Index j = 0; j < N; ++j) p[j] = static_cast<float>(t == 0 ? P(near, j) : P(near, j) + 0.1 * g(rng));
+          const double best = std::sqrt((P.rowwise() - p.cast<double>().transpose()).rowwise().squaredNorm().minCoeff());
+          EXPECT_NEAR(detail::nearest_distance(R, N, p.data()), best, 1e-5 * (scale + best)) << k << " rows, " << N << " columns, scale " << scale;
+        }
       }
-    }
+  }
   const float p[1] = {1};
   EXPECT_EQ(detail::nearest_distance(detail::distance_rows(Eigen::MatrixXd(0, 1)), 1, p), 0.0);  // no training projections
 }

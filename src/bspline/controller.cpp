@@ -130,7 +130,7 @@ void for_each_firing(const Terms& t, int n, const std::array<Eigen::Index, kMaxI
 
 // y_o = Σ_rules strength · v_o for the firing rules of the leading inputs expanded into a table
 // (term by term, no odometer), then per output one pass of gathers over it in four partial sums
-// (a fixed order: the same sums on every machine). false when the table would exceed kTable.
+// (in a fixed order). false when the table would exceed kTable.
 constexpr int kTable = 256;  // e.g. 3^5 for five order-3 inputs; more falls back to the odometer
 bool evaluate_by_table(const Terms& t, int n, const std::array<Eigen::Index, kMaxInputs>& strides,
                        const Eigen::MatrixXd& V, double* y) noexcept {

@@ -27,7 +27,8 @@ constexpr int kLaneSegment = 16 * kSegment;
 // over 144 rows of 192 bytes).
 ByteRegion flattened(const ByteRegion& r) {
   const auto bytes = static_cast<std::int64_t>(r.rows) * r.row_bytes;
-  if (r.rows <= 1 || r.row_stride != r.row_bytes || bytes > std::numeric_limits<int>::max()) return r;
+  // (a margin of a segment below INT_MAX: the kernels' segment counters run past the row's end)
+  if (r.rows <= 1 || r.row_stride != r.row_bytes || bytes > std::numeric_limits<int>::max() - kLaneSegment) return r;
   return {r.data, static_cast<std::ptrdiff_t>(bytes), 1, static_cast<int>(bytes)};
 }
 }  // namespace

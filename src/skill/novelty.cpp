@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace eigenskill::detail {
 using Eigen::Index;
@@ -37,24 +38,28 @@ int novelty_components(const SkillOptions& opt, Index frames, Index dim) {
 Eigen::MatrixXf distance_rows(const Eigen::MatrixXd& P) {
   const Index k = P.rows(), N = P.cols(), blocks = (k + kDistanceRows - 1) / kDistanceRows;
   Eigen::MatrixXf R = Eigen::MatrixXf::Constant(kDistanceRows, blocks * N, INFINITY);
+  constexpr double top = std::numeric_limits<float>::max();  // a cast beyond it is undefined
   for (Index i = 0; i < k; ++i)
-    for (Index j = 0; j < N; ++j) R(i % kDistanceRows, i / kDistanceRows * N + j) = static_cast<float>(P(i, j));
+    for (Index j = 0; j < N; ++j)
+      R(i % kDistanceRows, i / kDistanceRows * N + j) = static_cast<float>(std::clamp(P(i, j), -top, top));
   return R;
 }
 
 double nearest_distance(const Eigen::MatrixXf& R, Index N, const float* p) noexcept {
   constexpr Index B = kDistanceRows;
-  if (N == 0 || R.cols() == 0) return 0;
-  float best = INFINITY;
-  for (const float* c = R.data(); c < R.data() + R.size();) {  // a block: each row's sum over the columns in order (any vector width gives the same)
-    float d2[B] = {};
+  if (N == 0 || R.cols() == 0 || R.cols() % N != 0) return 0;
+  // squares summed in double: in float they overflow beyond projections of ~1e19 and vanish below
+  // ~1e-19 (data of any scale: preprocess.c is any positive number), at ~0.1 µs more
+  double best = INFINITY;
+  for (const float* c = R.data(); c < R.data() + R.size();) {  // a block: each row summed over the columns in order
+    double d2[B] = {};
     for (Index j = 0; j < N; ++j, c += B) {
-      const float pj = p[j];
+      const double pj = p[j];
       for (Index i = 0; i < B; ++i) d2[i] += (c[i] - pj) * (c[i] - pj);
     }
     for (Index i = 0; i < B; ++i) best = std::min(best, d2[i]);
   }
-  return std::sqrt(static_cast<double>(best));
+  return std::sqrt(best);
 }
 
 Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns, Index k, const SkillOptions& opt,
