@@ -23,8 +23,8 @@ constexpr int kSegment = 65536;
 constexpr int kLaneSegment = 16 * kSegment;
 
 // Rows that follow each other without a gap (a whole frame, an ROI as wide as the image) as one
-// long row: the kernels then pay their per-row work once, not per row (~0.5 µs of a 7-column pass
-// over 144 rows of 192 bytes).
+// long row: the kernels then pay their per-row work once, not per row (BM_ProjectFixedPoint/0,
+// 144 rows of 192 bytes: 2.74 → 2.62 µs median).
 ByteRegion flattened(const ByteRegion& r) {
   const auto bytes = static_cast<std::int64_t>(r.rows) * r.row_bytes;
   // (a margin of a segment below INT_MAX: the kernels' segment counters run past the row's end)
@@ -100,8 +100,8 @@ VNNI inline void step(__m512i (&acc)[A], const std::uint8_t* u, const std::int8_
 
 // The steps over `bytes` contiguous bytes, the accumulators copied in and out. A function of its
 // own, so the copy stays in registers: inlined into the pass, GCC kept the accumulators in memory
-// across its loops and stored each one in every step (20–30% of the time; one call per row costs
-// nothing on a whole frame, read as one row).
+// across its loops and stored each one in every step (BM_ProjectFixedPoint took 1.2–1.3× as long;
+// a whole frame is read as one row, so one call per pass).
 template <int G, bool E>
 VNNI __attribute__((noinline)) void run(__m512i* acc, const std::uint8_t* u, const std::int8_t* q, std::size_t stride,
                                         int bytes) {
@@ -142,8 +142,8 @@ VNNI void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, s
 
 // Up to kMaxGroup columns per pass, the passes balanced (27 columns: 7 + 7 + 7 + 6); with E the
 // first group also carries the energy (it may then have no columns). More columns per pass read
-// the pixels fewer times, but they stay in L1: with the accumulators in registers, 9 or 14 per
-// pass measured the same as 8 in predict (within 3%).
+// the pixels fewer times, but they stay in L1: with the accumulators in registers, 14 per pass
+// measured the same as 8 in predict (within 3%).
 constexpr int kMaxGroup = 8;
 template <bool E, int... C>
 VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r, const std::int8_t* q,

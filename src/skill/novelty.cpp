@@ -49,7 +49,7 @@ double nearest_distance(const Eigen::MatrixXf& R, Index N, const float* p) noexc
   constexpr Index B = kDistanceRows;
   if (N == 0 || R.cols() == 0 || R.cols() % N != 0) return 0;
   // squares summed in double: in float they overflow beyond projections of ~1e19 and vanish below
-  // ~1e-19 (data of any scale: preprocess.c is any positive number), at ~0.1 µs more
+  // ~1e-19 (data of any scale: preprocess.c is any positive number)
   double best = INFINITY;
   for (const float* c = R.data(); c < R.data() + R.size();) {  // a block: each row summed over the columns in order
     double d2[B] = {};

@@ -27,8 +27,9 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
 // The training projections as the distance test reads them: float (the online projection is
 // float already; beyond the float range they saturate), in blocks of kDistanceRows rows, each
 // block's N columns one after the other (column b·N + j: rows b·kDistanceRows … of column j), the
-// last block padded with +inf. A block's squared distances then stay in registers across its N
-// columns, the blocks are one sequential stream, and a padded row is never the nearest.
+// last block padded with +inf. A block's squared distances are then kept across its N columns
+// (not a vector per column), the blocks are one sequential stream, and a padded row is never the
+// nearest.
 inline constexpr Eigen::Index kDistanceRows = 64;
 Eigen::MatrixXf distance_rows(const Eigen::MatrixXd& P);
 

@@ -113,19 +113,19 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     const ImageView& v = frame.images[static_cast<std::size_t>(m.source)];
     ByteRegion region{v.row(m.y0) + static_cast<std::ptrdiff_t>(m.x0) * v.pixel_stride, v.row_stride, m.height,
                       m.width * m.channels};
-    // Pixels apart (a strided numpy view), or rows apart (a region of interest): packed into
-    // scratch first, so the kernels read one contiguous row (a call per row cost more than the copy)
-    if (v.pixel_stride != v.channels) {
+    // Pixels apart (a strided numpy view) or rows apart (a region of interest, padded rows):
+    // packed into scratch first, so the kernels read one contiguous row
+    if (v.pixel_stride != v.channels || (m.height > 1 && region.row_stride != region.row_bytes)) {
       std::uint8_t* out = scratch + m.offset;
-      for (int y = 0; y < m.height; ++y)
+      for (int y = 0; y < m.height; ++y, out += region.row_bytes) {
+        const std::uint8_t* row = region.data + y * region.row_stride;
+        if (v.pixel_stride == v.channels) {
+          std::memcpy(out, row, static_cast<std::size_t>(region.row_bytes));
+          continue;
+        }
         for (int x = 0; x < m.width; ++x)
-          for (int ch = 0; ch < m.channels; ++ch)
-            *out++ = region.data[y * region.row_stride + x * v.pixel_stride + ch];
-      region = {scratch + m.offset, region.row_bytes, m.height, region.row_bytes};
-    } else if (m.height > 1 && region.row_stride != region.row_bytes) {
-      for (int y = 0; y < m.height; ++y)
-        std::memcpy(scratch + m.offset + static_cast<std::ptrdiff_t>(y) * region.row_bytes, region.data + y * region.row_stride,
-                    static_cast<std::size_t>(region.row_bytes));
+          for (int ch = 0; ch < m.channels; ++ch) out[x * m.channels + ch] = row[x * v.pixel_stride + ch];
+      }
       region = {scratch + m.offset, region.row_bytes, m.height, region.row_bytes};
     }
     // d: the byte columns (two per 16-bit column), then Σ u·q per eigenspace column
