@@ -57,7 +57,7 @@ add_library(eigenskill_objects OBJECT
   src/image/image.cpp src/image/image_io.cpp
   src/dataset/dataset.cpp
   src/preprocess/preprocess.cpp
-  src/eigenspace/eigenspace.cpp src/eigenspace/exact.cpp src/eigenspace/randomized.cpp src/eigenspace/gha.cpp
+  src/eigenspace/eigenspace.cpp src/eigenspace/halves.cpp src/eigenspace/exact.cpp src/eigenspace/randomized.cpp src/eigenspace/gha.cpp
   src/eigenspace/streaming.cpp
   src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/dual_solver.cpp
   src/bspline/knot_adaptation.cpp src/bspline/training.cpp

@@ -60,7 +60,16 @@ Eigenspace fitted_small() {
   return Eigenspace::fit(patterns(400, 27648), o);
 }
 
+// set_online_threads for one benchmark (Arg "threads": 2 = a helper thread takes half of each pass)
+struct OnlineThreads {
+  explicit OnlineThreads(std::int64_t n) { eigenskill::set_online_threads(static_cast<int>(n)); }
+  ~OnlineThreads() { eigenskill::set_online_threads(1); }
+  OnlineThreads(const OnlineThreads&) = delete;
+  OnlineThreads& operator=(const OnlineThreads&) = delete;
+};
+
 void BM_ProjectFloat(benchmark::State& st) {
+  const OnlineThreads threads(st.range(0));
   const Eigenspace e = fitted_small();
   const Eigen::VectorXf x = patterns(400, 27648).row(7).transpose();
   Eigen::VectorXf p(8);
@@ -69,7 +78,7 @@ void BM_ProjectFloat(benchmark::State& st) {
     benchmark::ClobberMemory();
   }
 }
-BENCHMARK(BM_ProjectFloat)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ProjectFloat)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // One 8-bit 192×144 frame and the default preprocessor fitted to it.
 struct ByteFrame {
@@ -99,6 +108,7 @@ BENCHMARK(BM_Project8bitWithNormalisation)->Unit(benchmark::kMicrosecond);
 // The reduced-precision path alone: the fixed-point projection of the same frame, read straight
 // from its bytes (8 eigenvectors and the mean; Arg: how many eigenvectors are 16-bit, the rest 8-bit).
 void BM_ProjectFixedPoint(benchmark::State& st) {
+  const OnlineThreads threads(st.range(1));
   const Eigenspace e = fitted_small();
   const ByteFrame b;
   const eigenskill::detail::QuantizedProjection q(e, static_cast<int>(st.range(0)), b.pre);
@@ -112,7 +122,12 @@ void BM_ProjectFixedPoint(benchmark::State& st) {
     benchmark::ClobberMemory();
   }
 }
-BENCHMARK(BM_ProjectFixedPoint)->Arg(8)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ProjectFixedPoint)
+    ->ArgNames({"wide", "threads"})
+    ->Args({8, 1})
+    ->Args({0, 1})
+    ->Args({0, 2})
+    ->Unit(benchmark::kMicrosecond);
 
 std::vector<KnotVector> grid(const std::vector<int>& counts) {
   std::vector<KnotVector> k;
@@ -209,7 +224,8 @@ void BM_SkillTrain400Frames(benchmark::State& st) {
 BENCHMARK(BM_SkillTrain400Frames)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // predict of one 8-bit frame: preprocess, project (float or fixed point), novelty tests, controller.
-void BM_SkillPredict(benchmark::State& st, Projection projection, int novelty_components = 20) {
+void BM_SkillPredict(benchmark::State& st, Projection projection, int novelty_components = 20, int threads = 1) {
+  const OnlineThreads online(threads);
   const Dataset d = Dataset::open(skill_dataset());
   SkillOptions o = skill_options();
   o.projection = projection;
@@ -232,6 +248,9 @@ BENCHMARK_CAPTURE(BM_SkillPredict, auto, Projection::automatic)->Unit(benchmark:
 // the cost of the novelty eigenvectors: the distance test in the controller's 5-eigenvector space
 BENCHMARK_CAPTURE(BM_SkillPredict, fixed_novelty5, Projection::fixed, 5)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_SkillPredict, float_novelty5, Projection::float32, 5)->Unit(benchmark::kMicrosecond);
+// with a helper thread (set_online_threads(2)): each core reads half of the tables
+BENCHMARK_CAPTURE(BM_SkillPredict, auto_2threads, Projection::automatic, 20, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SkillPredict, float_2threads, Projection::float32, 20, 2)->Unit(benchmark::kMicrosecond);
 
 // STREAM-like read bandwidth (sum of a float array) from L2-sized and memory-sized buffers: the
 // bound for the projection (885 KB of eigenvectors) and for the large fits (X read once per pass).

@@ -2,7 +2,10 @@
 #include "eigenskill/eigenspace.hpp"
 
 #include <Eigen/QR>
+#include <atomic>
 #include <numeric>
+#include <random>
+#include <thread>
 
 #include "../src/eigenspace/kernels.hpp"
 #include "helpers.hpp"
@@ -326,4 +329,56 @@ TEST(Eigenspace, BadInputIsRefusedWithAReason) {
   EXPECT_THROW(solver_from_string("jacobian-ish"), OptionError);
   const auto e = EigenspaceD::fit(spectrum_data(10, 5, 1), with(Solver::exact, 2));
   EXPECT_THROW(e.project(Eigen::VectorXd::Zero(4)), Error);
+}
+
+// set_online_threads(2): the float projection's pass split over the caller and a helper thread
+// gives the bits of the single-threaded pass — for lengths on and off the split's 1,024-value
+// blocks, with the helper spinning or asleep (spin 0: every call wakes it, or runs both halves
+// itself when it is late), and from several callers at once (one of them gets the helper, the
+// others run both halves).
+TEST(Eigenspace, TwoOnlineThreadsGiveTheBitsOfOne) {
+  struct Reset {
+    ~Reset() { set_online_threads(1); }
+  } reset;
+  EXPECT_THROW(set_online_threads(0), OptionError);
+  EXPECT_THROW(set_online_threads(3), OptionError);
+  EXPECT_THROW(set_online_threads(2, std::chrono::microseconds(-1)), OptionError);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<float> nd;
+  for (const int dim : {27648, 20000 + 3}) {
+    const int n = dim == 27648 ? 8 : 20;
+    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> X(30, dim);
+    for (auto& v : X.reshaped()) v = 1 + nd(rng);
+    const auto e = Eigenspace::fit(X, with(Solver::randomized, n));
+    std::vector<Eigen::VectorXf> xs(40, Eigen::VectorXf(dim));
+    for (auto& x : xs)
+      for (auto& v : x) v = 1 + nd(rng);
+    set_online_threads(1);
+    std::vector<Eigen::VectorXf> want(xs.size(), Eigen::VectorXf(n));
+    std::vector<float> want_r(xs.size());
+    for (std::size_t i = 0; i < xs.size(); ++i) want_r[i] = e.project(xs[i].data(), want[i].data());
+    for (const auto spin : {std::chrono::microseconds(1000), std::chrono::microseconds(0)}) {
+      set_online_threads(2, spin);
+      EXPECT_EQ(online_threads(), 2);
+      Eigen::VectorXf p(n);
+      for (int round = 0; round < 5; ++round)
+        for (std::size_t i = 0; i < xs.size(); ++i) {
+          ASSERT_EQ(e.project(xs[i].data(), p.data()), want_r[i]) << dim << " " << i;
+          ASSERT_EQ(p, want[i]) << dim << " " << i;
+        }
+      std::vector<std::thread> callers;
+      std::atomic<int> wrong{0};
+      for (int t = 0; t < 3; ++t)
+        callers.emplace_back([&, t] {
+          Eigen::VectorXf q(n);
+          for (int round = 0; round < 20; ++round)
+            for (std::size_t i = t; i < xs.size(); i += 3)
+              if (e.project(xs[i].data(), q.data()) != want_r[i] || q != want[i]) ++wrong;
+        });
+      for (auto& c : callers) c.join();
+      EXPECT_EQ(wrong.load(), 0) << dim;
+    }
+    set_online_threads(1);
+    EXPECT_EQ(online_threads(), 1);
+  }
 }

@@ -624,3 +624,51 @@ TEST(ModelFile, Crc32MatchesTheStandardAndABytewiseReference) {
     EXPECT_EQ(crc32(d.data(), d.size()), bytewise(d)) << n << " bytes";
   }
 }
+
+// set_online_threads(2) on frames large enough to share (384×288: the fixed-point tables and the
+// float eigenvectors both above the split's thresholds): the same actions, residuals and
+// distances as one thread, to the bit, for both projections.
+TEST(SkillThreads, TwoOnlineThreadsPredictTheBitsOfOne) {
+  struct Reset {
+    ~Reset() { set_online_threads(1); }
+  } reset;
+  constexpr int BW = 384, BH = 288;
+  const auto dir = std::filesystem::path(temp_dir("threads"));
+  {
+    DatasetWriter w(dir.string(), {"image"}, {"dx", "dy"});
+    for (int i = 0; i < 49; ++i) {
+      const double x = -1 + (i / 7) / 3.0, y = -1 + (i % 7) / 3.0;
+      w.add(Frame{{texture(BW, BH, 12 * x, 12 * y, 0)}, {}}, {-x, -y});
+    }
+    w.finish();
+  }
+  const Dataset train = Dataset::open(dir.string());
+  for (const Projection projection : {Projection::fixed, Projection::float32}) {
+    SkillOptions o;
+    o.eigenspace.components = 5;
+    o.basis = {5, 5, 5, 5, 5};
+    o.projection = projection;
+    const SkillModel m = SkillModel::fit(train, o);
+    ASSERT_EQ(m.projection(), projection);
+    std::vector<Frame> frames;
+    for (int i = 0; i < 12; ++i) frames.push_back(Frame{{texture(BW, BH, 1.5 * i - 8, 5 - i, 0.01 * i)}, {}});
+    set_online_threads(1);
+    std::vector<Prediction> want;
+    for (const Frame& f : frames) {
+      want.push_back(m.make_prediction());
+      m.predict(f, want.back());
+    }
+    set_online_threads(2);
+    Prediction p = m.make_prediction();
+    for (int round = 0; round < 3; ++round)
+      for (std::size_t i = 0; i < frames.size(); ++i) {
+        EXPECT_EQ(m.predict(frames[i], p), want[i].status);
+        EXPECT_EQ(p.action, want[i].action) << i;
+        EXPECT_EQ(p.components, want[i].components) << i;
+        EXPECT_EQ(p.residual, want[i].residual) << i;
+        EXPECT_EQ(p.distance, want[i].distance) << i;
+      }
+    set_online_threads(1);
+  }
+  std::filesystem::remove_all(dir);
+}

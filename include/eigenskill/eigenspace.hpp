@@ -22,6 +22,7 @@
 #pragma once
 
 #include "eigenskill/eigen.hpp"
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -152,6 +153,17 @@ class MatrixStream final : public PatternStream<T> {
   const RowMatrix& X_;
   Eigen::Index next_ = 0;
 };
+
+// Online parallelism (as cv::setNumThreads, process-wide). With 2, one helper thread takes the
+// second half of each projection's pass over the eigenvectors (Eigenspace::project and
+// SkillModel::predict on large patterns): on a machine with a core to spare, each core then reads
+// its half of the eigenvectors from its own cache. Results are bit-identical to 1. The helper waits
+// for work by spinning on its core for `spin` after each call (as a real-time loop's
+// busy-polling), then sleeps; a caller never waits for a sleeping or busy helper — it does the
+// whole pass itself — so calls further apart than `spin` gain nothing and pay a wake-up (a futex
+// call). The default is 1: no helper thread. Throws OptionError unless threads is 1 or 2.
+void set_online_threads(int threads, std::chrono::microseconds spin = std::chrono::microseconds(1000));
+int online_threads() noexcept;
 
 // Largest principal angle (radians) between the column spaces of two matrices with
 // orthonormal columns — how the solvers are compared with each other and with scikit-learn.

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "../util/names.hpp"
+#include "halves.hpp"
 #include "kernels.hpp"
 #include "solvers.hpp"
 
@@ -151,16 +152,17 @@ inline void add16d(double* d, const F16& v) {
   for (int i = 0; i < 16; ++i) d[i] += static_cast<double>(v[i]);
 }
 
+// Over the values [j0, j1): j0 a multiple of kSpan, j1 too or m (the last one takes the tail).
 template <int C>
-void centred_dots(const float* x, const float* mean, const float* cols, Index stride, Index m, bool with_dd,
-                  double* out, double& dd) {
+void centred_dots(const float* x, const float* mean, const float* cols, Index stride, Index j0, Index j1, Index m,
+                  bool with_dd, double* out, double& dd) {
   double accd[C][16] = {}, sqd[16] = {};
-  const Index m16 = m / 16 * 16;
-  for (Index j0 = 0; j0 < m16; j0 += kSpan) {
+  const Index v1 = std::min(j1, m / 16 * 16);
+  for (Index s0 = j0; s0 < v1; s0 += kSpan) {
     F16 acc[C], sq{};
     for (auto& a : acc) a = F16{};
-    const Index j1 = std::min(m16, j0 + kSpan);
-    for (Index j = j0; j < j1; j += 16) {
+    const Index s1 = std::min(v1, s0 + kSpan);
+    for (Index j = s0; j < s1; j += 16) {
       F16 xv, mv, a;
       load16(xv, x + j);
       load16(mv, mean + j);
@@ -175,15 +177,16 @@ void centred_dots(const float* x, const float* mean, const float* cols, Index st
     for (int c = 0; c < C; ++c) add16d(accd[c], acc[c]);
     if (with_dd) add16d(sqd, sq);
   }
+  const Index t0 = std::max(j0, v1);
   for (int c = 0; c < C; ++c) {
     double s = 0;
-    for (Index j = m16; j < m; ++j) s += static_cast<double>(cols[c * stride + j]) * (x[j] - mean[j]);
+    for (Index j = t0; j < j1; ++j) s += static_cast<double>(cols[c * stride + j]) * (x[j] - mean[j]);
     for (const double v : accd[c]) s += v;
     out[c] = s;
   }
   if (with_dd) {
     double s = 0;
-    for (Index j = m16; j < m; ++j) s += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
+    for (Index j = t0; j < j1; ++j) s += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
     for (const double v : sqd) s += v;
     dd = s;
   }
@@ -191,20 +194,41 @@ void centred_dots(const float* x, const float* mean, const float* cols, Index st
 
 template <int... C>
 void centred_dots_n(int n, std::integer_sequence<int, C...>, const float* x, const float* mean, const float* cols,
-                    Index stride, Index m, bool with_dd, double* out, double& dd) {
-  ((n == C + 1 ? centred_dots<C + 1>(x, mean, cols, stride, m, with_dd, out, dd) : void()), ...);
+                    Index stride, Index j0, Index j1, Index m, bool with_dd, double* out, double& dd) {
+  ((n == C + 1 ? centred_dots<C + 1>(x, mean, cols, stride, j0, j1, m, with_dd, out, dd) : void()), ...);
 }
 
-// p = Aᵀ(x − m) (cols values) and ‖x − m‖²; basis is [A | m], column-major
+// Below this many eigenvector values a pass is too short to share with the helper thread.
+constexpr Index kSharedPass = Index{1} << 16;
+
+// p = Aᵀ(x − m) (cols values) and ‖x − m‖²; basis is [A | m], column-major. In two halves of x
+// (detail::halves: the second on the helper thread when set_online_threads(2) is in effect),
+// always the same halves, added in order.
 void centred_products(const float* x, const float* basis, Index m, Index cols, double* p, double& dd) {
   const float* mean = basis + cols * m;
-  dd = 0;
-  if (cols == 0)
-    for (Index j = 0; j < m; ++j) dd += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
-  for (Index c0 = 0; c0 < cols; c0 += kBlock) {
-    const int n = static_cast<int>(std::min<Index>(kBlock, cols - c0));
-    centred_dots_n(n, std::make_integer_sequence<int, kBlock>{}, x, mean, basis + c0 * m, m, m, c0 == 0, p + c0, dd);
+  const Index split = m / 2 / kSpan * kSpan;
+  double part[2][kMaxComponents], part_dd[2] = {};
+  auto half = [&](int h) {
+    const Index j0 = h ? split : 0, j1 = h ? m : split;
+    if (cols == 0) {
+      double s = 0;
+      for (Index j = j0; j < j1; ++j) s += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
+      part_dd[h] = s;
+    }
+    for (Index c0 = 0; c0 < cols; c0 += kBlock) {
+      const int n = static_cast<int>(std::min<Index>(kBlock, cols - c0));
+      centred_dots_n(n, std::make_integer_sequence<int, kBlock>{}, x, mean, basis + c0 * m, m, j0, j1, m, c0 == 0,
+                     part[h] + c0, part_dd[h]);
+    }
+  };
+  if (m * cols >= kSharedPass) {
+    detail::halves(half);
+  } else {
+    half(0);
+    half(1);
   }
+  for (Index c = 0; c < cols; ++c) p[c] = part[0][c] + part[1][c];
+  dd = part_dd[0] + part_dd[1];
 }
 }  // namespace
 

@@ -8,10 +8,14 @@
 
 #include <Eigen/Cholesky>
 
+#include "../eigenspace/halves.hpp"
 #include "int8_dot.hpp"
 
 namespace eigenskill::detail {
 using Eigen::Index;
+
+// Below this many table bytes a pass is too short to share with the helper thread.
+constexpr Index kSharedPass = Index{1} << 17;
 
 QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_components, const Preprocessor& pre) {
   const auto& opt = pre.options();
@@ -128,11 +132,32 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
       }
       region = {scratch + m.offset, region.row_bytes, m.height, region.row_bytes};
     }
-    // d: the byte columns (two per 16-bit column), then Σ u·q per eigenspace column
+    // d: the byte columns (two per 16-bit column), then Σ u·q per eigenspace column. Large
+    // regions in two halves of rows (the second on the helper thread under set_online_threads(2));
+    // the sums are exact integers, so the halves do not change them.
     const int B = byte_columns();
     std::fill_n(d.begin(), B, 0);
     std::int64_t energy = 0;
-    k.dot(region, bytes_.data() + m.offset, static_cast<std::size_t>(image_dim_), B, d.data(), &energy);
+    const std::int8_t* q = bytes_.data() + m.offset;
+    const auto stride = static_cast<std::size_t>(image_dim_);
+    if (m.size * B < kSharedPass || region.rows < 2) {
+      k.dot(region, q, stride, B, d.data(), &energy);
+    } else {
+      std::array<std::int64_t, 2 * kMaxComponents + 2> d1{};
+      std::int64_t energy1 = 0;
+      const int h0 = region.rows / 2;
+      auto half = [&](int h) {
+        if (h == 0) {
+          k.dot({region.data, region.row_stride, h0, region.row_bytes}, q, stride, B, d.data(), &energy);
+        } else {
+          k.dot({region.data + h0 * region.row_stride, region.row_stride, region.rows - h0, region.row_bytes},
+                q + static_cast<std::ptrdiff_t>(h0) * region.row_bytes, stride, B, d1.data(), &energy1);
+        }
+      };
+      halves(half);
+      for (int b = 0; b < B; ++b) d[static_cast<std::size_t>(b)] += d1[static_cast<std::size_t>(b)];
+      energy += energy1;
+    }
     if (energy == 0) return PatternStatus::no_energy;
     // §3.1: the block normed to scale · sqrt(size), i.e. x = s · u
     const double s = m.scale * std::sqrt(static_cast<double>(m.size) / static_cast<double>(energy));
