@@ -205,9 +205,9 @@ TEST(Eigenspace, FloatSolversOnTheThreadedProductsAgreeWithDouble) {
   }
 }
 
-// The float projection's fused kernel (one pass over x per block of up to 12 columns, 16 values
-// at a time) against the same products in double: every block count (up to 21 columns: n + 1
-// with the novelty tests' 20 eigenvectors) and lengths that are not multiples of 16.
+// The float projection's fused kernel (one pass over x per block of up to 8 or 12 columns, 4 to 16
+// values at a time) against the same products in double: every block count (up to 21 columns:
+// n + 1 with the novelty tests' 20 eigenvectors) and lengths that are not multiples of 16.
 TEST(Eigenspace, FloatProjectionMatchesDoubleProducts) {
   for (const int dim : {700, 1013}) {
     for (const int n : {1, 5, 11, 12, 20}) {
@@ -266,8 +266,8 @@ TEST(Eigenspace, FloatResidualOfAPatternFarFromTheOriginIsExact) {
 }
 
 // The float products the randomized and Krylov solvers run on (kernels.hpp): every shape's odd
-// edges — row counts that leave a remainder of the 2- and 8-row blocks, widths off the 16-value
-// vectors and across the threads' chunks and spans, 1 to 60 columns (beyond the 12 held in
+// edges — row counts that leave a remainder of the 2- and 8-row blocks, widths off the 4- to 16-value
+// vectors and across the threads' chunks and spans, 1 to 60 columns (beyond the 6 or 12 held in
 // registers) and a pattern matrix with a row stride of its own — against the same products in double.
 TEST(EigenspaceKernels, SkinnyFloatProductsMatchDoubleProducts) {
   using RowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;

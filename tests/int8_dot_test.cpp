@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -32,7 +33,7 @@ void check_random() {
         for (int c = 0; c < cols; ++c) want[static_cast<std::size_t>(c)] += u * q[c * dim + static_cast<std::size_t>(y) * row_bytes + j];
       }
     const ByteRegion r{img.data(), stride, rows, row_bytes};
-    for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
+    for (const DotKernels* k : cpu_dot_kernels()) {
       std::vector<std::int64_t> got(static_cast<std::size_t>(cols), 0);
       k->dot(r, q.data(), dim, cols, got.data(), nullptr);  // with and without the energy in the same pass
       ASSERT_EQ(got, want) << k->name << " trial " << trial;
@@ -51,7 +52,7 @@ void check_extremes(std::int8_t top) {
   std::vector<std::uint8_t> img(static_cast<std::size_t>(row_bytes) * rows, 255);
   std::vector<std::int8_t> q(img.size(), top);
   const ByteRegion r{img.data(), row_bytes, rows, row_bytes};
-  for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
+  for (const DotKernels* k : cpu_dot_kernels()) {
     std::int64_t d = 0, energy = 0;
     k->dot(r, q.data(), img.size(), 1, &d, &energy);
     EXPECT_EQ(energy, std::int64_t{255} * 255 * row_bytes * rows) << k->name;
@@ -71,7 +72,7 @@ void check_narrow_extremes(std::int8_t top, int row_bytes, int rows) {
     std::vector<std::int8_t> q(3 * dim, top);
     const ByteRegion r{img.data(), stride, rows, row_bytes};
     const std::int64_t want = std::int64_t{255} * top * row_bytes * rows;
-    for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
+    for (const DotKernels* k : cpu_dot_kernels()) {
       std::int64_t d[3] = {0, 0, 0}, energy = 0;
       k->dot(r, q.data(), dim, 3, d, &energy);
       EXPECT_EQ(energy, std::int64_t{255} * 255 * row_bytes * rows) << k->name << " " << row_bytes << "×" << rows << " gap " << gap;
@@ -115,9 +116,22 @@ TEST(IntegerDot, SixteenBitEntriesSplitIntoTwoSignedBytes) {
     want += std::int64_t{img[j]} * v;
   }
   const ByteRegion r{img.data(), row_bytes, rows, row_bytes};
-  for (const DotKernels* k : {&portable_dot_kernels(), &best_dot_kernels()}) {
+  for (const DotKernels* k : cpu_dot_kernels()) {
     std::int64_t d[2] = {0, 0};
     k->dot(r, q.data(), dim, 2, d, nullptr);
     EXPECT_EQ(256 * d[0] + d[1], want) << k->name;
   }
+}
+
+// The kernels above are those this CPU runs: the portable one always, last; the AVX2 one wherever
+// the CPU has AVX2 (so the exactness tests cannot pass by leaving it out); the fastest first.
+TEST(IntegerDot, EveryKernelThisCpuRunsIsTested) {
+  const auto all = cpu_dot_kernels();
+  ASSERT_FALSE(all.empty());
+  EXPECT_STREQ(all.back()->name, "portable");
+  EXPECT_EQ(&best_dot_kernels(), all.front());
+#if defined(__x86_64__)
+  const bool avx2 = std::any_of(all.begin(), all.end(), [](const DotKernels* k) { return std::string(k->name) == "avx2"; });
+  EXPECT_EQ(avx2, __builtin_cpu_supports("avx2") != 0);
+#endif
 }

@@ -132,50 +132,49 @@ Eigen::VectorXd BasicEigenspace<T>::cumulative_explained_variance() const {
 }
 
 namespace {
-// Aᵀ(x − m) and ‖x − m‖² for float patterns in one pass over x per block of up to kBlock
-// columns: each 16-value chunk of x − m is formed once and multiplied into every column's
-// accumulator (Eigen's product reads x once per 4 columns). Centred before the sums: the residual
+// Aᵀ(x − m) and ‖x − m‖² for float patterns in one pass over x per block of up to kDotColumns
+// columns: each vector of x − m is formed once and multiplied into every column's accumulator
+// (Eigen's product reads x once per 4 columns). Centred before the sums: the residual
 // ‖x − m‖² − ‖p‖² is small beside ‖x‖² ~ dim, and xᵀx − 2mᵀx + mᵀm summed in float lanes lost it
 // to rounding (on noise-free frames the residual came out anywhere between 0 and 1.5× its value).
-// GCC vector types: AVX-512 where the library is built for it, narrower registers elsewhere.
-using detail::simd::F16;
-using detail::simd::load16;
-constexpr int kBlock = 12;
+using detail::simd::FV;
+using detail::simd::kDotColumns;
+using detail::simd::kLanes;
 
-// Float lanes over blocks of kSpan values, the blocks added in double: a lane then sums 64 terms
-// instead of m/16, so ‖x − m‖² − ‖p‖² keeps a small residual beside a large ‖x − m‖ (measured at
-// 27,648 values: errors up to 4.6e-7 ‖x − m‖² with whole-pattern float lanes, ≤ 2.6e-8 ‖x − m‖²
-// so). The double sums cost a few additions per block.
+// Float lanes over blocks of kSpan values, the blocks added in double: a lane then sums
+// kSpan / kLanes terms (64 to 256) instead of m / kLanes, so ‖x − m‖² − ‖p‖² keeps a small residual beside a large ‖x − m‖
+// (measured at 27,648 values: errors up to 4.6e-7 ‖x − m‖² with whole-pattern float lanes,
+// ≤ 2.6e-8 ‖x − m‖² so). The double sums cost a few additions per block.
 constexpr Index kSpan = 64 * 16;
 
-inline void add16d(double* d, const F16& v) {
-  for (int i = 0; i < 16; ++i) d[i] += static_cast<double>(v[i]);
+inline void add_lanes(double* d, const FV& v) {
+  for (int i = 0; i < kLanes; ++i) d[i] += static_cast<double>(v[i]);
 }
 
 // Over the values [j0, j1): j0 a multiple of kSpan, j1 too or m (the last one takes the tail).
 template <int C>
 void centred_dots(const float* x, const float* mean, const float* cols, Index stride, Index j0, Index j1, Index m,
                   bool with_dd, double* out, double& dd) {
-  double accd[C][16] = {}, sqd[16] = {};
-  const Index v1 = std::min(j1, m / 16 * 16);
+  double accd[C][kLanes] = {}, sqd[kLanes] = {};
+  const Index v1 = std::min(j1, m / kLanes * kLanes);
   for (Index s0 = j0; s0 < v1; s0 += kSpan) {
-    F16 acc[C], sq{};
-    for (auto& a : acc) a = F16{};
+    FV acc[C], sq{};
+    for (auto& a : acc) a = FV{};
     const Index s1 = std::min(v1, s0 + kSpan);
-    for (Index j = s0; j < s1; j += 16) {
-      F16 xv, mv, a;
-      load16(xv, x + j);
-      load16(mv, mean + j);
+    for (Index j = s0; j < s1; j += kLanes) {
+      FV xv, mv, a;
+      detail::simd::load(xv, x + j);
+      detail::simd::load(mv, mean + j);
       xv -= mv;
 #pragma GCC unroll 12
       for (int c = 0; c < C; ++c) {
-        load16(a, cols + c * stride + j);
+        detail::simd::load(a, cols + c * stride + j);
         acc[c] += a * xv;
       }
       if (with_dd) sq += xv * xv;
     }
-    for (int c = 0; c < C; ++c) add16d(accd[c], acc[c]);
-    if (with_dd) add16d(sqd, sq);
+    for (int c = 0; c < C; ++c) add_lanes(accd[c], acc[c]);
+    if (with_dd) add_lanes(sqd, sq);
   }
   const Index t0 = std::max(j0, v1);
   for (int c = 0; c < C; ++c) {
@@ -215,9 +214,9 @@ void centred_products(const float* x, const float* basis, Index m, Index cols, d
       for (Index j = j0; j < j1; ++j) s += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
       part_dd[h] = s;
     }
-    for (Index c0 = 0; c0 < cols; c0 += kBlock) {
-      const int n = static_cast<int>(std::min<Index>(kBlock, cols - c0));
-      centred_dots_n(n, std::make_integer_sequence<int, kBlock>{}, x, mean, basis + c0 * m, m, j0, j1, m, c0 == 0,
+    for (Index c0 = 0; c0 < cols; c0 += kDotColumns) {
+      const int n = static_cast<int>(std::min<Index>(kDotColumns, cols - c0));
+      centred_dots_n(n, std::make_integer_sequence<int, kDotColumns>{}, x, mean, basis + c0 * m, m, j0, j1, m, c0 == 0,
                      part[h] + c0, part_dd[h]);
     }
   };

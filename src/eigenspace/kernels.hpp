@@ -96,21 +96,36 @@ Eigen::MatrixXd centred_gram(const RowMat& X, const Vec& mean) {
 // Float products of the k×m patterns with a skinny l-column side, for the randomized and block
 // Krylov solvers. Eigen packs both sides into blocks for every call (k×m times m×10 spent half its
 // time packing, measured), so these kernels read X in place, once per product, with GCC vector
-// types (AVX-512 where the library is built for it, narrower registers elsewhere).
+// types as wide as the registers the library is built for, and as many accumulators as they hold:
+// a vector wider than a register is split into several, and accumulators beyond the register file
+// spill (16-lane vectors on AVX2 made the projection's pass 5× slower, 12 accumulators there 2×).
 namespace simd {
-using F16 = float __attribute__((vector_size(64)));
-// (by reference: a 64-byte vector by value changes the ABI where AVX-512 is off, -Wpsabi)
-inline void load16(F16& v, const float* p) { std::memcpy(&v, p, sizeof v); }
-inline void store16(float* p, const F16& v) { std::memcpy(p, &v, sizeof v); }
-inline float sum16(const F16& v) {
+#if defined(__AVX512F__)
+inline constexpr int kLanes = 16;      // 32 registers of 16 floats
+inline constexpr int kDotColumns = 12;  // centred dots: 12 accumulators + 4
+inline constexpr int kRowColumns = 12;  // dot_rows: 2 × 12 accumulators + 3
+#elif defined(__AVX__)
+inline constexpr int kLanes = 8;  // 16 registers of 8 floats
+inline constexpr int kDotColumns = 8;
+inline constexpr int kRowColumns = 6;
+#else
+inline constexpr int kLanes = 4;  // SSE2, NEON and the rest: registers of 4 floats (at least 16)
+inline constexpr int kDotColumns = 12;
+inline constexpr int kRowColumns = 6;
+#endif
+using FV = float __attribute__((vector_size(4 * kLanes)));
+// (by reference: a vector wider than the ABI's by value changes the ABI, -Wpsabi)
+inline void load(FV& v, const float* p) { std::memcpy(&v, p, sizeof v); }
+inline void store(float* p, const FV& v) { std::memcpy(p, &v, sizeof v); }
+inline float sum(const FV& v) {
   float s = 0;
-  for (int i = 0; i < 16; ++i) s += v[i];
+  for (int i = 0; i < kLanes; ++i) s += v[i];
   return s;
 }
 
 // Y(i, c) += Σ_{j ∈ [b, e)} X(i, j) Q(j, c) for c < L, two rows of X at a time; X row-major
-// (ldx), Q and Y column-major (ldq, ldy). The 16 partial sums of each dot stay in a register
-// across a span of kSpan columns. Q's span is first copied 16 values × L columns at a time, so
+// (ldx), Q and Y column-major (ldq, ldy). The kLanes partial sums of each dot stay in a register
+// across a span of kSpan columns. Q's span is first copied kLanes values × L columns at a time, so
 // the inner loop reads it contiguously: Q's columns lie m floats apart, a multiple of 4 KB for
 // 76,800, and L of them would share a few L1 sets.
 template <int L>
@@ -118,34 +133,35 @@ void dot_rows(const float* X, Index ldx, Index k, const float* Q, Index ldq, Ind
   constexpr Index kSpan = 8192;  // long runs of each row for the prefetcher, few sums (measured 4,096–12,800 best)
   std::vector<float> packed(static_cast<std::size_t>(kSpan * L));
   for (Index s = b; s < e; s += kSpan) {
-    const Index se = std::min(e, s + kSpan), n16 = (se - s) / 16 * 16;
-    for (Index j = 0; j < n16; j += 16)
-      for (int c = 0; c < L; ++c) std::memcpy(&packed[static_cast<std::size_t>(j * L + c * 16)], Q + c * ldq + s + j, 64);
+    const Index se = std::min(e, s + kSpan), nv = (se - s) / kLanes * kLanes;
+    for (Index j = 0; j < nv; j += kLanes)
+      for (int c = 0; c < L; ++c)
+        std::memcpy(&packed[static_cast<std::size_t>(j * L + c * kLanes)], Q + c * ldq + s + j, sizeof(FV));
     for (Index i = 0; i < k; i += 2) {
       const bool two = i + 1 < k;
       const float* x0 = X + i * ldx;
       const float* x1 = two ? x0 + ldx : x0;
-      F16 a0[L], a1[L];
-      for (int c = 0; c < L; ++c) a0[c] = a1[c] = F16{};
+      FV a0[L], a1[L];
+      for (int c = 0; c < L; ++c) a0[c] = a1[c] = FV{};
       if (i + 3 < k)  // the next two rows' span, requested at once: two streams alone leave memory idle (45 → 29 ms)
-        for (Index j = s; j < se; j += 16) {
+        for (Index j = s; j < se; j += 16) {  // a 64-byte line
           __builtin_prefetch(x0 + 2 * ldx + j);
           __builtin_prefetch(x0 + 3 * ldx + j);
         }
-      for (Index j = 0; j < n16; j += 16) {
-        F16 u, v, w;
-        load16(u, x0 + s + j);
-        load16(v, x1 + s + j);
+      for (Index j = 0; j < nv; j += kLanes) {
+        FV u, v, w;
+        load(u, x0 + s + j);
+        load(v, x1 + s + j);
 #pragma GCC unroll 12
         for (int c = 0; c < L; ++c) {
-          load16(w, &packed[static_cast<std::size_t>(j * L + c * 16)]);
+          load(w, &packed[static_cast<std::size_t>(j * L + c * kLanes)]);
           a0[c] += u * w;
           a1[c] += v * w;
         }
       }
       for (int c = 0; c < L; ++c) {
-        float t0 = sum16(a0[c]), t1 = sum16(a1[c]);
-        for (Index j = s + n16; j < se; ++j) {
+        float t0 = sum(a0[c]), t1 = sum(a1[c]);
+        for (Index j = s + nv; j < se; ++j) {
           t0 += x0[j] * Q[c * ldq + j];
           t1 += x1[j] * Q[c * ldq + j];
         }
@@ -162,10 +178,10 @@ void dot_rows_n(int L, std::integer_sequence<int, C...>, const float* X, Index l
   ((L == C + 1 ? dot_rows<C + 1>(X, ldx, k, Q, ldq, b, e, Y, ldy) : void()), ...);
 }
 
-// Y += X[:, b:e] Q[b:e, :] for any l, 12 columns of Q at a time (24 accumulators + 3 in 32 registers).
+// Y += X[:, b:e] Q[b:e, :] for any l, kRowColumns columns of Q at a time.
 inline void times_span(const float* X, Index ldx, Index k, const float* Q, Index ldq, Index l, Index b, Index e, float* Y,
                        Index ldy) {
-  constexpr int kCols = 12;
+  constexpr int kCols = kRowColumns;
   for (Index c0 = 0; c0 < l; c0 += kCols) {
     const int L = static_cast<int>(std::min<Index>(kCols, l - c0));
     dot_rows_n(L, std::make_integer_sequence<int, kCols>{}, X, ldx, k, Q + c0 * ldq, ldq, b, e, Y + c0 * ldy, ldy);
@@ -173,28 +189,28 @@ inline void times_span(const float* X, Index ldx, Index k, const float* Q, Index
 }
 
 // P(j, c) += Σ_{i ∈ [r0, r1)} X(i, j) Y(i, c) for j < w: X row-major from its first column (ldx),
-// Y row-major k×l, P column-major (ldp). Eight rows at a time: their 16 values of X sit in
+// Y row-major k×l, P column-major (ldp). Eight rows at a time: their kLanes values of X sit in
 // registers while every column of P is loaded, gets eight multiply-adds (Y broadcast) and is stored.
 inline void axpy_rows(const float* X, Index ldx, Index r0, Index r1, const float* Y, Index l, Index w, float* P, Index ldp) {
   constexpr int R = 8;
-  const Index w16 = w / 16 * 16;
+  const Index wv = w / kLanes * kLanes;
   Index i = r0;
   for (; i + R <= r1; i += R) {
     const float* y = Y + i * l;
     const float* x = X + i * ldx;
-    for (Index j = 0; j < w16; j += 16) {
-      F16 xr[R];
+    for (Index j = 0; j < wv; j += kLanes) {
+      FV xr[R];
 #pragma GCC unroll 8
-      for (int r = 0; r < R; ++r) load16(xr[r], x + r * ldx + j);
+      for (int r = 0; r < R; ++r) load(xr[r], x + r * ldx + j);
       for (Index c = 0; c < l; ++c) {
-        F16 z;
-        load16(z, P + c * ldp + j);
+        FV z;
+        load(z, P + c * ldp + j);
 #pragma GCC unroll 8
         for (int r = 0; r < R; ++r) z += xr[r] * y[r * l + c];
-        store16(P + c * ldp + j, z);
+        store(P + c * ldp + j, z);
       }
     }
-    for (Index j = w16; j < w; ++j)
+    for (Index j = wv; j < w; ++j)
       for (Index c = 0; c < l; ++c)
         for (int r = 0; r < R; ++r) P[c * ldp + j] += x[r * ldx + j] * y[r * l + c];
   }

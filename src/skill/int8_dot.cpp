@@ -1,16 +1,18 @@
-// The integer dot products (int8_dot.hpp). The VNNI kernels are compiled for AVX-512 VNNI whatever
-// the library's own flags and chosen at run time, so a library built for any CPU uses them where
-// present. Exactness: every partial sum is drained from its 32-bit lane before it could overflow.
+// The integer dot products (int8_dot.hpp). The AVX-512 VNNI and AVX2 kernels are compiled for their
+// instructions whatever the library's own flags and chosen at run time, so a library built for any
+// x86-64 CPU uses them where present. Exactness: every partial sum is drained from its 32-bit lane before it could overflow.
 #include "int8_dot.hpp"
 
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <utility>
+#include <vector>
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
-#define EIGENSKILL_HAVE_VNNI_KERNEL 1
+#define EIGENSKILL_X86_KERNELS 1
 #endif
 
 namespace eigenskill::detail {
@@ -30,6 +32,33 @@ ByteRegion flattened(const ByteRegion& r) {
   // (a margin of a segment below INT_MAX: the kernels' segment counters run past the row's end)
   if (r.rows <= 1 || r.row_stride != r.row_bytes || bytes > std::numeric_limits<int>::max() - kLaneSegment) return r;
   return {r.data, static_cast<std::ptrdiff_t>(bytes), 1, static_cast<int>(bytes)};
+}
+
+// Up to kMaxGroup columns per pass, the passes balanced (27 columns: 7 + 7 + 7 + 6); with energy
+// the first group also carries it (it may then have no columns). More columns per pass read the
+// pixels fewer times, but they stay in L1: with the accumulators in registers, 14 per pass measured
+// the same as 8 in predict (within 3%). group(g, E, q, out) sums g columns from q into out[0, g)
+// and, with E, Σ u(u − 128) and Σ u into out[g], out[g + 1] (Σ u² = the first + 128 × the second).
+constexpr int kMaxGroup = 8;
+template <typename Group>
+void in_passes(const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots, std::int64_t* energy,
+               Group&& group) {
+  constexpr int M = kMaxGroup;
+  int passes = (cols + M - 1) / M, c = 0;
+  if (energy) {  // the bytes are read once for both
+    std::int64_t d[M + 2] = {};
+    const int g = passes ? (cols + passes - 1) / passes : 0;
+    group(g, std::true_type{}, q, d);
+    for (int k = 0; k < g; ++k) dots[k] += d[k];
+    *energy += d[g] + 128 * d[g + 1];
+    c = g;
+    passes -= passes ? 1 : 0;
+  }
+  for (; c < cols; --passes) {
+    const int g = (cols - c + passes - 1) / passes;
+    group(g, std::false_type{}, q + static_cast<std::size_t>(c) * stride, dots + c);
+    c += g;
+  }
 }
 }  // namespace
 
@@ -54,7 +83,7 @@ void dot_portable(const ByteRegion& region, const std::int8_t* q, std::size_t co
   if (energy) *energy += e;
 }
 
-#ifdef EIGENSKILL_HAVE_VNNI_KERNEL
+#ifdef EIGENSKILL_X86_KERNELS
 namespace {
 #define VNNI __attribute__((target("avx512f,avx512bw,avx512vl,avx512vnni")))
 
@@ -140,11 +169,6 @@ VNNI void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, s
   drain<A>(acc, dots);
 }
 
-// Up to kMaxGroup columns per pass, the passes balanced (27 columns: 7 + 7 + 7 + 6); with E the
-// first group also carries the energy (it may then have no columns). More columns per pass read
-// the pixels fewer times, but they stay in L1: with the accumulators in registers, 14 per pass
-// measured the same as 8 in predict (within 3%).
-constexpr int kMaxGroup = 8;
 template <bool E, int... C>
 VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r, const std::int8_t* q,
                    std::size_t stride, std::int64_t* dots) {
@@ -152,28 +176,105 @@ VNNI void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r,
   ((g == C + first ? group<C + first, E>(r, q, stride, dots) : void()), ...);
 }
 
-VNNI void dot_vnni(const ByteRegion& region, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots,
-                   std::int64_t* energy) {
+void dot_vnni(const ByteRegion& region, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots,
+              std::int64_t* energy) {
   const ByteRegion r = flattened(region);
-  constexpr int M = kMaxGroup;
-  int passes = (cols + M - 1) / M, c = 0;
-  if (energy) {  // the bytes are read once for both
-    std::int64_t d[M + 2] = {};
-    const int g = passes ? (cols + passes - 1) / passes : 0;
-    group_of<true>(g, std::make_integer_sequence<int, M + 1>{}, r, q, stride, d);
-    for (int k = 0; k < g; ++k) dots[k] += d[k];
-    *energy += d[g] + 128 * d[g + 1];
-    c = g;
-    passes -= passes ? 1 : 0;
-  }
-  for (; c < cols; --passes) {
-    const int g = (cols - c + passes - 1) / passes;
-    group_of<false>(g, std::make_integer_sequence<int, M>{}, r, q + static_cast<std::size_t>(c) * stride, stride,
-                    dots + c);
-    c += g;
-  }
+  in_passes(q, stride, cols, dots, energy, [&](int g, auto e, const std::int8_t* qg, std::int64_t* out) {
+    constexpr bool E = decltype(e)::value;
+    group_of<E>(g, std::make_integer_sequence<int, kMaxGroup + (E ? 1 : 0)>{}, r, qg, stride, out);
+  });
 }
 #undef VNNI
+
+// AVX2 without VNNI: VPMADDUBSW would saturate (two products of 255 × −128 leave 16 bits), so the
+// pixels and entries are widened to 16 bits and multiplied pairwise into 32 bits (VPMADDWD).
+namespace avx2 {
+#define AVX2 __attribute__((target("avx2")))
+
+AVX2 inline std::int64_t lanes_sum(__m256i v) {
+  alignas(32) std::int32_t t[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(t), v);
+  std::int64_t s = 0;
+  for (const std::int32_t x : t) s += x;
+  return s;
+}
+
+// 32 pixels per step: a lane takes 4 products of ≤ 255 · 128 (and Σ u(u − 128) too), so 16,384
+// steps (512 KB) fit in 31 bits before a drain.
+constexpr int kStep = 32, kDrainSteps = 16384;
+
+// `steps` steps of 32 bytes, the accumulators copied in and out (kept in registers, as run above).
+template <int G, bool E>
+AVX2 __attribute__((noinline)) void run(__m256i* acc, const std::uint8_t* u, const std::int8_t* q, std::size_t stride,
+                                        int steps) {
+  constexpr int A = G + (E ? 2 : 0);
+  __m256i a[A];
+  for (int k = 0; k < A; ++k) a[k] = acc[k];
+  const __m256i bias = _mm256_set1_epi16(128), ones = _mm256_set1_epi16(1);
+  for (int s = 0; s < steps; ++s) {
+    const auto* up = reinterpret_cast<const __m128i*>(u + s * kStep);
+    const __m256i u0 = _mm256_cvtepu8_epi16(_mm_loadu_si128(up)), u1 = _mm256_cvtepu8_epi16(_mm_loadu_si128(up + 1));
+#pragma GCC unroll 16
+    for (int k = 0; k < G; ++k) {
+      const auto* qp = reinterpret_cast<const __m128i*>(q + k * stride + s * kStep);
+      const __m256i q0 = _mm256_cvtepi8_epi16(_mm_loadu_si128(qp)), q1 = _mm256_cvtepi8_epi16(_mm_loadu_si128(qp + 1));
+      a[k] = _mm256_add_epi32(a[k], _mm256_add_epi32(_mm256_madd_epi16(u0, q0), _mm256_madd_epi16(u1, q1)));
+    }
+    if constexpr (E) {
+      a[G] = _mm256_add_epi32(a[G], _mm256_add_epi32(_mm256_madd_epi16(u0, _mm256_sub_epi16(u0, bias)),
+                                                     _mm256_madd_epi16(u1, _mm256_sub_epi16(u1, bias))));
+      a[G + 1] = _mm256_add_epi32(a[G + 1], _mm256_madd_epi16(_mm256_add_epi16(u0, u1), ones));
+    }
+  }
+  for (int k = 0; k < A; ++k) acc[k] = a[k];
+}
+
+// G columns in one pass over the region, as group above; a row's last bytes short of a step are
+// summed one by one.
+template <int G, bool E>
+AVX2 void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, std::int64_t* dots) {
+  constexpr int A = G + (E ? 2 : 0);
+  __m256i acc[A];
+  for (int k = 0; k < A; ++k) acc[k] = _mm256_setzero_si256();
+  int since = 0;  // steps since the last drain
+  for (int y = 0; y < r.rows; ++y) {
+    const std::uint8_t* u = r.data + y * r.row_stride;
+    const std::int8_t* qy = q + static_cast<std::size_t>(y) * static_cast<std::size_t>(r.row_bytes);
+    const int steps = r.row_bytes / kStep;
+    for (int s0 = 0; s0 < steps; s0 += kDrainSteps) {
+      const int n = std::min(steps - s0, kDrainSteps);
+      if (since + n > kDrainSteps) {
+        for (int k = 0; k < A; ++k) dots[k] += lanes_sum(acc[k]), acc[k] = _mm256_setzero_si256();
+        since = 0;
+      }
+      run<G, E>(acc, u + s0 * kStep, qy + s0 * kStep, stride, n);
+      since += n;
+    }
+    for (int j = steps * kStep; j < r.row_bytes; ++j) {
+      for (int k = 0; k < G; ++k) dots[k] += u[j] * qy[k * stride + j];
+      if constexpr (E) dots[G] += u[j] * (u[j] - 128), dots[G + 1] += u[j];
+    }
+  }
+  for (int k = 0; k < A; ++k) dots[k] += lanes_sum(acc[k]);
+}
+
+template <bool E, int... C>
+AVX2 void group_of(int g, std::integer_sequence<int, C...>, const ByteRegion& r, const std::int8_t* q,
+                   std::size_t stride, std::int64_t* dots) {
+  constexpr int first = E ? 0 : 1;
+  ((g == C + first ? group<C + first, E>(r, q, stride, dots) : void()), ...);
+}
+#undef AVX2
+}  // namespace avx2
+
+void dot_avx2(const ByteRegion& region, const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots,
+              std::int64_t* energy) {
+  const ByteRegion r = flattened(region);
+  in_passes(q, stride, cols, dots, energy, [&](int g, auto e, const std::int8_t* qg, std::int64_t* out) {
+    constexpr bool E = decltype(e)::value;
+    avx2::group_of<E>(g, std::make_integer_sequence<int, kMaxGroup + (E ? 1 : 0)>{}, r, qg, stride, out);
+  });
+}
 }  // namespace
 #endif
 
@@ -182,14 +283,22 @@ const DotKernels& portable_dot_kernels() {
   return k;
 }
 
-const DotKernels& best_dot_kernels() {
-#ifdef EIGENSKILL_HAVE_VNNI_KERNEL
-  static const DotKernels vnni{dot_vnni, "avx512-vnni"};
-  static const bool have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512vnni");
-  if (have) return vnni;
+std::vector<const DotKernels*> cpu_dot_kernels() {
+  std::vector<const DotKernels*> all;
+#ifdef EIGENSKILL_X86_KERNELS
+  static const DotKernels vnni{dot_vnni, "avx512-vnni"}, avx2{dot_avx2, "avx2"};
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
+      __builtin_cpu_supports("avx512vnni"))
+    all.push_back(&vnni);
+  if (__builtin_cpu_supports("avx2")) all.push_back(&avx2);
 #endif
-  return portable_dot_kernels();
+  all.push_back(&portable_dot_kernels());
+  return all;
+}
+
+const DotKernels& best_dot_kernels() {
+  static const DotKernels& best = *cpu_dot_kernels().front();
+  return best;
 }
 
 }  // namespace eigenskill::detail

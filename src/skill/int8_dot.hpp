@@ -1,11 +1,12 @@
 // Internal: the integer dot products of the fixed-point projection — 8-bit pixels (unsigned)
 // times 8-bit eigenvector entries (signed), summed exactly in integers, so every kernel (AVX-512
-// VNNI, portable) gives the same sums and the same predictions. A 16-bit column is two 8-bit
+// VNNI, AVX2, portable) gives the same sums and the same predictions. A 16-bit column is two 8-bit
 // ones (split16): Σ u·q = 256 Σ u·h + Σ u·l, so one kind of pass serves both precisions.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace eigenskill::detail {
 
@@ -34,9 +35,10 @@ void dot_portable(const ByteRegion& r, const std::int8_t* q, std::size_t col_str
 
 struct DotKernels {
   DotKernel dot;
-  const char* name;  // "avx512-vnni" or "portable"
+  const char* name;  // "avx512-vnni", "avx2" or "portable"
 };
-const DotKernels& best_dot_kernels();  // AVX-512 VNNI where the CPU has it, else the portable ones
+const DotKernels& best_dot_kernels();  // the first of cpu_dot_kernels()
 const DotKernels& portable_dot_kernels();
+std::vector<const DotKernels*> cpu_dot_kernels();  // those this CPU runs, fastest first, portable last
 
 }  // namespace eigenskill::detail
