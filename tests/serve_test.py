@@ -63,6 +63,13 @@ if CASE == "stdin":
     assert "no_such_image.png" in answers[1]["error"], answers[1]
     assert answers[9]["id"] == "frame-7" and answers[9]["action"] == expected[0]["action"], answers[9]
     assert answers[10]["status"] == "info" and answers[10]["outputs"] == ["dx", "dy", "dth"], answers[10]
+    # a helper thread for each projection (--online-threads 2): the same answers, bit for bit
+    p2 = subprocess.run([E, "serve", "--model", m, "--online-threads", "2"], input="\n".join(lines) + "\n",
+                        capture_output=True, text=True, timeout=60)
+    assert p2.returncode == 0 and p2.stdout == p.stdout, p2.stderr
+    p3 = subprocess.run([E, "serve", "--model", m, "--online-threads", "3"], input="", capture_output=True, text=True,
+                        timeout=60)
+    assert p3.returncode != 0 and "online threads" in p3.stderr and "1 (" in p3.stderr, p3.stderr
     # EOF ends the server cleanly, and a last line without a newline is still answered
     p = subprocess.run([E, "serve", "--model", m], input=frames[0], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and json.loads(p.stdout) == expected[0], p.stdout

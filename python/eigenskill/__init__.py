@@ -31,11 +31,14 @@ from ._eigenskill import (  # noqa: F401
     SimError,
     SkillModel,
     __version__,
+    online_threads,
     option_table,
     run_servo,
+    set_online_threads,
 )
 
 __all__ = [
     "BsplineController", "Cell", "DatasetError", "Eigenspace", "Error", "Frame", "ImageError", "ModelFileError",
-    "NumericalError", "OptionError", "Prediction", "SimError", "SkillModel", "option_table", "run_servo",
+    "NumericalError", "OptionError", "Prediction", "SimError", "SkillModel", "online_threads", "option_table",
+    "run_servo", "set_online_threads",
 ]

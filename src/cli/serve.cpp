@@ -33,6 +33,7 @@ void on_signal(int) {
 
 struct ServeArgs {
   std::string model, listen;
+  int online_threads = 1;
 };
 
 // Answers one request line (stateless: every client shares the model and one Prediction buffer).
@@ -163,6 +164,7 @@ int listen_on(const std::string& spec, std::string& unix_path) {
 }
 
 void run(const ServeArgs& a) {
+  set_online_threads(a.online_threads);
   Answerer answerer(a.model);
   if (::pipe2(g_wake, O_CLOEXEC | O_NONBLOCK) != 0) throw Error("serve: cannot create a pipe");
   struct sigaction sa{};
@@ -208,6 +210,10 @@ void register_serve(CLI::App* s) {
   s->add_option("--listen", a->listen,
                 "serve a local socket instead of stdin/stdout: unix:PATH or tcp:127.0.0.1:PORT (loopback only; "
                 "port 0 picks a free one)");
+  s->add_option("--online-threads", a->online_threads,
+                "threads per prediction: 1, or 2 to split each projection with a helper thread (same answers, "
+                "bit for bit; the helper spins 1 ms after each request, then sleeps)")
+      ->capture_default_str();
   s->footer("Requests, one per line: IMAGE [IMAGE …] [values v1,v2,…] | values v1,v2,… | "
             "{\"id\": …, \"images\": [..], \"values\": [..]} | info. Answers: one JSON line each, as predict --json "
             "(docs/serve.md). EOF or SIGTERM ends the server.");

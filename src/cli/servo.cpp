@@ -17,7 +17,7 @@ namespace {
 struct ServoArgs {
   CellArgs cell;
   std::string model, start, tolerance, trace, robot;
-  int trials = 0, max_steps = 20;
+  int trials = 0, max_steps = 20, online_threads = 1;
   double range_scale = 0.8, gain = 1.0, stop_fraction = 1.0, robot_timeout = 30;
   bool json = false, no_confirm = false;
 };
@@ -106,6 +106,7 @@ std::string joined(const Eigen::VectorXd& v) {
 }
 
 void run(const ServoArgs& a) {
+  set_online_threads(a.online_threads);
   const SkillModel m = SkillModel::load(a.model);
   if (a.trials < 0) throw UsageError("--trials must be >= 1");
   if (!a.trace.empty()) fs::create_directories(a.trace);
@@ -171,6 +172,9 @@ void register_servo(CLI::App* s) {
   s->add_flag("--no-confirm", a->no_confirm, "stop without the cell's own check (hole: the force check of the insertion)");
   s->add_option("--trace", a->trace, "folder for per-trial traces (CSV + image strips, Fig. 12) and servo.json");
   s->add_flag("--json", a->json, "JSON output");
+  s->add_option("--online-threads", a->online_threads,
+                "threads per prediction: 1, or 2 to split each projection with a helper thread (same answers, bit for bit)")
+      ->capture_default_str();
   s->callback([a] { run(*a); });
 }
 

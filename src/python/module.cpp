@@ -9,6 +9,8 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <sstream>
 
@@ -503,6 +505,18 @@ PYBIND11_MODULE(_eigenskill, mod) {
         return out;
       },
       "the options SkillModel.fit takes: name, kind, default, help");
+
+  mod.def(
+      "set_online_threads",
+      [](int threads, double spin_us) {
+        if (!(spin_us >= 0 && spin_us <= 1e9))
+          throw OptionError("spin_us", std::to_string(spin_us) + "; 0 to 1e9 microseconds");
+        set_online_threads(threads, std::chrono::microseconds(static_cast<long long>(std::ceil(spin_us))));
+      },
+      py::arg("threads"), py::kw_only(), py::arg("spin_us") = 1000.0,
+      "1 or 2 threads for each projection of predict (2: the pass over the eigenvectors split with a helper "
+      "thread that spins spin_us after each call, then sleeps); the results are bit-identical either way");
+  mod.def("online_threads", &online_threads, "the threads each projection uses: 1 or 2");
 
   // ---- the simulated cell
   py::class_<Frame>(mod, "Frame", "One sensor pattern: the images and the sensor values of a time step.")

@@ -83,6 +83,32 @@ def test_predict_equals_the_command_line_bit_for_bit(data, tmp_path):
     assert np.array_equal(batch["action"], np.array([[c["action"]["dx"], c["action"]["dy"]] for c in cli]))
 
 
+def test_two_online_threads_predict_the_bits_of_one(data):
+    _, images, labels = data
+    big = np.stack([np.kron(img, np.ones((4, 4), np.uint8)) for img in images])  # 192×144: the projection is shared
+    m = es.SkillModel.fit(images=big, outputs=labels, output_names=["dx", "dy"], components=4, basis=[7, 7, 5, 5])
+    assert es.online_threads() == 1
+    want = [m.predict(img) for img in big[:20]]
+    try:
+        es.set_online_threads(2)
+        assert es.online_threads() == 2
+        for img, w in zip(big[:20], want):
+            p = m.predict(img)
+            assert p.action_dict == w.action_dict and list(p.components) == list(w.components)
+            assert p.residual == w.residual and p.distance == w.distance
+        es.set_online_threads(2, spin_us=0)  # the helper asleep between calls
+        assert m.predict(big[3]).action_dict == want[3].action_dict
+    finally:
+        es.set_online_threads(1)
+    for bad in (0, 3):
+        with pytest.raises(es.OptionError, match="online threads"):
+            es.set_online_threads(bad)
+    for bad in (-1.0, float("nan"), 1e30):
+        with pytest.raises(es.OptionError, match="spin_us"):
+            es.set_online_threads(2, spin_us=bad)
+    assert es.online_threads() == 1
+
+
 def test_wrong_shapes_and_dtypes_get_clear_errors(data):
     folder, images, labels = data
     m = es.SkillModel.fit(str(folder), components=3, basis=[7, 7, 5])
