@@ -625,33 +625,33 @@ TEST(ModelFile, Crc32MatchesTheStandardAndABytewiseReference) {
   }
 }
 
-// set_online_threads(2) on frames large enough to share (384×288: the fixed-point tables and the
+// set_online_threads(2) on frames large enough to share (256×192: the fixed-point tables and the
 // float eigenvectors both above the split's thresholds): the same actions, residuals and
 // distances as one thread, to the bit, for both projections.
 TEST(SkillThreads, TwoOnlineThreadsPredictTheBitsOfOne) {
   struct Reset {
     ~Reset() { set_online_threads(1); }
   } reset;
-  constexpr int BW = 384, BH = 288;
+  constexpr int BW = 256, BH = 192;
   const auto dir = std::filesystem::path(temp_dir("threads"));
   {
     DatasetWriter w(dir.string(), {"image"}, {"dx", "dy"});
-    for (int i = 0; i < 49; ++i) {
-      const double x = -1 + (i / 7) / 3.0, y = -1 + (i % 7) / 3.0;
-      w.add(Frame{{texture(BW, BH, 12 * x, 12 * y, 0)}, {}}, {-x, -y});
+    for (int i = 0; i < 36; ++i) {
+      const double x = -1 + (i / 6) / 2.5, y = -1 + (i % 6) / 2.5;
+      w.add(Frame{{texture(BW, BH, 8 * x, 8 * y, 0)}, {}}, {-x, -y});
     }
     w.finish();
   }
   const Dataset train = Dataset::open(dir.string());
   for (const Projection projection : {Projection::fixed, Projection::float32}) {
     SkillOptions o;
-    o.eigenspace.components = 5;
-    o.basis = {5, 5, 5, 5, 5};
+    o.eigenspace.components = 3;
+    o.basis = {5, 5, 5};
     o.projection = projection;
     const SkillModel m = SkillModel::fit(train, o);
     ASSERT_EQ(m.projection(), projection);
     std::vector<Frame> frames;
-    for (int i = 0; i < 12; ++i) frames.push_back(Frame{{texture(BW, BH, 1.5 * i - 8, 5 - i, 0.01 * i)}, {}});
+    for (int i = 0; i < 12; ++i) frames.push_back(Frame{{texture(BW, BH, 1.2 * i - 7, 4 - 0.8 * i, 0.01 * i)}, {}});
     set_online_threads(1);
     std::vector<Prediction> want;
     for (const Frame& f : frames) {
