@@ -27,8 +27,10 @@ test: build
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer. Without the Python module:
 # /usr/bin/python3 is not built with ASan, so an instrumented extension cannot be loaded into it.
+# Debug (assertions on, Eigen's included) at -O1, as ASan's authors advise: Eigen at -O0 made the
+# tests take 29 minutes on a 2-core VM.
 asan: deps
-	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DEIGENSKILL_SANITIZE=ON -DEIGENSKILL_NATIVE=OFF -DEIGENSKILL_PYTHON=OFF >/dev/null
+	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" -DCMAKE_C_FLAGS_DEBUG="-g -O1" -DEIGENSKILL_SANITIZE=ON -DEIGENSKILL_NATIVE=OFF -DEIGENSKILL_PYTHON=OFF >/dev/null
 	@cmake --build $(ASAN_BUILD) -j $(JOBS) -- --no-print-directory
 	@cd $(ASAN_BUILD) && LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp ASAN_OPTIONS=detect_leaks=1 \
 	  ctest --output-on-failure -j $(JOBS) -LE slow
