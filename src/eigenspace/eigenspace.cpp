@@ -142,9 +142,10 @@ using detail::simd::kDotColumns;
 using detail::simd::kLanes;
 
 // Float lanes over blocks of kSpan values, the blocks added in double: a lane then sums
-// kSpan / kLanes terms (64 to 256) instead of m / kLanes, so ‖x − m‖² − ‖p‖² keeps a small residual beside a large ‖x − m‖
-// (measured at 27,648 values: errors up to 4.6e-7 ‖x − m‖² with whole-pattern float lanes,
-// ≤ 2.6e-8 ‖x − m‖² so). The double sums cost a few additions per block.
+// kSpan / kLanes terms (64 to 256) instead of m / kLanes, so ‖x − m‖² − ‖p‖² keeps a small
+// residual beside a large ‖x − m‖ (measured at 27,648 values with 16 lanes: errors up to
+// 4.6e-7 ‖x − m‖² with whole-pattern float lanes, ≤ 2.6e-8 ‖x − m‖² so). The double sums cost a
+// few additions per block.
 constexpr Index kSpan = 64 * 16;
 
 inline void add_lanes(double* d, const FV& v) {
@@ -200,32 +201,29 @@ void centred_dots_n(int n, std::integer_sequence<int, C...>, const float* x, con
 // Below this many eigenvector values a pass is too short to share with the helper thread.
 constexpr Index kSharedPass = Index{1} << 16;
 
-// p = Aᵀ(x − m) (cols values) and ‖x − m‖²; basis is [A | m], column-major. In two halves of x
-// (detail::halves: the second on the helper thread when set_online_threads(2) is in effect),
-// always the same halves, added in order.
-void centred_products(const float* x, const float* basis, Index m, Index cols, double* p, double& dd) {
+// The centred dots of x's values [j0, j1) with every column, and their ‖x − m‖².
+void centred_pass(const float* x, const float* basis, Index m, Index cols, Index j0, Index j1, double* p, double& dd) {
   const float* mean = basis + cols * m;
-  const Index split = m / 2 / kSpan * kSpan;
-  double part[2][kMaxComponents], part_dd[2] = {};
-  auto half = [&](int h) {
-    const Index j0 = h ? split : 0, j1 = h ? m : split;
-    if (cols == 0) {
-      double s = 0;
-      for (Index j = j0; j < j1; ++j) s += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
-      part_dd[h] = s;
-    }
-    for (Index c0 = 0; c0 < cols; c0 += kDotColumns) {
-      const int n = static_cast<int>(std::min<Index>(kDotColumns, cols - c0));
-      centred_dots_n(n, std::make_integer_sequence<int, kDotColumns>{}, x, mean, basis + c0 * m, m, j0, j1, m, c0 == 0,
-                     part[h] + c0, part_dd[h]);
-    }
-  };
-  if (m * cols >= kSharedPass) {
-    detail::halves(half);
-  } else {
-    half(0);
-    half(1);
+  if (cols == 0) {
+    dd = 0;
+    for (Index j = j0; j < j1; ++j) dd += static_cast<double>(x[j] - mean[j]) * (x[j] - mean[j]);
   }
+  for (Index c0 = 0; c0 < cols; c0 += kDotColumns) {
+    const int n = static_cast<int>(std::min<Index>(kDotColumns, cols - c0));
+    centred_dots_n(n, std::make_integer_sequence<int, kDotColumns>{}, x, mean, basis + c0 * m, m, j0, j1, m, c0 == 0,
+                   p + c0, dd);
+  }
+}
+
+// p = Aᵀ(x − m) (cols values) and ‖x − m‖²; basis is [A | m], column-major. A long pass in two
+// halves of x (detail::halves: the second on the helper thread when set_online_threads(2) is in
+// effect), always the same halves, added in order: the bits do not depend on the setting.
+void centred_products(const float* x, const float* basis, Index m, Index cols, double* p, double& dd) {
+  if (m * cols < kSharedPass) return centred_pass(x, basis, m, cols, 0, m, p, dd);
+  const Index split = m / 2 / kSpan * kSpan;
+  double part[2][kMaxComponents], part_dd[2];
+  auto half = [&](int h) { centred_pass(x, basis, m, cols, h ? split : 0, h ? m : split, part[h], part_dd[h]); };
+  detail::halves(half);
   for (Index c = 0; c < cols; ++c) p[c] = part[0][c] + part[1][c];
   dd = part_dd[0] + part_dd[1];
 }

@@ -1,6 +1,7 @@
 // The integer dot products (int8_dot.hpp). The AVX-512 VNNI and AVX2 kernels are compiled for their
 // instructions whatever the library's own flags and chosen at run time, so a library built for any
-// x86-64 CPU uses them where present. Exactness: every partial sum is drained from its 32-bit lane before it could overflow.
+// x86-64 CPU uses them where present. Exactness: every partial sum is drained from its 32-bit lane
+// before it could overflow.
 #include "int8_dot.hpp"
 
 #include <algorithm>
