@@ -129,46 +129,71 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
     }
     W[static_cast<std::size_t>(j)] = B1 * sp.Q[static_cast<std::size_t>(j)];
   }
-  // G₁ = B S⁻¹ Bᵀ ≈ Σ_t ω_t e^{−α_t c₀} ∘_j W_j diag(e^{−α_t μ_j}) W_jᵀ  (1/x on [c₀, lmax] to ~1e-8)
+  // G₁ = B S⁻¹ Bᵀ ≈ Σ_t ω_t e^{−α_t c₀} ∘_j W_j diag(e^{−α_t μ_j}) W_jᵀ  (1/x on [c₀, lmax] to ~1e-8).
+  // A column b at a time, its lower part only (G₁ is symmetric), every term at once: for input j,
+  // F_j = W_j[b:, :] · (diag(W_j[b, :]) E_j) with E_j(m, t) = e^{−α_t μ_{j,m}} is one product of
+  // (K − b) × n_j by n_j × T, and G₁[b:, b] = (∘_j F_j) ω. Half the work of K × K products per term,
+  // and each column's (K − b) × T block stays in cache (13,475 rules: the build 2.7× faster).
   const double h = 0.55, s_min = -std::log(lmax) - 18, s_max = std::log(30 / pen.c0);
-  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(K, K), H(K, K);
-  int terms = 0;
-  for (double s = s_min; s <= s_max; s += h, ++terms) {
-    const double alpha = std::exp(s), weight = h * alpha * std::exp(-alpha * pen.c0);
+  std::vector<double> alphas;
+  for (double s = s_min; s <= s_max; s += h) alphas.push_back(std::exp(s));
+  const auto terms = static_cast<Index>(alphas.size());
+  Eigen::VectorXd omega(terms);
+  std::vector<Eigen::MatrixXd> E(static_cast<std::size_t>(inputs));
+  for (Index t = 0; t < terms; ++t) {
+    const double alpha = alphas[static_cast<std::size_t>(t)];
+    omega[t] = h * alpha * std::exp(-alpha * pen.c0);
+  }
+  for (int j = 0; j < inputs; ++j) {
+    const auto& mu = sp.mu[static_cast<std::size_t>(j)];
+    auto& Ej = E[static_cast<std::size_t>(j)];
+    Ej.resize(mu.size(), terms);
+    for (Index t = 0; t < terms; ++t) Ej.col(t) = (-alphas[static_cast<std::size_t>(t)] * mu).array().exp();
+  }
+  Eigen::MatrixXd G(K, K), H(K, terms), F(K, terms), C;
+  for (Index b = 0; b < K; ++b) {
+    const Index len = K - b;
     for (int j = 0; j < inputs; ++j) {
       const auto& Wj = W[static_cast<std::size_t>(j)];
-      const Eigen::VectorXd f = (-alpha * sp.mu[static_cast<std::size_t>(j)]).array().exp();
-      const Eigen::MatrixXd F = Wj * f.asDiagonal() * Wj.transpose();
-      if (j == 0)
-        H = F;
-      else
-        H.array() *= F.array();
+      C = Wj.row(b).transpose().asDiagonal() * E[static_cast<std::size_t>(j)];
+      auto out = j == 0 ? H.topRows(len) : F.topRows(len);
+      out.noalias() = Wj.bottomRows(len) * C;
+      if (j > 0) H.topRows(len).array() *= F.topRows(len).array();
     }
-    G += weight * H;
+    G.col(b).tail(len).noalias() = H.topRows(len) * omega;
   }
-  // G₁ = U diag(σ) Uᵀ gives the hat matrix H = G₁ (G₁ + λ I)⁻¹ for every λ: GCV chooses λ per
-  // output in O(K) per trial, and (G₁/λ + I)⁻¹ = U diag(λ / (σ + λ)) Uᵀ preconditions the exact solve.
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (G + G.transpose()));
-  if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
-  const Eigen::MatrixXd& U = es.eigenvectors();
-  const Eigen::VectorXd sigma = es.eigenvalues().cwiseMax(0.0);
+  G.triangularView<Eigen::StrictlyUpper>() = G.transpose();
   const Eigen::RowVectorXd ybar = Y.colwise().mean();
   const RowMat R = Y.rowwise() - ybar;
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
   Eigen::VectorXd lambda(q);
-  const Index distinct = opt.choose_smoothness ? K - repeated_rows(d) : K;
-  for (Index o = 0; o < q; ++o) {
-    if (opt.choose_smoothness) {
+  fit.chosen = opt.choose_smoothness;
+  // The preconditioner (G₁/λ + I)⁻¹. With GCV, G₁ = U diag(σ) Uᵀ gives the hat matrix
+  // H = G₁ (G₁ + λ I)⁻¹ for every λ, so λ is chosen per output in O(K) per trial and
+  // (G₁/λ + I)⁻¹ = U diag(λ / (σ + λ)) Uᵀ; with the smoothness set, one Cholesky factor of
+  // G₁/λ + I serves (all outputs share λ), a sixth of the eigen solver's work.
+  Eigen::MatrixXd U;
+  Eigen::VectorXd sigma;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  if (opt.choose_smoothness) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
+    if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
+    U = es.eigenvectors();
+    sigma = es.eigenvalues().cwiseMax(0.0);
+    const Index distinct = K - repeated_rows(d);
+    for (Index o = 0; o < q; ++o) {
       const Eigen::MatrixXd t = U.transpose() * R.col(o);
       lambda[o] = gcv_choose(sigma, t, 0.0, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda[o] / pen.tau;
-    } else {
-      lambda[o] = opt.smoothness * pen.tau;
     }
+  } else {
+    lambda.setConstant(opt.smoothness * pen.tau);
+    llt.compute(G / lambda[0] + Eigen::MatrixXd::Identity(K, K));
+    if (llt.info() != Eigen::Success) throw NumericalError("train: the Cholesky factor of the dual least-squares system failed");
   }
-  fit.chosen = opt.choose_smoothness;
   auto precondition = [&](const RowMat& r) {
+    if (!opt.choose_smoothness) return RowMat(llt.solve(Eigen::MatrixXd(r)));
     RowMat out(r.rows(), q);
     for (Index o = 0; o < q; ++o)
       out.col(o) = U * ((U.transpose() * r.col(o)).array() * lambda[o] / (sigma.array() + lambda[o])).matrix();

@@ -200,8 +200,10 @@ AVX2 inline std::int64_t lanes_sum(__m256i v) {
   return s;
 }
 
-// 32 pixels per step: a lane takes 4 products of ≤ 255 · 128 (and Σ u(u − 128) too), so 16,384
-// steps (512 KB) fit in 31 bits before a drain.
+// 32 pixels per step: a lane takes 4 products of ≤ 255 · 128, so 16,384 steps (512 KB) fit in
+// 31 bits before a drain. Σ u² is summed directly, in two accumulators (one per half of the step):
+// a lane takes 2 · 255² per step, 16,384 steps 2,130,739,200 < 2³¹ (the VNNI form Σ u(u − 128)
+// + 128 Σ u cost this kernel five more instructions per step).
 constexpr int kStep = 32, kDrainSteps = 16384;
 
 // `steps` steps of 32 bytes, the accumulators copied in and out (kept in registers, as run above).
@@ -211,7 +213,6 @@ AVX2 __attribute__((noinline)) void run(__m256i* acc, const std::uint8_t* u, con
   constexpr int A = G + (E ? 2 : 0);
   __m256i a[A];
   for (int k = 0; k < A; ++k) a[k] = acc[k];
-  const __m256i bias = _mm256_set1_epi16(128), ones = _mm256_set1_epi16(1);
   for (int s = 0; s < steps; ++s) {
     const auto* up = reinterpret_cast<const __m128i*>(u + s * kStep);
     const __m256i u0 = _mm256_cvtepu8_epi16(_mm_loadu_si128(up)), u1 = _mm256_cvtepu8_epi16(_mm_loadu_si128(up + 1));
@@ -222,16 +223,24 @@ AVX2 __attribute__((noinline)) void run(__m256i* acc, const std::uint8_t* u, con
       a[k] = _mm256_add_epi32(a[k], _mm256_add_epi32(_mm256_madd_epi16(u0, q0), _mm256_madd_epi16(u1, q1)));
     }
     if constexpr (E) {
-      a[G] = _mm256_add_epi32(a[G], _mm256_add_epi32(_mm256_madd_epi16(u0, _mm256_sub_epi16(u0, bias)),
-                                                     _mm256_madd_epi16(u1, _mm256_sub_epi16(u1, bias))));
-      a[G + 1] = _mm256_add_epi32(a[G + 1], _mm256_madd_epi16(_mm256_add_epi16(u0, u1), ones));
+      a[G] = _mm256_add_epi32(a[G], _mm256_madd_epi16(u0, u0));
+      a[G + 1] = _mm256_add_epi32(a[G + 1], _mm256_madd_epi16(u1, u1));
     }
   }
   for (int k = 0; k < A; ++k) acc[k] = a[k];
 }
 
-// G columns in one pass over the region, as group above; a row's last bytes short of a step are
-// summed one by one.
+// The lanes into dots, both Σ u² accumulators (k ≥ G) into dots[G].
+template <int G, int A>
+AVX2 inline void drain(__m256i* acc, std::int64_t* dots) {
+  for (int k = 0; k < A; ++k) {
+    dots[std::min(k, G)] += lanes_sum(acc[k]);
+    acc[k] = _mm256_setzero_si256();
+  }
+}
+
+// G columns in one pass over the region, as group above, but with E Σ u² in dots[G] (and 0 in
+// dots[G + 1]); a row's last bytes short of a step are summed one by one.
 template <int G, bool E>
 AVX2 void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, std::int64_t* dots) {
   constexpr int A = G + (E ? 2 : 0);
@@ -244,19 +253,16 @@ AVX2 void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, s
     const int steps = r.row_bytes / kStep;
     for (int s0 = 0; s0 < steps; s0 += kDrainSteps) {
       const int n = std::min(steps - s0, kDrainSteps);
-      if (since + n > kDrainSteps) {
-        for (int k = 0; k < A; ++k) dots[k] += lanes_sum(acc[k]), acc[k] = _mm256_setzero_si256();
-        since = 0;
-      }
+      if (since + n > kDrainSteps) drain<G, A>(acc, dots), since = 0;
       run<G, E>(acc, u + s0 * kStep, qy + s0 * kStep, stride, n);
       since += n;
     }
     for (int j = steps * kStep; j < r.row_bytes; ++j) {
       for (int k = 0; k < G; ++k) dots[k] += u[j] * qy[k * stride + j];
-      if constexpr (E) dots[G] += u[j] * (u[j] - 128), dots[G + 1] += u[j];
+      if constexpr (E) dots[G] += u[j] * u[j];
     }
   }
-  for (int k = 0; k < A; ++k) dots[k] += lanes_sum(acc[k]);
+  drain<G, A>(acc, dots);
 }
 
 template <bool E, int... C>
