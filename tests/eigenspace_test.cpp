@@ -331,6 +331,56 @@ TEST(Eigenspace, BadInputIsRefusedWithAReason) {
   EXPECT_THROW(e.project(Eigen::VectorXd::Zero(4)), Error);
 }
 
+// fit_rows: the folds of a cross-validation from one Gram matrix give what fitting each fold's
+// rows gives, in double and float; the Gram matrix is made on the first call only; the
+// covariance route (m < k) fits the rows themselves (bit-identical); a row outside X is refused.
+TEST(Eigenspace, FitRowsOfFoldsMatchesFittingTheirRows) {
+  const RowMatrixD X = spectrum_data(120, 400, 12);
+  Eigen::MatrixXd gram;
+  for (int fold = 0; fold < 3; ++fold) {
+    std::vector<Eigen::Index> rows;
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+      if (i % 3 != fold) rows.push_back(i);
+    RowMatrixD Xf(static_cast<Eigen::Index>(rows.size()), X.cols());
+    for (std::size_t t = 0; t < rows.size(); ++t) Xf.row(static_cast<Eigen::Index>(t)) = X.row(rows[t]);
+    const auto want = EigenspaceD::fit(Xf, with(Solver::automatic, 7));
+    const auto got = EigenspaceD::fit_rows(X, rows, with(Solver::automatic, 7), gram);
+    ASSERT_EQ(gram.rows(), X.rows());
+    EXPECT_EQ(got.samples(), want.samples());
+    EXPECT_LE(largest_principal_angle(got.eigenvectors(), want.eigenvectors()), 1e-9) << fold;
+    EXPECT_LE((got.eigenvectors() - want.eigenvectors()).cwiseAbs().maxCoeff(), 1e-9) << "sign convention";
+    EXPECT_LE((got.mean() - want.mean()).cwiseAbs().maxCoeff(), 1e-12);
+    for (int j = 0; j < 7; ++j) EXPECT_NEAR(got.eigenvalues()[j], want.eigenvalues()[j], 1e-9 * want.eigenvalues()[0]);
+    ASSERT_EQ(got.spectrum().size(), want.spectrum().size());
+    EXPECT_LE((got.spectrum() - want.spectrum()).cwiseAbs().maxCoeff(), 1e-9 * want.spectrum()[0]);
+    EXPECT_NEAR(got.total_variance(), want.total_variance(), 1e-10 * want.total_variance());
+    // float: the Gram matrix in float products, as fit() makes it
+    const Eigenspace::RowMatrix Xs = X.cast<float>(), Xfs = Xf.cast<float>();
+    Eigen::MatrixXd gram_f;
+    const auto wf = Eigenspace::fit(Xfs, with(Solver::automatic, 7));
+    const auto gf = Eigenspace::fit_rows(Xs, rows, with(Solver::automatic, 7), gram_f);
+    EXPECT_LE(largest_principal_angle(gf.eigenvectors().cast<double>(), wf.eigenvectors().cast<double>()), 1e-4) << fold;
+    EXPECT_NEAR(gf.eigenvalues()[6], wf.eigenvalues()[6], 1e-4 * wf.eigenvalues()[0]);
+  }
+  const Eigen::MatrixXd kept = gram;
+  const std::vector<Eigen::Index> some = {0, 5, 9, 14, 3, 77, 100, 101, 55, 56, 57, 2};
+  EigenspaceD::fit_rows(X, some, with(Solver::exact, 3), gram);
+  EXPECT_TRUE((gram.array() == kept.array()).all()) << "made once, then reused";
+  // m < k: the covariance route, the rows fitted as they are
+  const RowMatrixD tall = spectrum_data(90, 20, 4);
+  const std::vector<Eigen::Index> half = {1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31, 33, 35, 37, 39,
+                                          41, 43, 45, 47, 49, 51, 53, 55, 57, 59};
+  RowMatrixD Th(30, 20);
+  for (int t = 0; t < 30; ++t) Th.row(t) = tall.row(half[static_cast<std::size_t>(t)]);
+  Eigen::MatrixXd unused;
+  const auto a = EigenspaceD::fit_rows(tall, half, with(Solver::exact, 4), unused), b = EigenspaceD::fit(Th, with(Solver::exact, 4));
+  EXPECT_TRUE((a.basis().array() == b.basis().array()).all());
+  EXPECT_EQ(unused.size(), 0);
+  EXPECT_THROW(EigenspaceD::fit_rows(X, {0, 1, 120}, with(Solver::exact, 1), gram), Error);
+  EXPECT_THROW(EigenspaceD::fit_rows(X, {0, -1, 2}, with(Solver::exact, 1), gram), Error);
+  EXPECT_THROW(EigenspaceD::fit_rows(X, {4}, with(Solver::exact, 1), gram), Error);  // one pattern
+}
+
 // set_online_threads(2): the float projection's pass split over the caller and a helper thread
 // gives the bits of the single-threaded pass — for lengths on and off the split's 1,024-value
 // blocks, with the helper spinning or asleep (spin 0: every call wakes it, or runs both halves

@@ -26,10 +26,15 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "eigenskill/error.hpp"
 
 namespace eigenskill {
+namespace detail {
+template <typename T>
+struct SolverOutput;
+}
 
 enum class Solver { automatic, exact, jacobi, randomized, krylov, gha };
 inline constexpr int kMaxComponents = 256;  // project() keeps its result on the stack
@@ -84,6 +89,15 @@ class BasicEigenspace {
   // bad options or n > min(k−1, m), Error for k < 2 or non-finite data, NumericalError when the
   // eigen solver fails.
   static BasicEigenspace fit(const Eigen::Ref<const RowMatrix>& X, const EigenspaceOptions& options);
+  // The eigenspace of the patterns X(rows, :), as fit() of those rows gives it to rounding, for
+  // many subsets of one X (the folds of a cross-validation): give every call on one X and options
+  // the same `gram`, empty at first. Where fit() takes the exact solver's Gram path for X (more
+  // values than patterns), a subset's Gram matrix is a principal submatrix of X's centred Gram
+  // matrix, re-centred on the subset's mean, so that is made once (into `gram`) and a subset then
+  // costs its own small eigenproblem and one product; otherwise the subset's rows are fitted.
+  // Throws as fit(), and Error for a row outside X.
+  static BasicEigenspace fit_rows(const Eigen::Ref<const RowMatrix>& X, const std::vector<Eigen::Index>& rows,
+                                  const EigenspaceOptions& options, Eigen::MatrixXd& gram);
   static BasicEigenspace fit_stream(PatternStream<T>& source, const EigenspaceOptions& options,
                                     Eigen::Index batch_rows = 64);
   // Rebuilds a fitted eigenspace (model loading) from basis = [a_1 … a_n | m] (m × (n+1)); the
@@ -119,6 +133,9 @@ class BasicEigenspace {
   T residual(const Eigen::Ref<const Vector>& x) const;
 
  private:
+  // The eigenspace of a solver's output for k patterns of the given mean and total variance.
+  static BasicEigenspace made(detail::SolverOutput<T> out, const Eigen::VectorXd& mean, double total_variance,
+                              Eigen::Index k);
   // Takes the solver's orthonormal A and the mean: sign convention, basis, Aᵀm.
   void finish(Matrix vectors, const Vector& mean, Eigen::Index k);
   void finish_basis();

@@ -44,24 +44,34 @@ std::string EigenspaceSummary::brief() const {
   return solver + ": " + to_string(termination) + " (" + message + "), " + std::to_string(passes) + " passes over the patterns";
 }
 
-template <typename T>
-BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X, const EigenspaceOptions& opt) {
-  if (auto bad = opt.check()) throw *bad;
-  const Index k = X.rows(), m = X.cols(), n = opt.components;
+namespace {
+// Refuses k patterns of m values too few for n components.
+void check_sizes(Index k, Index m, Index n) {
   if (k < 2) throw Error("eigenspace: need at least 2 patterns, got " + std::to_string(k));
   if (n > std::min(k - 1, m))
     throw OptionError("EigenspaceOptions.components",
                       std::to_string(n) + " components need more than " + std::to_string(std::min(k - 1, m)) +
                           " (k−1 = " + std::to_string(k - 1) + " patterns, m = " + std::to_string(m) +
                           " values); use fewer components");
+}
+
+// The solver fit() runs on k patterns of m values. automatic: exact up to 1,000 patterns (or
+// values); beyond, block Krylov — at 2,000 × 76,800 it is faster than the power-iteration range
+// finder and 6× more accurate (bench/compare.sh)
+Solver resolved(Solver s, Index k, Index m) {
+  return s != Solver::automatic ? s : std::min(k, m) <= 1000 ? Solver::exact : Solver::krylov;
+}
+}  // namespace
+
+template <typename T>
+BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X, const EigenspaceOptions& opt) {
+  if (auto bad = opt.check()) throw *bad;
+  const Index k = X.rows(), m = X.cols();
+  check_sizes(k, m, opt.components);
   const detail::ColumnStats stats = detail::column_stats(X);
   detail::check_finite_rows(stats.finite);
-  Solver s = opt.solver;
-  // automatic: exact up to 1,000 patterns (or values); beyond, block Krylov — at 2,000 × 76,800 it
-  // is faster than the power-iteration range finder and 6× more accurate (bench/compare.sh)
-  if (s == Solver::automatic) s = std::min(k, m) <= 1000 ? Solver::exact : Solver::krylov;
   detail::SolverOutput<T> out;
-  switch (s) {
+  switch (resolved(opt.solver, k, m)) {
     case Solver::automatic:
     case Solver::exact: out = detail::solve_exact<T>(X, stats.mean, opt); break;
     case Solver::jacobi: out = detail::solve_jacobi<T>(X, stats.mean, opt); break;
@@ -69,14 +79,50 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
     case Solver::krylov: out = detail::solve_krylov<T>(X, stats.mean, opt); break;
     case Solver::gha: out = detail::solve_gha<T>(X, stats.mean, opt); break;
   }
+  return made(std::move(out), stats.mean, stats.total_variance, k);
+}
+
+template <typename T>
+BasicEigenspace<T> BasicEigenspace<T>::fit_rows(const Eigen::Ref<const RowMatrix>& X, const std::vector<Index>& rows,
+                                                const EigenspaceOptions& opt, Eigen::MatrixXd& gram) {
+  if (auto bad = opt.check()) throw *bad;
+  const Index k = X.rows(), m = X.cols(), ks = static_cast<Index>(rows.size());
+  RowMatrix Xs(ks, m);
+  for (Index t = 0; t < ks; ++t) {
+    const Index r = rows[static_cast<std::size_t>(t)];
+    if (r < 0 || r >= k)
+      throw Error("eigenspace: fit_rows: row " + std::to_string(r) + " is not one of the " + std::to_string(k) + " patterns");
+    Xs.row(t) = X.row(r);
+  }
+  if (!(m > k && resolved(opt.solver, k, m) == Solver::exact && resolved(opt.solver, ks, m) == Solver::exact))
+    return fit(Xs, opt);
+  check_sizes(ks, m, opt.components);
+  const detail::ColumnStats stats = detail::column_stats(Xs);
+  detail::check_finite_rows(stats.finite);
+  if (gram.rows() != k || gram.cols() != k) {
+    const detail::ColumnStats all = detail::column_stats(X);
+    detail::check_finite_rows(all.finite);
+    gram = detail::centred_gram(X, Vector(all.mean.template cast<T>()));
+  }
+  // The subset's rows centred on X's mean, re-centred on their own: J S J with J = I − 11ᵀ/ks
+  const std::vector<Index> at(rows.begin(), rows.end());
+  Eigen::MatrixXd S = gram(at, at);
+  const Eigen::VectorXd r = S.rowwise().mean();
+  S = ((S.colwise() - r).rowwise() - r.transpose()).array() + r.mean();
+  return made(detail::solve_exact_gram<T>(Xs, stats.mean, S, opt), stats.mean, stats.total_variance, ks);
+}
+
+template <typename T>
+BasicEigenspace<T> BasicEigenspace<T>::made(detail::SolverOutput<T> out, const Eigen::VectorXd& mean, double total_variance,
+                                            Index k) {
   if (!out.vectors.allFinite() || !out.spectrum.allFinite())
-    throw NumericalError("eigenspace: the " + to_string(s) + " solver produced NaN or Inf");
+    throw NumericalError("eigenspace: the " + out.summary.solver + " solver produced NaN or Inf");
   BasicEigenspace e;
-  e.total_variance_ = stats.total_variance;
+  e.total_variance_ = total_variance;
   e.eigenvalues_ = out.values.template cast<T>();
   e.spectrum_ = std::move(out.spectrum);
   e.summary_ = std::move(out.summary);
-  e.finish(std::move(out.vectors), stats.mean.template cast<T>(), k);
+  e.finish(std::move(out.vectors), mean.template cast<T>(), k);
   return e;
 }
 

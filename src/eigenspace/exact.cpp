@@ -67,33 +67,42 @@ Decomposition cyclic_jacobi(Eigen::MatrixXd A, int max_sweeps) {
   return d;
 }
 
+// The Gram / snapshot path for X's centred k×k Gram matrix G: a_i = Xcᵀ v_i / sqrt(μ_i).
+template <typename T, typename Decompose>
+SolverOutput<T> from_gram(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const Eigen::MatrixXd& G,
+                          const EigenspaceOptions& o, const std::string& name, Decompose decompose) {
+  const Index k = X.rows(), n = o.components;
+  const Decomposition d = decompose(G);
+  const Eigen::MatrixXd V = d.vectors.rightCols(n).rowwise().reverse();
+  const Eigen::VectorXd mu = d.values.tail(n).reverse().cwiseMax(0.0);
+  // Xcᵀ V, summed in double
+  Eigen::MatrixXd A = centred_times_t(X, mean, Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>(V.template cast<T>()));
+  for (Index j = 0; j < n; ++j)
+    if (mu[j] > 0) A.col(j) /= std::sqrt(mu[j]);
+  SolverOutput<T> out;
+  out.vectors = A.cast<T>();
+  orthonormalise(out.vectors);
+  // The Gram matrix of k centred patterns has rank <= k−1: its smallest eigenvalue is rounding.
+  out.spectrum = d.values.reverse().head(k - 1).cwiseMax(0.0) / static_cast<double>(k - 1);
+  out.values = out.spectrum.head(n);
+  out.summary = {name, d.termination, d.message, 2};
+  return out;
+}
+
 template <typename T, typename Decompose>
 SolverOutput<T> via_small_matrix(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean,
                                  const EigenspaceOptions& o, const std::string& name, Decompose decompose) {
   const Index k = X.rows(), m = X.cols(), n = o.components;
   const Eigen::Matrix<T, Eigen::Dynamic, 1> mean_t = mean.cast<T>();
+  if (m > k) return from_gram<T>(X, mean, centred_gram(X, mean_t), o, name, decompose);
+  // covariance m×m
+  const RowMat<T> Xc = X.rowwise() - mean_t.transpose();
+  const Decomposition d = decompose((Xc.transpose() * Xc).template cast<double>().eval());
   SolverOutput<T> out;
-  if (m <= k) {  // covariance m×m
-    const RowMat<T> Xc = X.rowwise() - mean_t.transpose();
-    const Decomposition d = decompose((Xc.transpose() * Xc).template cast<double>().eval());
-    out.vectors = d.vectors.rightCols(n).rowwise().reverse().template cast<T>();
-    out.spectrum = d.values.reverse().cwiseMax(0.0) / static_cast<double>(k - 1);
-    out.summary = {name, d.termination, d.message, 1};
-  } else {  // Gram / snapshot matrix k×k: a_i = Xcᵀ v_i / sqrt(μ_i)
-    const Decomposition d = decompose(centred_gram(X, mean_t));
-    const Eigen::MatrixXd V = d.vectors.rightCols(n).rowwise().reverse();
-    const Eigen::VectorXd mu = d.values.tail(n).reverse().cwiseMax(0.0);
-    // Xcᵀ V, summed in double
-    Eigen::MatrixXd A = centred_times_t(X, mean, Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>(V.template cast<T>()));
-    for (Index j = 0; j < n; ++j)
-      if (mu[j] > 0) A.col(j) /= std::sqrt(mu[j]);
-    out.vectors = A.cast<T>();
-    orthonormalise(out.vectors);
-    // The Gram matrix of k centred patterns has rank <= k−1: its smallest eigenvalue is rounding.
-    out.spectrum = d.values.reverse().head(k - 1).cwiseMax(0.0) / static_cast<double>(k - 1);
-    out.summary = {name, d.termination, d.message, 2};
-  }
+  out.vectors = d.vectors.rightCols(n).rowwise().reverse().template cast<T>();
+  out.spectrum = d.values.reverse().cwiseMax(0.0) / static_cast<double>(k - 1);
   out.values = out.spectrum.head(n);
+  out.summary = {name, d.termination, d.message, 1};
   return out;
 }
 }  // namespace
@@ -104,6 +113,12 @@ SolverOutput<T> solve_exact(const Eigen::Ref<const RowMat<T>>& X, const Eigen::V
 }
 
 template <typename T>
+SolverOutput<T> solve_exact_gram(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const Eigen::MatrixXd& G,
+                                 const EigenspaceOptions& o) {
+  return from_gram<T>(X, mean, G, o, "exact", self_adjoint);
+}
+
+template <typename T>
 SolverOutput<T> solve_jacobi(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o) {
   return via_small_matrix<T>(X, mean, o, "jacobi",
                              [&](const Eigen::MatrixXd& S) { return cyclic_jacobi(S, o.jacobi_sweeps); });
@@ -111,6 +126,10 @@ SolverOutput<T> solve_jacobi(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
 
 template SolverOutput<float> solve_exact(const Eigen::Ref<const RowMat<float>>&, const Eigen::VectorXd&, const EigenspaceOptions&);
 template SolverOutput<double> solve_exact(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&, const EigenspaceOptions&);
+template SolverOutput<float> solve_exact_gram(const Eigen::Ref<const RowMat<float>>&, const Eigen::VectorXd&,
+                                              const Eigen::MatrixXd&, const EigenspaceOptions&);
+template SolverOutput<double> solve_exact_gram(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&,
+                                               const Eigen::MatrixXd&, const EigenspaceOptions&);
 template SolverOutput<float> solve_jacobi(const Eigen::Ref<const RowMat<float>>&, const Eigen::VectorXd&, const EigenspaceOptions&);
 template SolverOutput<double> solve_jacobi(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&, const EigenspaceOptions&);
 

@@ -23,6 +23,10 @@ struct SolverOutput {
 // X: k × m patterns; mean: their column mean.
 template <typename T>
 SolverOutput<T> solve_exact(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o);
+// The exact solver's Gram path on G, X's centred Gram matrix (m > k).
+template <typename T>
+SolverOutput<T> solve_exact_gram(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const Eigen::MatrixXd& G,
+                                 const EigenspaceOptions& o);
 template <typename T>
 SolverOutput<T> solve_jacobi(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o);
 template <typename T>

@@ -521,14 +521,13 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       m.eigenspace_ = Eigenspace::fit(X, eo);
       source = [&](Index i, float* out) { std::copy_n(X.row(i).data(), X.cols(), out); };
     }
+    Eigen::MatrixXd gram;  // the folds' Gram matrices are submatrices of one (fit_rows)
     const auto fit_fold = [&](const std::vector<Index>& rows) {
       if (opt.streaming) {
         RowsStream fold(source, rows, m.pre_.dim());
         return Eigenspace::fit_stream(fold, eo);
       }
-      RowPatterns Xf(static_cast<Index>(rows.size()), X.cols());
-      for (std::size_t t = 0; t < rows.size(); ++t) Xf.row(static_cast<Index>(t)) = X.row(rows[t]);
-      return Eigenspace::fit(Xf, eo);
+      return Eigenspace::fit_rows(X, rows, eo, gram);
     };
     m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, opt, fit_fold, progress);
     m.novelty_rows_ = detail::distance_rows(m.novelty_.projections);
