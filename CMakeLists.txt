@@ -53,7 +53,7 @@ find_package(PNG REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 set(EIGENSKILL_IMAGE_LIBRARIES PNG::PNG PkgConfig::TURBOJPEG)
 add_library(eigenskill_objects OBJECT
-  src/util/files.cpp
+  src/util/files.cpp src/util/symmetric_eigen.cpp
   src/image/image.cpp src/image/image_io.cpp
   src/dataset/dataset.cpp
   src/preprocess/preprocess.cpp

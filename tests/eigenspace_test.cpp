@@ -8,6 +8,8 @@
 #include <thread>
 
 #include "../src/eigenspace/kernels.hpp"
+#include "../src/util/symmetric_eigen.hpp"
+#include <Eigen/Eigenvalues>
 #include "helpers.hpp"
 
 using namespace eigenskill;
@@ -331,6 +333,63 @@ TEST(Eigenspace, BadInputIsRefusedWithAReason) {
   EXPECT_THROW(e.project(Eigen::VectorXd::Zero(4)), Error);
 }
 
+// symmetric_eigen against Eigen's SelfAdjointEigenSolver and the definition S u = λ u: random,
+// rank-deficient (a Gram matrix of 30 centred patterns), clustered (repeated eigenvalues),
+// diagonal, scaled by 1e±150 and zero matrices; the top vectors orthonormal, Uᵀ W consistent.
+TEST(SymmetricEigen, MatchesTheReferenceSolverAndTheDefinition) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g;
+  auto random = [&](Eigen::Index r, Eigen::Index c) {
+    Eigen::MatrixXd M(r, c);
+    for (Eigen::Index i = 0; i < M.size(); ++i) M.data()[i] = g(rng);
+    return M;
+  };
+  std::vector<std::pair<std::string, Eigen::MatrixXd>> cases;
+  {
+    const Eigen::MatrixXd A = random(120, 120);
+    cases.emplace_back("random", A + A.transpose());
+    Eigen::MatrixXd X = random(30, 200);
+    X.rowwise() -= X.colwise().mean();
+    cases.emplace_back("gram", X * X.transpose() * 40.0 / 30);  // rank 29, one eigenvalue ~0
+    const Eigen::MatrixXd Q = Eigen::HouseholderQR<Eigen::MatrixXd>(random(80, 80)).householderQ();
+    Eigen::VectorXd l(80);
+    for (int i = 0; i < 80; ++i) l[i] = i < 40 ? 1.0 : i < 70 ? 2.0 : 5.0 + i;  // clusters
+    cases.emplace_back("clustered", Q * l.asDiagonal() * Q.transpose());
+    cases.emplace_back("diagonal", Eigen::VectorXd::LinSpaced(50, 3, -2).asDiagonal().toDenseMatrix());
+    cases.emplace_back("huge", cases[0].second * 1e150);
+    cases.emplace_back("tiny", cases[0].second * 1e-150);
+    cases.emplace_back("zero", Eigen::MatrixXd::Zero(10, 10));
+    cases.emplace_back("one", Eigen::MatrixXd::Constant(1, 1, -2.5));
+  }
+  for (const auto& [name, S] : cases) {
+    const Eigen::Index n = S.rows(), top = std::min<Eigen::Index>(n, 7);
+    const Eigen::MatrixXd W = random(n, 3);
+    const detail::SymmetricEigen r = detail::symmetric_eigen(S, top, W);
+    ASSERT_TRUE(r.converged) << name;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ref(S);
+    const double big = std::max(S.cwiseAbs().maxCoeff(), 1e-300);
+    EXPECT_LE((r.values - ref.eigenvalues()).cwiseAbs().maxCoeff(), 1e-12 * n * big) << name;
+    ASSERT_EQ(r.vectors.cols(), top);
+    EXPECT_LE((r.vectors.transpose() * r.vectors - Eigen::MatrixXd::Identity(top, top)).cwiseAbs().maxCoeff(), 1e-12) << name;
+    for (Eigen::Index j = 0; j < top; ++j) {  // S u = λ u
+      const double lambda = r.values[n - top + j];
+      EXPECT_LE((S * r.vectors.col(j) - lambda * r.vectors.col(j)).norm(), 1e-12 * n * big) << name << " " << j;
+    }
+    // Uᵀ W: ‖Uᵀw‖ = ‖w‖ (U orthogonal), and on a simple eigenvalue the reference's projection up to sign
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(r.projected.col(c).norm(), W.col(c).norm(), 1e-12 * W.col(c).norm()) << name;
+    const Eigen::MatrixXd want = ref.eigenvectors().transpose() * W;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double gap = std::min(i > 0 ? r.values[i] - r.values[i - 1] : INFINITY, i + 1 < n ? r.values[i + 1] - r.values[i] : INFINITY);
+      if (gap < 1e-6 * big) continue;
+      const double sign = r.projected.row(i).dot(want.row(i)) < 0 ? -1 : 1;
+      EXPECT_LE((r.projected.row(i) - sign * want.row(i)).cwiseAbs().maxCoeff(), 1e-8 * W.norm()) << name << " row " << i;
+    }
+  }
+  const detail::SymmetricEigen none = detail::symmetric_eigen(Eigen::MatrixXd(0, 0), 3);
+  EXPECT_TRUE(none.converged);
+  EXPECT_EQ(none.values.size(), 0);
+}
+
 // fit_rows: the folds of a cross-validation from one Gram matrix give what fitting each fold's
 // rows gives, in double and float; the Gram matrix is made on the first call only; the
 // covariance route (m < k) fits the rows themselves (bit-identical); a row outside X is refused.
@@ -362,6 +421,13 @@ TEST(Eigenspace, FitRowsOfFoldsMatchesFittingTheirRows) {
     EXPECT_LE(largest_principal_angle(gf.eigenvectors().cast<double>(), wf.eigenvectors().cast<double>()), 1e-4) << fold;
     EXPECT_NEAR(gf.eigenvalues()[6], wf.eigenvalues()[6], 1e-4 * wf.eigenvalues()[0]);
   }
+  // all rows in order: fit() bit for bit, and its Gram matrix kept
+  std::vector<Eigen::Index> every(static_cast<std::size_t>(X.rows()));
+  std::iota(every.begin(), every.end(), Eigen::Index{0});
+  Eigen::MatrixXd fresh;
+  const auto whole = EigenspaceD::fit_rows(X, every, with(Solver::automatic, 7), fresh);
+  EXPECT_TRUE((whole.basis().array() == EigenspaceD::fit(X, with(Solver::automatic, 7)).basis().array()).all());
+  EXPECT_LE((fresh - gram).cwiseAbs().maxCoeff(), 0.0);
   const Eigen::MatrixXd kept = gram;
   const std::vector<Eigen::Index> some = {0, 5, 9, 14, 3, 77, 100, 101, 55, 56, 57, 2};
   EigenspaceD::fit_rows(X, some, with(Solver::exact, 3), gram);

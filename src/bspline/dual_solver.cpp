@@ -13,10 +13,11 @@
 // preconditions conjugate gradients on the exact dual system, whose operator B M⁻¹ Bᵀ is applied
 // with fast mode-wise DCTs; a few iterations reach rounding level.
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
+#include "../util/symmetric_eigen.hpp"
 #include "fitting.hpp"
 
 namespace eigenskill::detail {
@@ -169,34 +170,37 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
   Eigen::VectorXd lambda(q);
   fit.chosen = opt.choose_smoothness;
-  // The preconditioner (G₁/λ + I)⁻¹. With GCV, G₁ = U diag(σ) Uᵀ gives the hat matrix
-  // H = G₁ (G₁ + λ I)⁻¹ for every λ, so λ is chosen per output in O(K) per trial and
-  // (G₁/λ + I)⁻¹ = U diag(λ / (σ + λ)) Uᵀ; with the smoothness set, one Cholesky factor of
-  // G₁/λ + I serves (all outputs share λ), a sixth of the eigen solver's work.
-  Eigen::MatrixXd U;
-  Eigen::VectorXd sigma;
-  Eigen::LLT<Eigen::MatrixXd> llt;
+  // GCV chooses λ per output from G₁ = U diag(σ) Uᵀ: the hat matrix H = G₁ (G₁ + λ I)⁻¹ for every
+  // λ is then O(K) per trial, and it needs only σ and Uᵀ r, not U (symmetric_eigen.hpp). The
+  // preconditioner (G₁/λ + I)⁻¹ is one Cholesky factor per distinct λ.
   if (opt.choose_smoothness) {
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
-    if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
-    U = es.eigenvectors();
-    sigma = es.eigenvalues().cwiseMax(0.0);
+    const SymmetricEigen es = symmetric_eigen(G, 0, Eigen::MatrixXd(R));
+    if (!es.converged) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
+    const Eigen::VectorXd sigma = es.values.cwiseMax(0.0);
     const Index distinct = K - repeated_rows(d);
     for (Index o = 0; o < q; ++o) {
-      const Eigen::MatrixXd t = U.transpose() * R.col(o);
-      lambda[o] = gcv_choose(sigma, t, 0.0, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      lambda[o] = gcv_choose(sigma, es.projected.col(o), 0.0, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda[o] / pen.tau;
     }
   } else {
     lambda.setConstant(opt.smoothness * pen.tau);
-    llt.compute(G / lambda[0] + Eigen::MatrixXd::Identity(K, K));
-    if (llt.info() != Eigen::Success) throw NumericalError("train: the Cholesky factor of the dual least-squares system failed");
+  }
+  std::vector<Eigen::LLT<Eigen::MatrixXd>> llt;
+  std::vector<double> of;  // the λ of each factor
+  std::vector<std::size_t> factor(static_cast<std::size_t>(q));
+  for (Index o = 0; o < q; ++o) {
+    const std::size_t f = static_cast<std::size_t>(std::find(of.begin(), of.end(), lambda[o]) - of.begin());
+    if (f == llt.size()) {
+      of.push_back(lambda[o]);
+      llt.emplace_back(G / lambda[o] + Eigen::MatrixXd::Identity(K, K));
+      if (llt.back().info() != Eigen::Success)
+        throw NumericalError("train: the Cholesky factor of the dual least-squares system failed");
+    }
+    factor[static_cast<std::size_t>(o)] = f;
   }
   auto precondition = [&](const RowMat& r) {
-    if (!opt.choose_smoothness) return RowMat(llt.solve(Eigen::MatrixXd(r)));
     RowMat out(r.rows(), q);
-    for (Index o = 0; o < q; ++o)
-      out.col(o) = U * ((U.transpose() * r.col(o)).array() * lambda[o] / (sigma.array() + lambda[o])).matrix();
+    for (Index o = 0; o < q; ++o) out.col(o) = llt[factor[static_cast<std::size_t>(o)]].solve(r.col(o));
     return out;
   };
   // PCG on the exact dual system (B S⁻¹ Bᵀ / λ + I) α = r, all outputs at once.

@@ -87,23 +87,30 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_rows(const Eigen::Ref<const RowMatrix
                                                 const EigenspaceOptions& opt, Eigen::MatrixXd& gram) {
   if (auto bad = opt.check()) throw *bad;
   const Index k = X.rows(), m = X.cols(), ks = static_cast<Index>(rows.size());
-  RowMatrix Xs(ks, m);
+  bool all = ks == k;  // rows 0 … k−1: X itself, no copy, and fit()'s answer bit for bit
   for (Index t = 0; t < ks; ++t) {
     const Index r = rows[static_cast<std::size_t>(t)];
     if (r < 0 || r >= k)
       throw Error("eigenspace: fit_rows: row " + std::to_string(r) + " is not one of the " + std::to_string(k) + " patterns");
-    Xs.row(t) = X.row(r);
+    all = all && r == t;
   }
+  RowMatrix copy;
+  if (!all) {
+    copy.resize(ks, m);
+    for (Index t = 0; t < ks; ++t) copy.row(t) = X.row(rows[static_cast<std::size_t>(t)]);
+  }
+  const Eigen::Ref<const RowMatrix> Xs = all ? X : Eigen::Ref<const RowMatrix>(copy);
   if (!(m > k && resolved(opt.solver, k, m) == Solver::exact && resolved(opt.solver, ks, m) == Solver::exact))
     return fit(Xs, opt);
   check_sizes(ks, m, opt.components);
   const detail::ColumnStats stats = detail::column_stats(Xs);
   detail::check_finite_rows(stats.finite);
   if (gram.rows() != k || gram.cols() != k) {
-    const detail::ColumnStats all = detail::column_stats(X);
-    detail::check_finite_rows(all.finite);
-    gram = detail::centred_gram(X, Vector(all.mean.template cast<T>()));
+    const detail::ColumnStats st = all ? stats : detail::column_stats(X);
+    detail::check_finite_rows(st.finite);
+    gram = detail::centred_gram(X, Vector(st.mean.template cast<T>()));
   }
+  if (all) return made(detail::solve_exact_gram<T>(X, stats.mean, gram, opt), stats.mean, stats.total_variance, k);
   // The subset's rows centred on X's mean, re-centred on their own: J S J with J = I − 11ᵀ/ks
   const std::vector<Index> at(rows.begin(), rows.end());
   Eigen::MatrixXd S = gram(at, at);

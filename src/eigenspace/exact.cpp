@@ -1,17 +1,19 @@
 // The exact solvers (§3.1 step 4): an eigendecomposition of the small symmetric matrix — the
 // covariance (m×m) when m <= k, else the Gram/snapshot matrix (k×k), whose eigenvectors v_i give
-// a_i = Xcᵀ v_i / sqrt(μ_i) (Sirovich 1987). `exact` decomposes it with Eigen's
-// SelfAdjointEigenSolver, `jacobi` with the cyclic Jacobi method the paper names (ref. 2).
+// a_i = Xcᵀ v_i / sqrt(μ_i) (Sirovich 1987). `exact` decomposes it by the symmetric QR iteration
+// (symmetric_eigen.hpp), `jacobi` with the cyclic Jacobi method the paper names (ref. 2).
 #include <Eigen/Eigenvalues>
 #include <Eigen/Jacobi>
 
+#include "../util/symmetric_eigen.hpp"
 #include "kernels.hpp"
 #include "solvers.hpp"
 
 namespace eigenskill::detail {
 namespace {
 
-// Eigenpairs of a symmetric matrix, ascending (as SelfAdjointEigenSolver).
+// Eigenvalues of a symmetric matrix, ascending, and eigenvectors (at least those of the n largest:
+// the last columns).
 struct Decomposition {
   Eigen::VectorXd values;
   Eigen::MatrixXd vectors;
@@ -19,14 +21,16 @@ struct Decomposition {
   std::string message;
 };
 
-Decomposition self_adjoint(const Eigen::MatrixXd& S) {
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S);
-  if (es.info() != Eigen::Success)
+// All eigenvalues and the n eigenvectors of the largest (symmetric_eigen.hpp: the others are never
+// formed, which was most of Eigen's SelfAdjointEigenSolver's time).
+Decomposition self_adjoint(const Eigen::MatrixXd& S, Index n) {
+  SymmetricEigen r = symmetric_eigen(S, n);
+  if (!r.converged)
     throw NumericalError("eigenspace: the eigen solver did not converge on the " + std::to_string(S.rows()) + "x" +
                          std::to_string(S.rows()) + " matrix (non-finite patterns?)");
-  return {es.eigenvalues(), es.eigenvectors(), Termination::converged,
-          "SelfAdjointEigenSolver: all eigenpairs of the " + std::to_string(S.rows()) + "x" + std::to_string(S.rows()) +
-              " matrix"};
+  return {std::move(r.values), std::move(r.vectors), Termination::converged,
+          "symmetric QR: all eigenvalues of the " + std::to_string(S.rows()) + "x" + std::to_string(S.rows()) +
+              " matrix, the eigenvectors of the " + std::to_string(n) + " largest"};
 }
 
 // Cyclic Jacobi (Golub & Van Loan, Alg. 8.5.3): rotate away each off-diagonal entry in turn until
@@ -109,13 +113,13 @@ SolverOutput<T> via_small_matrix(const Eigen::Ref<const RowMat<T>>& X, const Eig
 
 template <typename T>
 SolverOutput<T> solve_exact(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o) {
-  return via_small_matrix<T>(X, mean, o, "exact", self_adjoint);
+  return via_small_matrix<T>(X, mean, o, "exact", [&](const Eigen::MatrixXd& S) { return self_adjoint(S, o.components); });
 }
 
 template <typename T>
 SolverOutput<T> solve_exact_gram(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const Eigen::MatrixXd& G,
                                  const EigenspaceOptions& o) {
-  return from_gram<T>(X, mean, G, o, "exact", self_adjoint);
+  return from_gram<T>(X, mean, G, o, "exact", [&](const Eigen::MatrixXd& S) { return self_adjoint(S, o.components); });
 }
 
 template <typename T>

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <sstream>
 
 #include "../util/names.hpp"
@@ -495,6 +496,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     EigenspaceOptions eo = opt.eigenspace;
     eo.components = detail::novelty_components(opt, k, m.pre_.dim());
     RowPatterns X;
+    Eigen::MatrixXd gram;  // X's Gram matrix: the folds' are submatrices of it (fit_rows)
     detail::PatternSource source;
     if (opt.streaming) {
       source = [&](Index i, float* out) {
@@ -518,10 +520,11 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       }
       fp = fnv1a(fp, X.data(), static_cast<std::size_t>(X.size()) * sizeof(float));
       if (progress) progress({"eigenspace", 0, 1});
-      m.eigenspace_ = Eigenspace::fit(X, eo);
+      std::vector<Index> all(static_cast<std::size_t>(k));
+      std::iota(all.begin(), all.end(), Index{0});
+      m.eigenspace_ = Eigenspace::fit_rows(X, all, eo, gram);  // fit(X), and its Gram matrix kept for the folds
       source = [&](Index i, float* out) { std::copy_n(X.row(i).data(), X.cols(), out); };
     }
-    Eigen::MatrixXd gram;  // the folds' Gram matrices are submatrices of one (fit_rows)
     const auto fit_fold = [&](const std::vector<Index>& rows) {
       if (opt.streaming) {
         RowsStream fold(source, rows, m.pre_.dim());
