@@ -385,6 +385,11 @@ TEST(SymmetricEigen, MatchesTheReferenceSolverAndTheDefinition) {
       EXPECT_LE((r.projected.row(i) - sign * want.row(i)).cwiseAbs().maxCoeff(), 1e-8 * W.norm()) << name << " row " << i;
     }
   }
+  Eigen::MatrixXd bad = cases[0].second;
+  bad(7, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(detail::symmetric_eigen(bad, 4).converged);
+  bad(7, 3) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(detail::symmetric_eigen(bad, 4, Eigen::MatrixXd::Ones(120, 1)).converged);
   const detail::SymmetricEigen none = detail::symmetric_eigen(Eigen::MatrixXd(0, 0), 3);
   EXPECT_TRUE(none.converged);
   EXPECT_EQ(none.values.size(), 0);

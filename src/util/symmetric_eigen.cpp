@@ -57,6 +57,8 @@ SymmetricEigen symmetric_eigen(const Eigen::MatrixXd& S, Index top, const Eigen:
   const Index n = S.rows();
   SymmetricEigen out;
   top = std::clamp<Index>(top, 0, n);
+  const Eigen::MatrixXd lower = S.triangularView<Eigen::Lower>();
+  if (!lower.allFinite()) return out;  // NaN or Inf: not converged (and no iterations on them)
   if (n == 0) {
     out.converged = true;
     out.vectors.resize(0, top);
@@ -64,7 +66,7 @@ SymmetricEigen symmetric_eigen(const Eigen::MatrixXd& S, Index top, const Eigen:
     return out;
   }
   // scaled to unit max entry against overflow and underflow, as Eigen does
-  const double scale = S.triangularView<Eigen::Lower>().toDenseMatrix().cwiseAbs().maxCoeff();
+  const double scale = lower.cwiseAbs().maxCoeff();
   const double f = scale > 0 && std::isfinite(scale) ? scale : 1.0;
   const Eigen::MatrixXd Ss = S / f;
   const Eigen::Tridiagonalization<Eigen::MatrixXd> tri(Ss);
