@@ -298,31 +298,35 @@ TEST(Controller, GcvIsNotFooledByARepeatedSample) {
 
 // The dual solver's GCV works on the spectrum of its K × K system, the dense one's on the R × R
 // normal equations: the same criterion, so the same smoothness and the same control vertices.
+// (Two outputs: the dual solver's preconditioner is a Cholesky factor per λ; five: its eigenvectors.)
 TEST(Controller, DualAndDenseGcvChooseTheSameSmoothness) {
-  std::mt19937_64 rng(8);
-  std::uniform_real_distribution<double> u(0, 1);
-  std::vector<KnotVector> knots = {KnotVector::uniform(3, 9, 0, 1), KnotVector::uniform(3, 7, 0, 1),
-                                   KnotVector::uniform(3, 5, 0, 1)};
-  const int K = 150;  // < 315 rules
-  Eigen::MatrixXd P(K, 3), Y(K, 2);
-  for (int i = 0; i < K; ++i) {
-    for (int j = 0; j < 3; ++j) P(i, j) = u(rng);
-    Y(i, 0) = std::sin(3 * P(i, 0)) * std::cos(2 * P(i, 1)) + 0.05 * (u(rng) - 0.5);
-    Y(i, 1) = P(i, 2) * P(i, 0) + 0.2 * (u(rng) - 0.5);
+  for (const int outputs : {2, 5}) {
+    std::mt19937_64 rng(8);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::vector<KnotVector> knots = {KnotVector::uniform(3, 9, 0, 1), KnotVector::uniform(3, 7, 0, 1),
+                                     KnotVector::uniform(3, 5, 0, 1)};
+    const int K = 150;  // < 315 rules
+    Eigen::MatrixXd P(K, 3), Y(K, outputs);
+    for (int i = 0; i < K; ++i) {
+      for (int j = 0; j < 3; ++j) P(i, j) = u(rng);
+      for (int o = 0; o < outputs; ++o)
+        Y(i, o) = o % 2 ? P(i, 2) * P(i, 0) + 0.2 * (o + 1) * (u(rng) - 0.5)
+                        : std::sin((3 + o) * P(i, 0)) * std::cos(2 * P(i, 1)) + 0.05 * (u(rng) - 0.5);
+    }
+    TrainingSummary s[2];
+    BsplineController c[2] = {BsplineController(knots, outputs), BsplineController(knots, outputs)};
+    const LsqSolver solvers[2] = {LsqSolver::dual, LsqSolver::dense};
+    for (int k = 0; k < 2; ++k) {
+      TrainingOptions o;
+      o.choose_smoothness = true;
+      o.lsq_solver = solvers[k];
+      s[k] = train(c[k], P, Y, o);
+      ASSERT_TRUE(s[k].smoothness_chosen) << s[k].message;
+    }
+    for (int out = 0; out < outputs; ++out) EXPECT_NEAR(s[0].smoothness[out] / s[1].smoothness[out], 1.0, 1e-3) << out;
+    const double range = Y.maxCoeff() - Y.minCoeff();
+    EXPECT_LT((c[0].control_vertices() - c[1].control_vertices()).cwiseAbs().maxCoeff(), 1e-6 * range) << outputs;
   }
-  TrainingSummary s[2];
-  BsplineController c[2] = {BsplineController(knots, 2), BsplineController(knots, 2)};
-  const LsqSolver solvers[2] = {LsqSolver::dual, LsqSolver::dense};
-  for (int k = 0; k < 2; ++k) {
-    TrainingOptions o;
-    o.choose_smoothness = true;
-    o.lsq_solver = solvers[k];
-    s[k] = train(c[k], P, Y, o);
-    ASSERT_TRUE(s[k].smoothness_chosen) << s[k].message;
-  }
-  for (int out = 0; out < 2; ++out) EXPECT_NEAR(s[0].smoothness[out] / s[1].smoothness[out], 1.0, 1e-3) << out;
-  const double range = Y.maxCoeff() - Y.minCoeff();
-  EXPECT_LT((c[0].control_vertices() - c[1].control_vertices()).cwiseAbs().maxCoeff(), 1e-6 * range);
 }
 
 TEST(Controller, GradientDescentConvergesToTheLeastSquaresSolution) {

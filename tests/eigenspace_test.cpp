@@ -335,7 +335,8 @@ TEST(Eigenspace, BadInputIsRefusedWithAReason) {
 
 // symmetric_eigen against Eigen's SelfAdjointEigenSolver and the definition S u = λ u: random,
 // rank-deficient (a Gram matrix of 30 centred patterns), clustered (repeated eigenvalues),
-// diagonal, scaled by 1e±150 and zero matrices; the top vectors orthonormal, Uᵀ W consistent.
+// diagonal, scaled by 1e±150 and zero matrices, a few vectors wanted or all; the vectors
+// orthonormal, Uᵀ W consistent; NaN and Inf refused.
 TEST(SymmetricEigen, MatchesTheReferenceSolverAndTheDefinition) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> g;
@@ -362,27 +363,33 @@ TEST(SymmetricEigen, MatchesTheReferenceSolverAndTheDefinition) {
     cases.emplace_back("one", Eigen::MatrixXd::Constant(1, 1, -2.5));
   }
   for (const auto& [name, S] : cases) {
-    const Eigen::Index n = S.rows(), top = std::min<Eigen::Index>(n, 7);
-    const Eigen::MatrixXd W = random(n, 3);
-    const detail::SymmetricEigen r = detail::symmetric_eigen(S, top, W);
-    ASSERT_TRUE(r.converged) << name;
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ref(S);
-    const double big = std::max(S.cwiseAbs().maxCoeff(), 1e-300);
-    EXPECT_LE((r.values - ref.eigenvalues()).cwiseAbs().maxCoeff(), 1e-12 * n * big) << name;
-    ASSERT_EQ(r.vectors.cols(), top);
-    EXPECT_LE((r.vectors.transpose() * r.vectors - Eigen::MatrixXd::Identity(top, top)).cwiseAbs().maxCoeff(), 1e-12) << name;
-    for (Eigen::Index j = 0; j < top; ++j) {  // S u = λ u
-      const double lambda = r.values[n - top + j];
-      EXPECT_LE((S * r.vectors.col(j) - lambda * r.vectors.col(j)).norm(), 1e-12 * n * big) << name << " " << j;
-    }
-    // Uᵀ W: ‖Uᵀw‖ = ‖w‖ (U orthogonal), and on a simple eigenvalue the reference's projection up to sign
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(r.projected.col(c).norm(), W.col(c).norm(), 1e-12 * W.col(c).norm()) << name;
-    const Eigen::MatrixXd want = ref.eigenvectors().transpose() * W;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double gap = std::min(i > 0 ? r.values[i] - r.values[i - 1] : INFINITY, i + 1 < n ? r.values[i + 1] - r.values[i] : INFINITY);
-      if (gap < 1e-6 * big) continue;
-      const double sign = r.projected.row(i).dot(want.row(i)) < 0 ? -1 : 1;
-      EXPECT_LE((r.projected.row(i) - sign * want.row(i)).cwiseAbs().maxCoeff(), 1e-8 * W.norm()) << name << " row " << i;
+    for (const Eigen::Index top : {std::min<Eigen::Index>(S.rows(), 7), S.rows()}) {  // rotations replayed; Z formed
+      const Eigen::Index n = S.rows();
+      const Eigen::MatrixXd W = random(n, 3);
+      const detail::SymmetricEigen r = detail::symmetric_eigen(S, top, W);
+      ASSERT_TRUE(r.converged) << name;
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ref(S);
+      const double big = std::max(S.cwiseAbs().maxCoeff(), 1e-300);
+      EXPECT_LE((r.values - ref.eigenvalues()).cwiseAbs().maxCoeff(), 1e-12 * n * big) << name;
+      ASSERT_EQ(r.vectors.cols(), top);
+      const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(top, top);
+      EXPECT_LE((r.vectors.transpose() * r.vectors - I).cwiseAbs().maxCoeff(), 1e-12) << name;
+      for (Eigen::Index j = 0; j < top; ++j) {  // S u = λ u
+        const double lambda = r.values[n - top + j];
+        EXPECT_LE((S * r.vectors.col(j) - lambda * r.vectors.col(j)).norm(), 1e-12 * n * big) << name << " " << j;
+      }
+      // Uᵀ W: ‖Uᵀw‖ = ‖w‖ (U orthogonal), and on a simple eigenvalue the reference's projection up to sign
+      for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(r.projected.col(c).norm(), W.col(c).norm(), 1e-12 * W.col(c).norm()) << name;
+      const Eigen::MatrixXd want = ref.eigenvectors().transpose() * W;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const double below = i > 0 ? r.values[i] - r.values[i - 1] : INFINITY;
+        const double gap = std::min(below, i + 1 < n ? r.values[i + 1] - r.values[i] : INFINITY);
+        if (gap < 1e-6 * big) continue;
+        const double sign = r.projected.row(i).dot(want.row(i)) < 0 ? -1 : 1;
+        EXPECT_LE((r.projected.row(i) - sign * want.row(i)).cwiseAbs().maxCoeff(), 1e-8 * W.norm())
+            << name << " row " << i;
+      }
     }
   }
   Eigen::MatrixXd bad = cases[0].second;
@@ -444,12 +451,20 @@ TEST(Eigenspace, FitRowsOfFoldsMatchesFittingTheirRows) {
   RowMatrixD Th(30, 20);
   for (int t = 0; t < 30; ++t) Th.row(t) = tall.row(half[static_cast<std::size_t>(t)]);
   Eigen::MatrixXd unused;
-  const auto a = EigenspaceD::fit_rows(tall, half, with(Solver::exact, 4), unused), b = EigenspaceD::fit(Th, with(Solver::exact, 4));
+  const auto a = EigenspaceD::fit_rows(tall, half, with(Solver::exact, 4), unused);
+  const auto b = EigenspaceD::fit(Th, with(Solver::exact, 4));
   EXPECT_TRUE((a.basis().array() == b.basis().array()).all());
   EXPECT_EQ(unused.size(), 0);
   EXPECT_THROW(EigenspaceD::fit_rows(X, {0, 1, 120}, with(Solver::exact, 1), gram), Error);
   EXPECT_THROW(EigenspaceD::fit_rows(X, {0, -1, 2}, with(Solver::exact, 1), gram), Error);
   EXPECT_THROW(EigenspaceD::fit_rows(X, {4}, with(Solver::exact, 1), gram), Error);  // one pattern
+  Eigen::MatrixXd other = gram;  // made for other patterns of the same count
+  EigenspaceD::fit_rows(RowMatrixD(2 * X), every, with(Solver::exact, 2), other = Eigen::MatrixXd());
+  EXPECT_THROW(EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other), Error);
+  EXPECT_THROW(EigenspaceD::fit_rows(X, every, with(Solver::exact, 2), other), Error);
+  const RowMatrixD reversed = X.colwise().reverse();  // the same patterns in another order
+  EigenspaceD::fit_rows(reversed, every, with(Solver::exact, 2), other = Eigen::MatrixXd());
+  EXPECT_THROW(EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other), Error);
 }
 
 // set_online_threads(2): the float projection's pass split over the caller and a helper thread

@@ -95,7 +95,8 @@ class BasicEigenspace {
   // values than patterns), a subset's Gram matrix is a principal submatrix of X's centred Gram
   // matrix, re-centred on the subset's mean, so that is made once (into `gram`) and a subset then
   // costs its own small eigenproblem and one product; otherwise the subset's rows are fitted.
-  // Throws as fit(), and Error for a row outside X.
+  // Throws as fit(), and Error for a row outside X, for a `gram` made for another X, and (when
+  // the Gram matrix is made) for NaN or Inf in any row of X.
   static BasicEigenspace fit_rows(const Eigen::Ref<const RowMatrix>& X, const std::vector<Eigen::Index>& rows,
                                   const EigenspaceOptions& options, Eigen::MatrixXd& gram);
   static BasicEigenspace fit_stream(PatternStream<T>& source, const EigenspaceOptions& options,

@@ -172,23 +172,28 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   fit.chosen = opt.choose_smoothness;
   // GCV chooses λ per output from G₁ = U diag(σ) Uᵀ: the hat matrix H = G₁ (G₁ + λ I)⁻¹ for every
   // λ is then O(K) per trial, and it needs only σ and Uᵀ r, not U (symmetric_eigen.hpp). The
-  // preconditioner (G₁/λ + I)⁻¹ is one Cholesky factor per distinct λ.
+  // preconditioner (G₁/λ + I)⁻¹ is one Cholesky factor per distinct λ — up to kFactors of them;
+  // with more outputs U itself, whose products U diag(λ / (σ + λ)) Uᵀ serve every λ.
+  constexpr Index kFactors = 3;
+  Eigen::MatrixXd U;
+  Eigen::VectorXd sigma;
   if (opt.choose_smoothness) {
-    const SymmetricEigen es = symmetric_eigen(G, 0, Eigen::MatrixXd(R));
+    SymmetricEigen es = symmetric_eigen(G, q > kFactors ? K : 0, Eigen::MatrixXd(R));
     if (!es.converged) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
-    const Eigen::VectorXd sigma = es.values.cwiseMax(0.0);
+    sigma = es.values.cwiseMax(0.0);
     const Index distinct = K - repeated_rows(d);
     for (Index o = 0; o < q; ++o) {
       lambda[o] = gcv_choose(sigma, es.projected.col(o), 0.0, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda[o] / pen.tau;
     }
+    U = std::move(es.vectors);
   } else {
     lambda.setConstant(opt.smoothness * pen.tau);
   }
   std::vector<Eigen::LLT<Eigen::MatrixXd>> llt;
   std::vector<double> of;  // the λ of each factor
   std::vector<std::size_t> factor(static_cast<std::size_t>(q));
-  for (Index o = 0; o < q; ++o) {
+  for (Index o = 0; o < q && U.size() == 0; ++o) {
     const std::size_t f = static_cast<std::size_t>(std::find(of.begin(), of.end(), lambda[o]) - of.begin());
     if (f == llt.size()) {
       of.push_back(lambda[o]);
@@ -200,7 +205,14 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   }
   auto precondition = [&](const RowMat& r) {
     RowMat out(r.rows(), q);
-    for (Index o = 0; o < q; ++o) out.col(o) = llt[factor[static_cast<std::size_t>(o)]].solve(r.col(o));
+    for (Index o = 0; o < q; ++o) {
+      if (U.size() == 0) {
+        out.col(o) = llt[factor[static_cast<std::size_t>(o)]].solve(r.col(o));
+        continue;
+      }
+      const Eigen::VectorXd t = (U.transpose() * r.col(o)).array() * lambda[o] / (sigma.array() + lambda[o]);
+      out.col(o) = U * t;
+    }
     return out;
   };
   // PCG on the exact dual system (B S⁻¹ Bᵀ / λ + I) α = r, all outputs at once.

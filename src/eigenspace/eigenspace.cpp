@@ -100,7 +100,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_rows(const Eigen::Ref<const RowMatrix
     for (Index t = 0; t < ks; ++t) copy.row(t) = X.row(rows[static_cast<std::size_t>(t)]);
   }
   const Eigen::Ref<const RowMatrix> Xs = all ? X : Eigen::Ref<const RowMatrix>(copy);
-  if (!(m > k && resolved(opt.solver, k, m) == Solver::exact && resolved(opt.solver, ks, m) == Solver::exact))
+  if (!(m > std::max(k, ks) && resolved(opt.solver, k, m) == Solver::exact && resolved(opt.solver, ks, m) == Solver::exact))
     return fit(Xs, opt);
   check_sizes(ks, m, opt.components);
   const detail::ColumnStats stats = detail::column_stats(Xs);
@@ -110,13 +110,27 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_rows(const Eigen::Ref<const RowMatrix
     detail::check_finite_rows(st.finite);
     gram = detail::centred_gram(X, Vector(st.mean.template cast<T>()));
   }
-  if (all) return made(detail::solve_exact_gram<T>(X, stats.mean, gram, opt), stats.mean, stats.total_variance, k);
   // The subset's rows centred on X's mean, re-centred on their own: J S J with J = I − 11ᵀ/ks
-  const std::vector<Index> at(rows.begin(), rows.end());
-  Eigen::MatrixXd S = gram(at, at);
-  const Eigen::VectorXd r = S.rowwise().mean();
-  S = ((S.colwise() - r).rowwise() - r.transpose()).array() + r.mean();
-  return made(detail::solve_exact_gram<T>(Xs, stats.mean, S, opt), stats.mean, stats.total_variance, ks);
+  Eigen::MatrixXd S;
+  if (!all) {
+    const std::vector<Index> at(rows.begin(), rows.end());
+    S = gram(at, at);
+    const Eigen::VectorXd r = S.rowwise().mean();
+    S = ((S.colwise() - r).rowwise() - r.transpose()).array() + r.mean();
+  }
+  const Eigen::MatrixXd& G = all ? gram : S;
+  // a `gram` made for other patterns of the same count shows on its diagonal: ‖x_t − m‖² for the
+  // subset's first, middle and last pattern, in double (the float Gram matrix is within ~1e-6)
+  const double typical = G.trace() / static_cast<double>(ks);
+  bool same = std::isfinite(typical);
+  for (const Index t : {Index{0}, ks / 2, ks - 1}) {
+    const double want = (Xs.row(t).template cast<double>() - stats.mean.transpose()).squaredNorm();
+    same = same && std::abs(G(t, t) - want) <= 1e-3 * (want + typical) + 1e-300;
+  }
+  if (!same)
+    throw Error("eigenspace: fit_rows: `gram` is not the Gram matrix of these patterns (made for another X?); pass an "
+                "empty matrix for each new X");
+  return made(detail::solve_exact_gram<T>(Xs, stats.mean, G, opt), stats.mean, stats.total_variance, ks);
 }
 
 template <typename T>

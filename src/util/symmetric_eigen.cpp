@@ -20,9 +20,10 @@ struct Rotation {
 };
 
 // One implicit QR step with a Wilkinson shift on the unreduced block [start, end] of T (diagonal
-// d, subdiagonal e). Each rotation J (Z ← Z J) is applied to w (Zᵀ w ← Jᵀ Zᵀ w) and kept.
+// d, subdiagonal e). Each rotation J (Z ← Z J) is applied to w (Zᵀ w ← Jᵀ Zᵀ w), and kept or
+// applied to zmat (Z itself).
 void qr_step(Eigen::VectorXd& d, Eigen::VectorXd& e, Index start, Index end, Eigen::MatrixXd& w,
-             std::vector<Rotation>* kept) {
+             std::vector<Rotation>* kept, Eigen::MatrixXd* zmat) {
   const double td = (d[end - 1] - d[end]) * 0.5, ee = e[end - 1];
   double mu = d[end];
   if (td == 0) {
@@ -49,6 +50,7 @@ void qr_step(Eigen::VectorXd& d, Eigen::VectorXd& e, Index start, Index end, Eig
     }
     if (w.cols()) w.applyOnTheLeft(k, k + 1, rot.adjoint());
     if (kept) kept->push_back({k, c, s});
+    if (zmat) zmat->applyOnTheRight(k, k + 1, rot);
   }
 }
 }  // namespace
@@ -73,8 +75,13 @@ SymmetricEigen symmetric_eigen(const Eigen::MatrixXd& S, Index top, const Eigen:
   Eigen::VectorXd d = tri.diagonal(), e = tri.subDiagonal();
   Eigen::MatrixXd w;
   if (W.cols()) w = tri.matrixQ().adjoint() * W;
+  // About n² rotations are made, 24 bytes each: kept where few vectors are wanted of a matrix up
+  // to 1,200 square (≤ 35 MB); otherwise Z is accumulated as Eigen does (8n² bytes).
+  const bool replay = top > 0 && n <= 1200 && 4 * top < n;
   std::vector<Rotation> rotations;
-  std::vector<Rotation>* kept = top > 0 ? &rotations : nullptr;
+  std::vector<Rotation>* kept = replay ? &rotations : nullptr;
+  Eigen::MatrixXd z;
+  if (top > 0 && !replay) z = Eigen::MatrixXd::Identity(n, n);
   const double tiny = std::numeric_limits<double>::min(), inv_eps = 1 / std::numeric_limits<double>::epsilon();
   const Index max_iterations = 30 * n;
   Index iterations = 0, start = 0, end = n - 1;
@@ -88,7 +95,7 @@ SymmetricEigen symmetric_eigen(const Eigen::MatrixXd& S, Index top, const Eigen:
     if (++iterations > max_iterations) break;
     start = end - 1;
     while (start > 0 && e[start - 1] != 0) --start;
-    qr_step(d, e, start, end, w, kept);
+    qr_step(d, e, start, end, w, kept, z.size() ? &z : nullptr);
   }
   out.converged = iterations <= max_iterations && d.allFinite();
   std::vector<Index> order(static_cast<std::size_t>(n));
@@ -103,7 +110,13 @@ SymmetricEigen symmetric_eigen(const Eigen::MatrixXd& S, Index top, const Eigen:
   }
   // Z E for the wanted columns E of the identity: Z = J_1 ⋯ J_R, applied last to first
   Eigen::MatrixXd ze = Eigen::MatrixXd::Zero(n, top);
-  for (Index j = 0; j < top; ++j) ze(order[static_cast<std::size_t>(n - top + j)], j) = 1;
+  for (Index j = 0; j < top; ++j) {
+    const Index o = order[static_cast<std::size_t>(n - top + j)];
+    if (replay)
+      ze(o, j) = 1;
+    else
+      ze.col(j) = z.col(o);
+  }
   for (auto r = rotations.rbegin(); r != rotations.rend(); ++r)
     ze.applyOnTheLeft(r->k, r->k + 1, Eigen::JacobiRotation<double>(r->c, r->s));
   out.vectors = tri.matrixQ() * ze;

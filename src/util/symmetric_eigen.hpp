@@ -3,9 +3,9 @@
 // of U. Householder tridiagonalisation S = Q T Qᵀ, then the implicit symmetric QR iteration on T
 // (Wilkinson shift, Golub & Van Loan Alg. 8.3.3). Its Givens rotations (T = Z Λ Zᵀ, Z their
 // product) are applied to Qᵀ W as they are made, and kept to build the wanted columns of Z
-// afterwards: O(n) per rotation and wanted vector, where accumulating all of Z (Eigen's
-// SelfAdjointEigenSolver) costs O(n) per rotation for every one of the n columns — most of its
-// time on the 320–400 square matrices of training.
+// afterwards: O(1) per rotation and wanted vector, where accumulating all of Z (Eigen's
+// SelfAdjointEigenSolver) costs O(n) per rotation — most of its time on the 320–400 square
+// matrices of training. (Many vectors of a large matrix: Z is accumulated as Eigen does.)
 #pragma once
 
 #include <Eigen/Core>
