@@ -76,8 +76,9 @@ SymmetricEigen symmetric_eigen(const Eigen::MatrixXd& S, Index top, const Eigen:
   Eigen::MatrixXd w;
   if (W.cols()) w = tri.matrixQ().adjoint() * W;
   // About n² rotations are made, 24 bytes each: kept where few vectors are wanted of a matrix up
-  // to 1,200 square (≤ 35 MB); otherwise Z is accumulated as Eigen does (8n² bytes).
-  const bool replay = top > 0 && n <= 1200 && 4 * top < n;
+  // to 4,096 square (≤ ~400 MB; the exact fit of 2,000 × 76,800: 7.9 s, 13.7 s with Z formed);
+  // otherwise Z is accumulated as Eigen does (8n² bytes).
+  const bool replay = top > 0 && n <= 4096 && 4 * top < n;
   std::vector<Rotation> rotations;
   std::vector<Rotation>* kept = replay ? &rotations : nullptr;
   Eigen::MatrixXd z;
