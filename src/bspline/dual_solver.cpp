@@ -134,17 +134,16 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   // A column b at a time, its lower part only (G₁ is symmetric), every term at once: for input j,
   // F_j = W_j[b:, :] · (diag(W_j[b, :]) E_j) with E_j(m, t) = e^{−α_t μ_{j,m}} is one product of
   // (K − b) × n_j by n_j × T, and G₁[b:, b] = (∘_j F_j) ω. Half the work of K × K products per term,
-  // and each column's (K − b) × T block stays in cache (13,475 rules: the build 2.7× faster).
+  // and each column's (K − b) × T block stays in cache (13,475 rules, with the Cholesky
+// preconditioner below: the solve 125–216 → 45–81 ms).
   const double h = 0.55, s_min = -std::log(lmax) - 18, s_max = std::log(30 / pen.c0);
-  std::vector<double> alphas;
-  for (double s = s_min; s <= s_max; s += h) alphas.push_back(std::exp(s));
-  const auto terms = static_cast<Index>(alphas.size());
-  Eigen::VectorXd omega(terms);
-  std::vector<Eigen::MatrixXd> E(static_cast<std::size_t>(inputs));
-  for (Index t = 0; t < terms; ++t) {
-    const double alpha = alphas[static_cast<std::size_t>(t)];
-    omega[t] = h * alpha * std::exp(-alpha * pen.c0);
+  std::vector<double> alphas, omega;
+  for (double s = s_min; s <= s_max; s += h) {
+    alphas.push_back(std::exp(s));
+    omega.push_back(h * alphas.back() * std::exp(-alphas.back() * pen.c0));
   }
+  const auto terms = static_cast<Index>(alphas.size());
+  std::vector<Eigen::MatrixXd> E(static_cast<std::size_t>(inputs));
   for (int j = 0; j < inputs; ++j) {
     const auto& mu = sp.mu[static_cast<std::size_t>(j)];
     auto& Ej = E[static_cast<std::size_t>(j)];
@@ -161,7 +160,7 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
       out.noalias() = Wj.bottomRows(len) * C;
       if (j > 0) H.topRows(len).array() *= F.topRows(len).array();
     }
-    G.col(b).tail(len).noalias() = H.topRows(len) * omega;
+    G.col(b).tail(len).noalias() = H.topRows(len) * Eigen::Map<const Eigen::VectorXd>(omega.data(), terms);
   }
   G.triangularView<Eigen::StrictlyUpper>() = G.transpose();
   const Eigen::RowVectorXd ybar = Y.colwise().mean();

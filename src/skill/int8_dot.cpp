@@ -39,7 +39,8 @@ ByteRegion flattened(const ByteRegion& r) {
 // the first group also carries it (it may then have no columns). More columns per pass read the
 // pixels fewer times, but they stay in L1: with the accumulators in registers, 14 per pass measured
 // the same as 8 in predict (within 3%). group(g, E, q, out) sums g columns from q into out[0, g)
-// and, with E, Σ u(u − 128) and Σ u into out[g], out[g + 1] (Σ u² = the first + 128 × the second).
+// and, with E, two sums into out[g], out[g + 1] with Σ u² = the first + 128 × the second (VNNI:
+// Σ u(u − 128) and Σ u; AVX2: Σ u² and 0).
 constexpr int kMaxGroup = 8;
 template <typename Group>
 void in_passes(const std::int8_t* q, std::size_t stride, int cols, std::int64_t* dots, std::int64_t* energy,
@@ -239,7 +240,7 @@ AVX2 inline void drain(__m256i* acc, std::int64_t* dots) {
   }
 }
 
-// G columns in one pass over the region, as group above, but with E Σ u² in dots[G] (and 0 in
+// G columns in one pass over the region, as group above (with E: Σ u² in dots[G], 0 in
 // dots[G + 1]); a row's last bytes short of a step are summed one by one.
 template <int G, bool E>
 AVX2 void group(const ByteRegion& r, const std::int8_t* q, std::size_t stride, std::int64_t* dots) {
