@@ -207,6 +207,38 @@ TEST(Eigenspace, FloatSolversOnTheThreadedProductsAgreeWithDouble) {
   }
 }
 
+// Block Krylov builds its basis as block Lanczos and takes Rayleigh–Ritz from its own products
+// (B = Xcᵀ Q made block by block): on data of rank 4 with a space of 6 blocks of 5 vectors, the
+// space runs out after the first block and the later blocks are made of rounding residue. They
+// must still be orthogonal to the rest, or the Ritz vectors take their noise: the eigenvectors,
+// eigenvalues and the zero tail of the spectrum against the exact solver, in double and (threaded
+// products, m ≥ 4,096) in float.
+TEST(Eigenspace, KrylovOnDataOfLowerRankThanItsSpaceMatchesExact) {
+  for (const int m : {300, 5003}) {
+    std::mt19937_64 rng(21);
+    std::normal_distribution<double> nd;
+    const int k = 120, rank = 4;
+    Eigen::MatrixXd Z(k, rank), V(rank, m);
+    for (int i = 0; i < Z.size(); ++i) Z.data()[i] = nd(rng) * (1.0 + 3.0 * (i % rank));
+    for (int i = 0; i < V.size(); ++i) V.data()[i] = nd(rng);
+    RowMatrixD X = Z * V;
+    X.array() += 2.0;  // off the origin: the products are centred implicitly
+    const auto ref = EigenspaceD::fit(X, with(Solver::exact, 3));
+    const auto d = EigenspaceD::fit(X, with(Solver::krylov, 3));
+    EXPECT_LE(largest_principal_angle(ref.eigenvectors(), d.eigenvectors()), 1e-9) << m;
+    EXPECT_LE((d.eigenvalues() - ref.eigenvalues()).cwiseAbs().maxCoeff(), 1e-9 * ref.eigenvalues()[0]) << m;
+    EXPECT_LE((d.eigenvectors().transpose() * d.eigenvectors() - Eigen::MatrixXd::Identity(3, 3)).cwiseAbs().maxCoeff(), 1e-12);
+    ASSERT_EQ(d.spectrum().size(), 30) << "6 blocks of n + 2 vectors";
+    EXPECT_NEAR(d.spectrum()[3], ref.spectrum()[3], 1e-9 * ref.eigenvalues()[0]) << m;  // the 4th, outside the fit
+    EXPECT_LE(d.spectrum().tail(26).cwiseAbs().maxCoeff(), 1e-9 * ref.eigenvalues()[0]) << m;  // beyond the rank: 0
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Xf = X.cast<float>();
+    const auto f = Eigenspace::fit(Xf, with(Solver::krylov, 3));
+    EXPECT_TRUE(f.eigenvectors().allFinite());
+    EXPECT_LE(largest_principal_angle(ref.eigenvectors(), f.eigenvectors().cast<double>()), 1e-5) << m;
+    EXPECT_LE(f.spectrum().tail(26).cwiseAbs().maxCoeff(), 1e-5 * ref.eigenvalues()[0]) << m;
+  }
+}
+
 // The float projection's fused kernel (one pass over x per block of up to 8 or 12 columns, 4 to 16
 // values at a time) against the same products in double: every block count (up to 21 columns:
 // n + 1 with the novelty tests' 20 eigenvectors) and lengths that are not multiples of 16.

@@ -338,14 +338,19 @@ void times_t_spans(const RowMat& A, const M& Y, Use&& use) {
   }
 }
 
-// Xcᵀ Y = Xᵀ Y − m (1ᵀ Y) for the implicitly centred patterns, m × l, summed in double as above.
+// Xcᵀ Y = Xᵀ Y − m (1ᵀ Y) for the implicitly centred patterns, m × l, summed in double as above,
+// into out (m × l).
 template <typename RowMat, typename M>
-Eigen::MatrixXd centred_times_t(const RowMat& X, const Eigen::VectorXd& mean, const M& Y) {
+void centred_times_t(const RowMat& X, const Eigen::VectorXd& mean, const M& Y, Eigen::Ref<Eigen::MatrixXd> out) {
   const Eigen::RowVectorXd ysum = Y.template cast<double>().colwise().sum();
-  Eigen::MatrixXd out(X.cols(), Y.cols());
   times_t_spans(X, Y, [&](int, Index s, Eigen::MatrixXd& S) {
     out.middleRows(s, S.rows()) = S - mean.segment(s, S.rows()) * ysum;
   });
+}
+template <typename RowMat, typename M>
+Eigen::MatrixXd centred_times_t(const RowMat& X, const Eigen::VectorXd& mean, const M& Y) {
+  Eigen::MatrixXd out(X.cols(), Y.cols());
+  centred_times_t(X, mean, Y, out);
   return out;
 }
 

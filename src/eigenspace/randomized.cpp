@@ -4,6 +4,7 @@
 // matrix is ever formed.
 #include <Eigen/Eigenvalues>
 
+#include "../util/files.hpp"
 #include "kernels.hpp"
 #include "solvers.hpp"
 
@@ -29,30 +30,34 @@ struct Centred {
   }
 };
 
-// Rayleigh–Ritz on the orthonormal k×l basis Q of (most of) Xc's range (HMT Alg. 5.1): the right
-// singular vectors of B = Qᵀ Xc through the small l×l problem B Bᵀ = U Σ² Uᵀ, then the
-// eigenvectors Xcᵀ (Q U) Σ⁻¹. Two passes over X, both summed in double (times_t_spans): the first
-// adds B Bᵀ span by span, the second makes the n eigenvectors, so B itself (m × l) is never stored.
+// B = Qᵀ Xc for an orthonormal k × l basis Q, kept as Z = Bᵀ (m × l, in double): a fresh multi-MB
+// buffer, so on huge pages (a page fault per 4 KB cost ~10 µs each on this VM).
+struct Products {
+  std::vector<double, util::HugePageAllocator<double>> buffer;
+  Eigen::Map<Eigen::MatrixXd> Z;
+  Products(Index m, Index l) : buffer(static_cast<std::size_t>(m * l)), Z(buffer.data(), m, l) {}
+};
+
+// Rayleigh–Ritz (HMT Alg. 5.1): the right singular vectors of B through the small l × l problem
+// B Bᵀ = Zᵀ Z = U Σ² Uᵀ (summed over fixed chunks of rows, in order), then the eigenvectors
+// Z U Σ⁻¹ — from the stored products, with no further pass over X.
 template <typename T>
-SolverOutput<T> rayleigh_ritz(const Centred<T>& xc, const typename Centred<T>::Matrix& Q, Index n, Index k) {
-  const Index l = Q.cols();
-  const Eigen::VectorXd mean = xc.mean.template cast<double>();
-  const Eigen::RowVectorXd qsum = Q.template cast<double>().colwise().sum();  // Xcᵀ Q = Xᵀ Q − m (1ᵀ Q)
-  std::vector<Eigen::MatrixXd> part(kChunks, Eigen::MatrixXd::Zero(l, l));
-  times_t_spans(xc.X, Q, [&](int c, Index s, Eigen::MatrixXd& S) {
-    S.noalias() -= mean.segment(s, S.rows()) * qsum;
-    part[static_cast<std::size_t>(c)].noalias() += S.transpose() * S;
+SolverOutput<T> rayleigh_ritz(const Eigen::Map<Eigen::MatrixXd>& Z, Index n, Index k) {
+  const Index l = Z.cols();
+  std::vector<Eigen::MatrixXd> part(kChunks);
+  for_chunks(Z.rows(), [&](int c, Index s, Index e) {
+    Eigen::MatrixXd& G = part[static_cast<std::size_t>(c)];
+    G.setZero(l, l);
+    G.selfadjointView<Eigen::Lower>().rankUpdate(Z.middleRows(s, e - s).transpose());
   });
   Eigen::MatrixXd BBt = part[0];
   for (int c = 1; c < kChunks; ++c) BBt += part[static_cast<std::size_t>(c)];
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(BBt);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(BBt.selfadjointView<Eigen::Lower>());
   if (es.info() != Eigen::Success) throw NumericalError("eigenspace: the Rayleigh–Ritz eigen solver did not converge");
   const Eigen::VectorXd s2 = es.eigenvalues().reverse().cwiseMax(0.0);
-  const Eigen::MatrixXd U = es.eigenvectors().rightCols(n).rowwise().reverse();
-  const typename Centred<T>::Matrix W = (Q.template cast<double>() * U).template cast<T>();  // unit columns
-  Eigen::MatrixXd A = centred_times_t(xc.X, mean, W);
+  Eigen::MatrixXd A = Z * es.eigenvectors().rightCols(n).rowwise().reverse();
   for (Index j = 0; j < n; ++j)
-    if (s2[j] > 0) A.col(j) /= std::sqrt(s2[j]);  // in double: W's columns stay of unit norm whatever the scale
+    if (s2[j] > 0) A.col(j) /= std::sqrt(s2[j]);  // in double: U's columns are of unit norm whatever the scale
   SolverOutput<T> out;
   out.vectors = A.cast<T>();
   orthonormalise(out.vectors);
@@ -73,7 +78,9 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
   const Matrix omega = gaussian<Matrix>(m, l, rng);
   Matrix Qk = orth(xc.times(omega));
   for (int it = 0; it < o.power_iterations; ++it) Qk = orth(xc.times(orth(xc.times_t(Qk))));
-  SolverOutput<T> out = rayleigh_ritz(xc, Qk, n, k);
+  Products b(m, l);
+  centred_times_t(X, mean, Qk, b.Z);
+  SolverOutput<T> out = rayleigh_ritz<T>(b.Z, n, k);
   out.summary = {"randomized", Termination::completed,
                  "range finder with " + std::to_string(l) + " vectors, " + std::to_string(o.power_iterations) +
                      " power iterations",
@@ -84,24 +91,39 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
 // Block Krylov (Musco & Musco 2015, Alg. 2): the Rayleigh–Ritz basis is the whole Krylov space
 // [Xc Ω, (Xc Xcᵀ) Xc Ω, …, (Xc Xcᵀ)^q Xc Ω] of q + 1 blocks of b = n + 2 vectors, not only its last
 // block: the power iterations' earlier blocks are kept instead of thrown away, so a few narrow
-// passes reach the accuracy that power iteration needs many wide ones for. Each block is
-// orthonormalised as it is made (the span is unchanged, the numbers stay bounded).
+// passes reach the accuracy that power iteration needs many wide ones for.
+// The space is built as block Lanczos with full reorthogonalisation: each new block is made
+// orthogonal to all earlier ones before Xcᵀ is applied to it, so the basis Q is orthonormal as it
+// grows and the iteration's own products Z_j = Xcᵀ Q_j are the columns of B = Xcᵀ Q. Rayleigh–Ritz
+// then needs no pass of its own over X: B Bᵀ = Zᵀ Z and the eigenvectors are Z U Σ⁻¹. (Building
+// each block orthonormal only within itself, as before, made the products unusable there — the
+// blocks converge onto each other — and cost a (q + 1) b-wide pass plus an n-wide one at the end:
+// 2,000 × 76,800, q = 5: 13 passes' worth of products → 12.)
 template <typename T>
 SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o) {
   using Matrix = typename Centred<T>::Matrix;
   const Index k = X.rows(), m = X.cols(), n = o.components, r = std::min(k, m);
   const Index b = std::min<Index>(n + 2, r);
   const int q = static_cast<int>(std::min<Index>(o.krylov_iterations, std::max<Index>(r / b - 1, 0)));
+  const Index l = b * (q + 1);
   const Centred<T> xc{X, mean.cast<T>()};
   std::mt19937_64 rng(o.seed);
-  Matrix block = orth(xc.times(gaussian<Matrix>(m, b, rng)));
-  Matrix K(k, b * (q + 1));
-  K.leftCols(b) = block;
-  for (int it = 1; it <= q; ++it) {
-    block = orth(xc.times(orth(xc.times_t(block))));
-    K.middleCols(it * b, b) = block;
+  Eigen::MatrixXd Q(k, l);  // the orthonormal basis, block by block, in double
+  Products B(m, l);
+  Q.leftCols(b) = orth(xc.times(gaussian<Matrix>(m, b, rng))).template cast<double>();
+  for (int j = 0;; ++j) {
+    centred_times_t(X, mean, Matrix(Q.middleCols(j * b, b).template cast<T>()), B.Z.middleCols(j * b, b));
+    if (j == q) break;
+    // Xc Xcᵀ Q_j, orthogonalised against Q_0 … Q_j (twice: one pass leaves ~ε‖W‖/‖residual‖ of
+    // them), normalised, and once more, for a residual near zero when the space is exhausted
+    Eigen::MatrixXd W = xc.times(Matrix(B.Z.middleCols(j * b, b).template cast<T>())).template cast<double>();
+    const auto P = Q.leftCols((j + 1) * b);
+    for (int pass = 0; pass < 2; ++pass) W -= P * (P.transpose() * W);
+    W = orth(W);
+    W -= P * (P.transpose() * W);
+    Q.middleCols((j + 1) * b, b) = orth(W);
   }
-  SolverOutput<T> out = rayleigh_ritz(xc, orth(K), n, k);
+  SolverOutput<T> out = rayleigh_ritz<T>(B.Z, n, k);
   out.summary = {"krylov", Termination::completed,
                  "block Krylov space of " + std::to_string(q + 1) + " blocks of " + std::to_string(b) + " vectors",
                  2 * q + 2};
