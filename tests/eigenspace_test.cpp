@@ -236,6 +236,15 @@ TEST(Eigenspace, KrylovOnDataOfLowerRankThanItsSpaceMatchesExact) {
     EXPECT_TRUE(f.eigenvectors().allFinite());
     EXPECT_LE(largest_principal_angle(ref.eigenvectors(), f.eigenvectors().cast<double>()), 1e-5) << m;
     EXPECT_LE(f.spectrum().tail(26).cwiseAbs().maxCoeff(), 1e-5 * ref.eigenvalues()[0]) << m;
+    // exactly representable data of rank 1 (one pattern differs by 1): the products cancel to exact
+    // zeros, which an orthonormalisation of the block alone turns into copies of earlier blocks
+    // (this eigenvalue came out 561 instead of 100: the direction counted 5.6 times)
+    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> one =
+        Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Constant(50, m, 3.0f);
+    one.row(7).array() += 1.0f;
+    const auto g = Eigenspace::fit(one, with(Solver::krylov, 3));
+    EXPECT_NEAR(g.eigenvalues()[0], 0.98 * m / 49.0, 1e-5 * m) << m;  // ‖Xc‖²/(k − 1), Xc = (e₇ − 1/50) 1ᵀ
+    EXPECT_LE(g.spectrum().tail(29).cwiseAbs().maxCoeff(), 1e-6 * m) << m;
   }
 }
 

@@ -43,15 +43,16 @@ Solver solver_from_string(const std::string& s);  // throws OptionError
 
 struct EigenspaceOptions {
   int components = 8;             // n
-  Solver solver = Solver::automatic;  // automatic: exact when min(k, m) <= 1000, else randomized
+  Solver solver = Solver::automatic;  // automatic: exact when min(k, m) <= 1000, else krylov
   int oversampling = 10;          // randomized and streaming: extra basis vectors p
   int power_iterations = 7;       // randomized and streaming: q (7, as scikit-learn's "auto")
   int krylov_iterations = 5;      // krylov: q, the Krylov space has q + 1 blocks of n + 2 vectors
+                                  // (2q + 2 passes; keeps m × (q + 1)(n + 2) doubles of products)
   int gha_epochs = 150;           // gha: passes over the data
   int gha_batch = 32;             // gha: patterns per update (1 = the online rule)
   double gha_rate = 0.5;          // gha: η_i·λ_i of each component (per-component adaptive step); < 1 is stable
   int jacobi_sweeps = 30;         // jacobi: at most this many cyclic sweeps
-  std::uint64_t seed = 1;         // randomized and gha
+  std::uint64_t seed = 1;         // randomized, krylov, streaming and gha
   std::optional<OptionError> check() const;  // the first invalid field, if any
 };
 

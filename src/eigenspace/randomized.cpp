@@ -30,6 +30,34 @@ struct Centred {
   }
 };
 
+// Appends the columns of W to the orthonormal columns Q[:, :filled], each made orthonormal to all
+// before it in double: Gram–Schmidt, repeated while a pass cancels more than half of what is left
+// ("twice is enough", Parlett). A column that cancels to nothing, or to 1e-10 of itself — the
+// Krylov space is exhausted at the data's rank, and exactly representable data can leave exact
+// zeros — is replaced by a random direction, so the basis stays orthonormal; Rayleigh–Ritz over it
+// stays exact, the direction only adds nothing.
+void append_orthonormal(Eigen::MatrixXd& Q, Index filled, const Eigen::MatrixXd& W, std::mt19937_64& rng) {
+  std::normal_distribution<double> nd;
+  for (Index c = 0; c < W.cols(); ++c) {
+    const auto P = Q.leftCols(filled + c);
+    Eigen::VectorXd v = W.col(c);
+    for (;;) {
+      const double start = v.norm();
+      double left = start;
+      for (int pass = 0; pass < 5 && left > 0; ++pass) {
+        v -= P * (P.transpose() * v);
+        const double now = v.norm();
+        const bool settled = now > 0.5 * left;
+        left = now;
+        if (settled) break;
+      }
+      if (left > 1e-10 * start) break;  // (NaN cannot reach here: the patterns were checked finite)
+      for (Index i = 0; i < v.size(); ++i) v[i] = nd(rng);
+    }
+    Q.col(filled + c) = v / v.norm();
+  }
+}
+
 // B = Qᵀ Xc for an orthonormal k × l basis Q, kept as Z = Bᵀ (m × l, in double): a fresh multi-MB
 // buffer, so on huge pages (a page fault per 4 KB cost ~10 µs each on this VM).
 struct Products {
@@ -110,18 +138,12 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
   std::mt19937_64 rng(o.seed);
   Eigen::MatrixXd Q(k, l);  // the orthonormal basis, block by block, in double
   Products B(m, l);
-  Q.leftCols(b) = orth(xc.times(gaussian<Matrix>(m, b, rng))).template cast<double>();
+  append_orthonormal(Q, 0, xc.times(gaussian<Matrix>(m, b, rng)).template cast<double>(), rng);
   for (int j = 0;; ++j) {
     centred_times_t(X, mean, Matrix(Q.middleCols(j * b, b).template cast<T>()), B.Z.middleCols(j * b, b));
     if (j == q) break;
-    // Xc Xcᵀ Q_j, orthogonalised against Q_0 … Q_j (twice: one pass leaves ~ε‖W‖/‖residual‖ of
-    // them), normalised, and once more, for a residual near zero when the space is exhausted
-    Eigen::MatrixXd W = xc.times(Matrix(B.Z.middleCols(j * b, b).template cast<T>())).template cast<double>();
-    const auto P = Q.leftCols((j + 1) * b);
-    for (int pass = 0; pass < 2; ++pass) W -= P * (P.transpose() * W);
-    W = orth(W);
-    W -= P * (P.transpose() * W);
-    Q.middleCols((j + 1) * b, b) = orth(W);
+    // the next block: Xc Xcᵀ Q_j made orthonormal to Q_0 … Q_j
+    append_orthonormal(Q, (j + 1) * b, xc.times(Matrix(B.Z.middleCols(j * b, b).template cast<T>())).template cast<double>(), rng);
   }
   SolverOutput<T> out = rayleigh_ritz<T>(B.Z, n, k);
   out.summary = {"krylov", Termination::completed,
