@@ -41,7 +41,7 @@ void append_orthonormal(Eigen::MatrixXd& Q, Index filled, const Eigen::MatrixXd&
   for (Index c = 0; c < W.cols(); ++c) {
     const auto P = Q.leftCols(filled + c);
     Eigen::VectorXd v = W.col(c);
-    for (;;) {
+    for (int attempt = 0;; ++attempt) {
       const double start = v.norm();
       double left = start;
       for (int pass = 0; pass < 5 && left > 0; ++pass) {
@@ -52,6 +52,9 @@ void append_orthonormal(Eigen::MatrixXd& Q, Index filled, const Eigen::MatrixXd&
         if (settled) break;
       }
       if (left > 1e-10 * start) break;  // (NaN cannot reach here: the patterns were checked finite)
+      // a random direction keeps √(1 − (filled + c)/k) of itself (filled + c < l ≤ min(k, m)):
+      // three failures in a row mean the basis is not orthonormal
+      if (attempt == 3) throw NumericalError("eigenspace: the Krylov basis could not be extended");
       for (Index i = 0; i < v.size(); ++i) v[i] = nd(rng);
     }
     Q.col(filled + c) = v / v.norm();
