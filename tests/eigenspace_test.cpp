@@ -248,6 +248,30 @@ TEST(Eigenspace, KrylovOnDataOfLowerRankThanItsSpaceMatchesExact) {
   }
 }
 
+// Block Krylov at the edges of double's range and of its own space. Its products grow with the
+// square of the data's scale: at 1e±150 their norms over- or underflowed, every new column looked
+// cancelled and was replaced by a random one (1.43 rad from exact). And a space that fills all
+// min(k, m) dimensions in less than two whole blocks — 2,000 × 19 with blocks of 10 — got no
+// iteration at all (1.42 rad): its last block is now cut to what is left, which makes it exact.
+TEST(Eigenspace, KrylovHoldsAtAnyScaleAndWhenItsSpaceFillsTheData) {
+  const RowMatrixD X = spectrum_data(120, 700, 13);
+  const auto ref = EigenspaceD::fit(X, with(Solver::exact, 6));
+  for (const double scale : {1e-150, 1e-90, 1.0, 1e90, 1e150}) {
+    const RowMatrixD Xs = X * scale;
+    const auto e = EigenspaceD::fit(Xs, with(Solver::krylov, 6));
+    EXPECT_LE(largest_principal_angle(ref.eigenvectors(), e.eigenvectors()), 1e-9) << scale;
+    EXPECT_NEAR(e.eigenvalues()[0] / (ref.eigenvalues()[0] * scale * scale), 1.0, 1e-12) << scale;
+  }
+  for (const auto& [k, m] : {std::pair{2000, 19}, std::pair{12, 900}}) {
+    const RowMatrixD Y = spectrum_data(k, m, 17);
+    const auto exact = EigenspaceD::fit(Y, with(Solver::exact, 8));
+    const auto e = EigenspaceD::fit(Y, with(Solver::krylov, 8));
+    EXPECT_EQ(e.spectrum().size(), std::min(k, m)) << k << "×" << m << ": the space is all of the data's";
+    EXPECT_LE(largest_principal_angle(exact.eigenvectors(), e.eigenvectors()), 1e-9) << k << "×" << m;
+    EXPECT_LE((e.eigenvalues() - exact.eigenvalues()).cwiseAbs().maxCoeff(), 1e-10 * exact.eigenvalues()[0]);
+  }
+}
+
 // The float projection's fused kernel (one pass over x per block of up to 8 or 12 columns, 4 to 16
 // values at a time) against the same products in double: every block count (up to 21 columns:
 // n + 1 with the novelty tests' 20 eigenvectors) and lengths that are not multiples of 16.

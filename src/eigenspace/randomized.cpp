@@ -41,6 +41,9 @@ void append_orthonormal(Eigen::MatrixXd& Q, Index filled, const Eigen::MatrixXd&
   for (Index c = 0; c < W.cols(); ++c) {
     const auto P = Q.leftCols(filled + c);
     Eigen::VectorXd v = W.col(c);
+    // to the size of one: the products grow or shrink with the square of the data's scale, and
+    // norm() over- or underflows beyond ~1e±154 (every column then looked cancelled)
+    if (const double big = v.cwiseAbs().maxCoeff(); big > 0) v /= big;
     for (int attempt = 0;; ++attempt) {
       const double start = v.norm();
       double left = start;
@@ -51,7 +54,7 @@ void append_orthonormal(Eigen::MatrixXd& Q, Index filled, const Eigen::MatrixXd&
         left = now;
         if (settled) break;
       }
-      if (left > 1e-10 * start) break;  // (NaN cannot reach here: the patterns were checked finite)
+      if (left > 1e-10 * start) break;
       // a random direction keeps √(1 − (filled + c)/k) of itself (filled + c < l ≤ min(k, m)):
       // three failures in a row mean the basis is not orthonormal
       if (attempt == 3) throw NumericalError("eigenspace: the Krylov basis could not be extended");
@@ -135,22 +138,31 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
   using Matrix = typename Centred<T>::Matrix;
   const Index k = X.rows(), m = X.cols(), n = o.components, r = std::min(k, m);
   const Index b = std::min<Index>(n + 2, r);
-  const int q = static_cast<int>(std::min<Index>(o.krylov_iterations, std::max<Index>(r / b - 1, 0)));
-  const Index l = b * (q + 1);
+  // q iterations, as asked, unless the space fills all r dimensions sooner: the last block is then
+  // cut to what is left (a whole block fewer left b ≤ r < 2b with no iteration at all)
+  const int q = static_cast<int>(std::min<Index>(o.krylov_iterations, (r - 1) / b));
+  const Index l = std::min(b * (q + 1), r);
   const Centred<T> xc{X, mean.cast<T>()};
   std::mt19937_64 rng(o.seed);
   Eigen::MatrixXd Q(k, l);  // the orthonormal basis, block by block, in double
   Products B(m, l);
   append_orthonormal(Q, 0, xc.times(gaussian<Matrix>(m, b, rng)).template cast<double>(), rng);
   for (int j = 0;; ++j) {
-    centred_times_t(X, mean, Matrix(Q.middleCols(j * b, b).template cast<T>()), B.Z.middleCols(j * b, b));
+    const Index at = j * b, w = std::min(b, l - at);
+    centred_times_t(X, mean, Matrix(Q.middleCols(at, w).template cast<T>()), B.Z.middleCols(at, w));
     if (j == q) break;
-    // the next block: Xc Xcᵀ Q_j made orthonormal to Q_0 … Q_j
-    append_orthonormal(Q, (j + 1) * b, xc.times(Matrix(B.Z.middleCols(j * b, b).template cast<T>())).template cast<double>(), rng);
+    // the next block: Xc Xcᵀ Q_j (from Z_j with its columns scaled to at most one: the span is
+    // the same, the numbers stay in range whatever the data's scale), orthonormal to Q_0 … Q_j
+    Eigen::MatrixXd Zj = B.Z.middleCols(at, w);
+    for (Index c = 0; c < w; ++c)
+      if (const double big = Zj.col(c).cwiseAbs().maxCoeff(); big > 0) Zj.col(c) /= big;
+    const Eigen::MatrixXd W = xc.times(Matrix(Zj.template cast<T>())).template cast<double>();
+    append_orthonormal(Q, at + w, W.leftCols(std::min(b, l - at - w)), rng);
   }
   SolverOutput<T> out = rayleigh_ritz<T>(B.Z, n, k);
   out.summary = {"krylov", Termination::completed,
-                 "block Krylov space of " + std::to_string(q + 1) + " blocks of " + std::to_string(b) + " vectors",
+                 "block Krylov space of " + std::to_string(l) + " vectors in " + std::to_string(q + 1) + " blocks of " +
+                     std::to_string(b) + (l < b * (q + 1) ? " (the last cut to " + std::to_string(l - q * b) + ")" : ""),
                  2 * q + 2};
   return out;
 }
