@@ -112,9 +112,9 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
   const Matrix omega = gaussian<Matrix>(m, l, rng);
   Matrix Qk = orth(xc.times(omega));
   for (int it = 0; it < o.power_iterations; ++it) Qk = orth(xc.times(orth(xc.times_t(Qk))));
-  Products b(m, l);
-  centred_times_t(X, mean, Qk, b.Z);
-  SolverOutput<T> out = rayleigh_ritz<T>(b.Z, n, k);
+  Products B(m, l);
+  centred_times_t(X, mean, Qk, B.Z);
+  SolverOutput<T> out = rayleigh_ritz<T>(B.Z, n, k);
   out.summary = {"randomized", Termination::completed,
                  "range finder with " + std::to_string(l) + " vectors, " + std::to_string(o.power_iterations) +
                      " power iterations",
@@ -132,14 +132,14 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
 // then needs no pass of its own over X: B Bᵀ = Zᵀ Z and the eigenvectors are Z U Σ⁻¹. (Building
 // each block orthonormal only within itself, as before, made the products unusable there — the
 // blocks converge onto each other — and cost a (q + 1) b-wide pass plus an n-wide one at the end:
-// 2,000 × 76,800, q = 5: 13 passes' worth of products → 12.)
+// at q = 5, 13 passes over X, one of them 6 blocks wide, → 12 passes of one block.)
 template <typename T>
 SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o) {
   using Matrix = typename Centred<T>::Matrix;
   const Index k = X.rows(), m = X.cols(), n = o.components, r = std::min(k, m);
   const Index b = std::min<Index>(n + 2, r);
   // q iterations, as asked, unless the space fills all r dimensions sooner: the last block is then
-  // cut to what is left (a whole block fewer left b ≤ r < 2b with no iteration at all)
+  // cut to what is left (counting whole blocks only left b ≤ r < 2b with no iteration at all)
   const int q = static_cast<int>(std::min<Index>(o.krylov_iterations, (r - 1) / b));
   const Index l = std::min(b * (q + 1), r);
   const Centred<T> xc{X, mean.cast<T>()};
