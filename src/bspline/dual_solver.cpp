@@ -135,7 +135,7 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   // F_j = W_j[b:, :] · (diag(W_j[b, :]) E_j) with E_j(m, t) = e^{−α_t μ_{j,m}} is one product of
   // (K − b) × n_j by n_j × T, and G₁[b:, b] = (∘_j F_j) ω. Half the work of K × K products per term,
   // and each column's (K − b) × T block stays in cache (13,475 rules, with the Cholesky
-// preconditioner below: the solve 125–216 → 45–81 ms).
+  // preconditioner below: the solve 125–216 → 45–81 ms).
   const double h = 0.55, s_min = -std::log(lmax) - 18, s_max = std::log(30 / pen.c0);
   std::vector<double> alphas, omega;
   for (double s = s_min; s <= s_max; s += h) {

@@ -70,6 +70,7 @@ struct Products {
   std::vector<double, util::HugePageAllocator<double>> buffer;
   Eigen::Map<Eigen::MatrixXd> Z;
   Products(Index m, Index l) : buffer(static_cast<std::size_t>(m * l)), Z(buffer.data(), m, l) {}
+  Products(const Products&) = delete;  // Z points into this buffer
 };
 
 // Rayleigh–Ritz (HMT Alg. 5.1): the right singular vectors of B through the small l × l problem
@@ -153,10 +154,10 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
     if (j == q) break;
     // the next block: Xc Xcᵀ Q_j (from Z_j with its columns scaled to at most one: the span is
     // the same, the numbers stay in range whatever the data's scale), orthonormal to Q_0 … Q_j
-    Eigen::MatrixXd Zj = B.Z.middleCols(at, w);
-    for (Index c = 0; c < w; ++c)
-      if (const double big = Zj.col(c).cwiseAbs().maxCoeff(); big > 0) Zj.col(c) /= big;
-    const Eigen::MatrixXd W = xc.times(Matrix(Zj.template cast<T>())).template cast<double>();
+    const Eigen::VectorXd big = B.Z.middleCols(at, w).cwiseAbs().colwise().maxCoeff().transpose();
+    const Eigen::VectorXd inv = (big.array() > 0).select(big.cwiseInverse(), 1.0);
+    const Matrix Zs = (B.Z.middleCols(at, w) * inv.asDiagonal()).template cast<T>();
+    const Eigen::MatrixXd W = xc.times(Zs).template cast<double>();
     append_orthonormal(Q, at + w, W.leftCols(std::min(b, l - at - w)), rng);
   }
   SolverOutput<T> out = rayleigh_ritz<T>(B.Z, n, k);
