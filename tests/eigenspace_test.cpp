@@ -372,6 +372,37 @@ TEST(EigenspaceKernels, SkinnyFloatProductsMatchDoubleProducts) {
   }
 }
 
+// The float Gram matrix of the exact solver (kernels.hpp, centred_gram): pattern counts that leave
+// a remainder of the 24-row groups and 4-column tiles (1 to 401), widths off the 8-value blocks
+// and the 256-column panels, enough work for the threads (130 × 40,000), a row stride of its own
+// and an offset the centring must remove — against the same centred values summed in double.
+TEST(EigenspaceKernels, FloatGramMatchesTheDoubleGramOfTheCentredPatterns) {
+  using RowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  struct Case {
+    int k, m;
+  };
+  for (const Case c : {Case{1, 9}, Case{2, 3}, Case{5, 1}, Case{23, 255}, Case{24, 256}, Case{25, 257}, Case{49, 5003},
+                       Case{130, 40000}, Case{401, 999}}) {
+    RowF storage(c.k, c.m + 3);  // row stride m + 3
+    for (Eigen::Index i = 0; i < storage.size(); ++i) storage.data()[i] = 10.0f + u(rng) * (1.0f + float(i % 7));
+    const Eigen::Ref<const RowF> X = storage.leftCols(c.m);
+    const Eigen::VectorXf mean = X.colwise().mean().transpose();
+    // the centred values as the kernel forms them (in float), then every sum in double
+    const Eigen::MatrixXd Xc = (X.rowwise() - mean.transpose()).cast<double>();
+    const Eigen::MatrixXd want = Xc * Xc.transpose(), bound = Xc.cwiseAbs() * Xc.cwiseAbs().transpose();
+    const Eigen::MatrixXd G = detail::centred_gram(X, mean);
+    const std::string what = std::to_string(c.k) + "×" + std::to_string(c.m);
+    ASSERT_EQ(G.rows(), c.k) << what;
+    ASSERT_EQ(G.cols(), c.k) << what;
+    EXPECT_EQ(G, G.transpose()) << what;
+    // float sums of at most 256 terms, added in double: |error| ≤ 256 ε Σ|terms|
+    EXPECT_LE(((G - want).cwiseAbs() - 256 * 6e-8 * bound).maxCoeff(), 1e-12) << what;
+    EXPECT_EQ(G, detail::centred_gram(X, mean)) << what;  // the same bits again
+  }
+}
+
 TEST(Eigenspace, ExplainedVarianceSumsToOneWithAllComponents) {
   const RowMatrixD X = spectrum_data(40, 12, 2);
   const auto e = EigenspaceD::fit(X, with(Solver::exact, 12));

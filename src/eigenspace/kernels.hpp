@@ -5,6 +5,9 @@
 
 #include <Eigen/Core>
 #include <Eigen/QR>
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -67,30 +70,6 @@ void for_chunks(Index m, F&& f) {
   for (int w = 1; w < workers; ++w) pool.emplace_back(run, w);
   run(0);
   for (auto& t : pool) t.join();
-}
-
-// (X − 1 mᵀ)(X − 1 mᵀ)ᵀ for a row-major k×m X: each chunk of columns is centred panel by panel
-// into a small reused buffer and added by a symmetric rank update (half the flops of a product),
-// so the centred k×m copy — and its page faults — never exist.
-template <typename RowMat, typename Vec>
-Eigen::MatrixXd centred_gram(const RowMat& X, const Vec& mean) {
-  using T = typename RowMat::Scalar;
-  using M = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  constexpr Index kPanel = 256;
-  std::vector<M> part(kChunks);
-  for_chunks(X.cols(), [&](int c, Index b, Index e) {
-    M& G = part[static_cast<std::size_t>(c)];
-    G.setZero(X.rows(), X.rows());
-    Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(X.rows(), kPanel);
-    for (Index p = b; p < e; p += kPanel) {
-      const Index w = std::min(kPanel, e - p);
-      P.leftCols(w) = X.middleCols(p, w).rowwise() - mean.segment(p, w).transpose();
-      G.template selfadjointView<Eigen::Lower>().rankUpdate(P.leftCols(w));
-    }
-  });
-  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(X.rows(), X.rows());
-  for (const auto& p : part) G += p.template cast<double>();
-  return G.template selfadjointView<Eigen::Lower>();
 }
 
 // Float products of the k×m patterns with a skinny l-column side, for the randomized and block
@@ -241,6 +220,148 @@ void times_t_spans(const float* X, Index ldx, Index k, const float* Y, Index l, 
     flush(s, w);
   }
 }
+// The Gram matrix's register tile (centred_gram): 3 vectors of rows × kGramColumns columns of
+// accumulators, the row vectors and one broadcast fill the register file. The columns are rows
+// of the same packed panel (kGramColumns divides kGramRows), so it is packed once.
+inline constexpr int kGramRows = 3 * kLanes;
+#if defined(__AVX512F__)
+inline constexpr int kGramColumns = 8;  // 24 + 3 + 1 of 32 registers
+#else
+inline constexpr int kGramColumns = 4;  // 12 + 3 + 1 of 16
+#endif
+
+// G(i, j) += Σ_v A(i, v) B(j, v) for a kGramRows × kGramColumns tile of G (column-major, ldg).
+// A holds kGramRows rows of a panel packed kGramRows values per column v; B kGramColumns rows,
+// ldb values apart per column. The tile is summed in float over the panel's w columns and added
+// to G in double. (Out of line, and the row vectors held in registers by an empty asm: otherwise
+// GCC folds their loads into each multiply-add — 16 loads per 12 of them instead of 7 — or keeps
+// them on the stack once inlined, each at about half the speed on AVX2.)
+__attribute__((noinline)) inline void gram_tile(const float* A, const float* B, Index ldb, Index w, double* G, Index ldg) {
+  FV c[kGramColumns][3];
+#pragma GCC unroll 8
+  for (int j = 0; j < kGramColumns; ++j) c[j][0] = c[j][1] = c[j][2] = FV{};
+  for (Index v = 0; v < w; ++v) {
+    FV a0, a1, a2;
+    load(a0, A + v * kGramRows);
+    load(a1, A + v * kGramRows + kLanes);
+    load(a2, A + v * kGramRows + 2 * kLanes);
+#if defined(__AVX512F__)
+    __asm__("" : "+v"(a0), "+v"(a1), "+v"(a2));
+#elif defined(__x86_64__) || defined(__i386__)
+    __asm__("" : "+x"(a0), "+x"(a1), "+x"(a2));
+#elif defined(__aarch64__)
+    __asm__("" : "+w"(a0), "+w"(a1), "+w"(a2));
+#endif
+    const float* b = B + v * ldb;
+#pragma GCC unroll 8
+    for (int j = 0; j < kGramColumns; ++j) {
+      const float t = b[j];
+      c[j][0] += a0 * t;
+      c[j][1] += a1 * t;
+      c[j][2] += a2 * t;
+    }
+  }
+#pragma GCC unroll 8
+  for (int j = 0; j < kGramColumns; ++j)
+#pragma GCC unroll 3
+    for (int r = 0; r < 3; ++r)
+      for (int l = 0; l < kLanes; ++l) G[j * ldg + r * kLanes + l] += static_cast<double>(c[j][r][l]);
+}
+
+// Row groups [0, groups) of the centred panel X[:, p:p+w] − mean, each kGramRows rows packed
+// kGramRows values per column (group g at dst + g kGramRows W); rows at or beyond k are zeros.
+// A transpose: with AVX in blocks of 8 × 8 in registers (one value at a time, it took longer than
+// the tiles it feeds).
+inline void pack_centred(const float* X, Index ldx, Index k, const float* mean, Index p, Index w, Index groups, Index W,
+                         float* dst) {
+  constexpr int R = kGramRows;
+  const float* mu = mean + p;
+#if defined(__AVX__)
+  static_assert(R % 8 == 0);
+  for (Index g = 0; g < groups; ++g) {
+    float* d = dst + g * R * W;
+    for (int r0 = 0; r0 < R; r0 += 8) {
+      const float* x[8];
+      int rows = 0;  // rows of the block below k
+      for (int t = 0; t < 8; ++t) {
+        const Index i = g * R + r0 + t;
+        x[t] = i < k ? X + i * ldx + p : nullptr;
+        rows += i < k;
+      }
+      Index v = 0;
+      for (; v + 8 <= w; v += 8) {
+        const __m256 m = _mm256_loadu_ps(mu + v);
+        __m256 c[8], u[8], q[8];
+        for (int t = 0; t < 8; ++t) c[t] = t < rows ? _mm256_sub_ps(_mm256_loadu_ps(x[t] + v), m) : _mm256_setzero_ps();
+        for (int t = 0; t < 8; t += 2) {
+          u[t] = _mm256_unpacklo_ps(c[t], c[t + 1]);
+          u[t + 1] = _mm256_unpackhi_ps(c[t], c[t + 1]);
+        }
+        for (int t = 0; t < 8; t += 4) {
+          q[t] = _mm256_shuffle_ps(u[t], u[t + 2], _MM_SHUFFLE(1, 0, 1, 0));
+          q[t + 1] = _mm256_shuffle_ps(u[t], u[t + 2], _MM_SHUFFLE(3, 2, 3, 2));
+          q[t + 2] = _mm256_shuffle_ps(u[t + 1], u[t + 3], _MM_SHUFFLE(1, 0, 1, 0));
+          q[t + 3] = _mm256_shuffle_ps(u[t + 1], u[t + 3], _MM_SHUFFLE(3, 2, 3, 2));
+        }
+        for (int t = 0; t < 4; ++t) {  // columns v + t and v + t + 4
+          _mm256_storeu_ps(d + (v + t) * R + r0, _mm256_permute2f128_ps(q[t], q[t + 4], 0x20));
+          _mm256_storeu_ps(d + (v + t + 4) * R + r0, _mm256_permute2f128_ps(q[t], q[t + 4], 0x31));
+        }
+      }
+      for (; v < w; ++v)
+        for (int t = 0; t < 8; ++t) d[v * R + r0 + t] = t < rows ? x[t][v] - mu[v] : 0.0f;
+    }
+  }
+#else
+  for (Index g = 0; g < groups; ++g)
+    for (int r = 0; r < R; ++r) {
+      float* d = dst + g * R * W + r;
+      const Index i = g * R + r;
+      for (Index v = 0; v < w; ++v) d[v * R] = i < k ? X[i * ldx + p + v] - mu[v] : 0.0f;
+    }
+#endif
+}
+
+// (X − 1 mᵀ)(X − 1 mᵀ)ᵀ for a row-major float k×m X, in double. Panels of 256 columns are
+// centred and packed (k × 256 floats, in L2), and each tile of the lower triangle is summed in
+// float over the panel and added in double, so the rounding grows with the panel's 256 terms,
+// not with m (2.3e-8 of ‖G‖ at 400 × 27,648 against 4.5e-8 before). The tiles, in order, are
+// split into equal runs between the threads, each packing the rows its tiles read; each tile is
+// made by one thread in panel order, so G does not depend on the number of cores.
+inline Eigen::MatrixXd centred_gram(const float* X, Index ldx, Index k, Index m, const float* mean) {
+  constexpr Index R = kGramRows, C = kGramColumns, W = 256;
+  const Index ni = (k + R - 1) / R, ldg = ni * R;
+  struct Tile {
+    Index g, h;  // row group g (rows g R …), column tile h (columns h C …)
+  };
+  std::vector<Tile> tiles;
+  for (Index g = 0; g < ni; ++g)
+    for (Index h = 0; h < (g + 1) * (R / C); ++h) tiles.push_back({g, h});  // up to the diagonal
+  Eigen::MatrixXd Gp = Eigen::MatrixXd::Zero(ldg, ldg);
+  auto run = [&](std::size_t t0, std::size_t t1) {
+    if (t0 >= t1) return;
+    const Index groups = tiles[t1 - 1].g + 1;  // the rows of the last tile's group are the last read
+    std::vector<float> P(static_cast<std::size_t>(groups * R * W));
+    for (Index p = 0; p < m; p += W) {
+      const Index w = std::min(W, m - p);
+      pack_centred(X, ldx, k, mean, p, w, groups, W, P.data());
+      for (std::size_t t = t0; t < t1; ++t) {
+        const auto [g, h] = tiles[t];
+        gram_tile(P.data() + g * R * W, P.data() + (h * C / R) * R * W + h * C % R, R, w, Gp.data() + h * C * ldg + g * R,
+                  ldg);
+      }
+    }
+  };
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t workers = k * k * m < (Index{1} << 24) ? 1 : std::min<std::size_t>(std::min(hw, 4u), tiles.size());
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w)
+    pool.emplace_back(run, tiles.size() * w / workers, tiles.size() * (w + 1) / workers);
+  run(0, tiles.size() / workers);
+  for (auto& t : pool) t.join();
+  const Eigen::MatrixXd G = Gp.topLeftCorner(k, k);
+  return G.selfadjointView<Eigen::Lower>();
+}
 }  // namespace simd
 
 template <typename RowMat>
@@ -248,6 +369,35 @@ constexpr bool kFloatRows = std::is_same_v<typename RowMat::Scalar, float> && bo
 // the skinny side of the float kernels: column-major and contiguous
 template <typename M>
 constexpr bool kColumns = !bool(M::IsRowMajor) && int(M::InnerStrideAtCompileTime) == 1;
+
+// (X − 1 mᵀ)(X − 1 mᵀ)ᵀ for a row-major k×m X. Float patterns: simd::centred_gram. Otherwise
+// each chunk of columns is centred panel by panel into a small reused buffer and added by a
+// symmetric rank update (half the flops of a product), so the centred k×m copy — and its page
+// faults — never exist.
+template <typename RowMat, typename Vec>
+Eigen::MatrixXd centred_gram(const RowMat& X, const Vec& mean) {
+  if constexpr (kFloatRows<RowMat>) {
+    return simd::centred_gram(X.data(), X.outerStride(), X.rows(), X.cols(), mean.data());
+  } else {
+    using T = typename RowMat::Scalar;
+    using M = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+    constexpr Index kPanel = 256;
+    std::vector<M> part(kChunks);
+    for_chunks(X.cols(), [&](int c, Index b, Index e) {
+      M& G = part[static_cast<std::size_t>(c)];
+      G.setZero(X.rows(), X.rows());
+      Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(X.rows(), kPanel);
+      for (Index p = b; p < e; p += kPanel) {
+        const Index w = std::min(kPanel, e - p);
+        P.leftCols(w) = X.middleCols(p, w).rowwise() - mean.segment(p, w).transpose();
+        G.template selfadjointView<Eigen::Lower>().rankUpdate(P.leftCols(w));
+      }
+    });
+    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(X.rows(), X.rows());
+    for (const auto& p : part) G += p.template cast<double>();
+    return G.template selfadjointView<Eigen::Lower>();
+  }
+}
 
 // A B for A k×m (row-major), B m×l: Σ over chunks of m.
 template <typename RowMat, typename M>
