@@ -226,8 +226,11 @@ void times_t_spans(const float* X, Index ldx, Index k, const float* Y, Index l, 
 inline constexpr int kGramRows = 3 * kLanes;
 #if defined(__AVX512F__)
 inline constexpr int kGramColumns = 8;  // 24 + 3 + 1 of 32 registers
+#elif defined(__FMA__) || defined(__aarch64__)
+inline constexpr int kGramColumns = 4;  // 12 + 3 + 1 of 16 (or 32)
 #else
-inline constexpr int kGramColumns = 4;  // 12 + 3 + 1 of 16
+inline constexpr int kGramColumns = 3;  // no fused multiply-add: each product needs a register too
+// (on SSE2, 1.15–1.2× the time of Eigen's float rank update there — kept for one code path)
 #endif
 
 // G(i, j) += Σ_v A(i, v) B(j, v) for a kGramRows × kGramColumns tile of G (column-major, ldg).
@@ -370,7 +373,7 @@ constexpr bool kFloatRows = std::is_same_v<typename RowMat::Scalar, float> && bo
 template <typename M>
 constexpr bool kColumns = !bool(M::IsRowMajor) && int(M::InnerStrideAtCompileTime) == 1;
 
-// (X − 1 mᵀ)(X − 1 mᵀ)ᵀ for a row-major k×m X. Float patterns: simd::centred_gram. Otherwise
+// (X − 1 mᵀ)(X − 1 mᵀ)ᵀ for a row-major k×m X. Float patterns: simd::centred_gram. Otherwise,
 // each chunk of columns is centred panel by panel into a small reused buffer and added by a
 // symmetric rank update (half the flops of a product), so the centred k×m copy — and its page
 // faults — never exist.
