@@ -220,6 +220,7 @@ void times_t_spans(const float* X, Index ldx, Index k, const float* Y, Index l, 
     flush(s, w);
   }
 }
+
 // The Gram matrix's register tile (centred_gram): 3 vectors of rows × kGramColumns columns of
 // accumulators, the row vectors and one broadcast fill the register file. The columns are rows
 // of the same packed panel (kGramColumns divides kGramRows), so it is packed once.
@@ -232,6 +233,7 @@ inline constexpr int kGramColumns = 4;  // 12 + 3 + 1 of 16 (or 32)
 inline constexpr int kGramColumns = 3;  // no fused multiply-add: each product needs a register too
 // (on SSE2, 1.15–1.2× the time of Eigen's float rank update there — kept for one code path)
 #endif
+static_assert(kGramRows % kGramColumns == 0);
 
 // G(i, j) += Σ_v A(i, v) B(j, v) for a kGramRows × kGramColumns tile of G (column-major, ldg).
 // A holds kGramRows rows of a panel packed kGramRows values per column v; B kGramColumns rows,
@@ -293,9 +295,9 @@ inline void pack_centred(const float* X, Index ldx, Index k, const float* mean, 
       }
       Index v = 0;
       for (; v + 8 <= w; v += 8) {
-        const __m256 m = _mm256_loadu_ps(mu + v);
+        const __m256 mv = _mm256_loadu_ps(mu + v);
         __m256 c[8], u[8], q[8];
-        for (int t = 0; t < 8; ++t) c[t] = t < rows ? _mm256_sub_ps(_mm256_loadu_ps(x[t] + v), m) : _mm256_setzero_ps();
+        for (int t = 0; t < 8; ++t) c[t] = t < rows ? _mm256_sub_ps(_mm256_loadu_ps(x[t] + v), mv) : _mm256_setzero_ps();
         for (int t = 0; t < 8; t += 2) {
           u[t] = _mm256_unpacklo_ps(c[t], c[t + 1]);
           u[t + 1] = _mm256_unpackhi_ps(c[t], c[t + 1]);
