@@ -373,9 +373,10 @@ TEST(EigenspaceKernels, SkinnyFloatProductsMatchDoubleProducts) {
 }
 
 // The float Gram matrix of the exact solver (kernels.hpp, centred_gram): pattern counts that leave
-// a remainder of the 24-row groups and 4-column tiles (1 to 401), widths off the 8-value blocks
-// and the 256-column panels, enough work for the threads (130 × 40,000), a row stride of its own
-// and an offset the centring must remove — against the same centred values summed in double.
+// a remainder of the row groups and column tiles (24 and 4 with AVX2; 1 to 401), widths off the
+// 8-value blocks and the 256-column panels, enough work for the threads (130 × 40,000), a row
+// stride of its own and an offset the centring must remove — against the same centred values
+// summed in double.
 TEST(EigenspaceKernels, FloatGramMatchesTheDoubleGramOfTheCentredPatterns) {
   using RowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   std::mt19937 rng(11);
