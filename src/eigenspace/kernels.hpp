@@ -51,25 +51,34 @@ void orthonormalise(M& A) {
   A = D.cast<typename M::Scalar>();
 }
 
+constexpr int kChunks = 4;
+// The threads the large products run on: one per core, up to kChunks.
+inline int worker_threads() {
+  return static_cast<int>(std::min<unsigned>(std::max(1u, std::thread::hardware_concurrency()), kChunks));
+}
+// Runs f(w) for w in [0, workers): f(0) on the calling thread, each other on a thread of its own.
+template <typename F>
+void on_threads(int workers, F&& f) {
+  std::vector<std::thread> pool;
+  for (int w = 1; w < workers; ++w) pool.emplace_back([&f, w] { f(w); });
+  f(0);
+  for (auto& t : pool) t.join();
+}
+
 // Runs f(chunk, begin, end) over kChunks fixed chunks of [0, m) on up to kChunks threads; partial
 // sums are added in chunk order by the callers, so results do not depend on the number of cores.
 // (Eigen's own OpenMP products were slower than one thread for these skinny shapes on 2 cores.)
-constexpr int kChunks = 4;
 template <typename F>
 void for_chunks(Index m, F&& f) {
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const int workers = static_cast<int>(std::min<unsigned>(hw, kChunks));
+  const int workers = worker_threads();
   auto run = [&](int w) {
     for (int c = w; c < kChunks; c += workers) f(c, m * c / kChunks, m * (c + 1) / kChunks);
   };
-  if (workers == 1 || m < 4096) {
+  if (m < 4096) {
     for (int w = 0; w < workers; ++w) run(w);
     return;
   }
-  std::vector<std::thread> pool;
-  for (int w = 1; w < workers; ++w) pool.emplace_back(run, w);
-  run(0);
-  for (auto& t : pool) t.join();
+  on_threads(workers, run);
 }
 
 // Float products of the k×m patterns with a skinny l-column side, for the randomized and block
@@ -281,8 +290,10 @@ inline void pack_centred(const float* X, Index ldx, Index k, const float* mean, 
                          float* dst) {
   constexpr int R = kGramRows;
   const float* mu = mean + p;
+  Index done = 0;  // the columns the vector transpose packs
 #if defined(__AVX__)
   static_assert(R % 8 == 0);
+  done = w / 8 * 8;
   for (Index g = 0; g < groups; ++g) {
     float* d = dst + g * R * W;
     for (int r0 = 0; r0 < R; r0 += 8) {
@@ -293,8 +304,7 @@ inline void pack_centred(const float* X, Index ldx, Index k, const float* mean, 
         x[t] = i < k ? X + i * ldx + p : nullptr;
         rows += i < k;
       }
-      Index v = 0;
-      for (; v + 8 <= w; v += 8) {
+      for (Index v = 0; v < done; v += 8) {
         const __m256 mv = _mm256_loadu_ps(mu + v);
         __m256 c[8], u[8], q[8];
         for (int t = 0; t < 8; ++t) c[t] = t < rows ? _mm256_sub_ps(_mm256_loadu_ps(x[t] + v), mv) : _mm256_setzero_ps();
@@ -313,18 +323,15 @@ inline void pack_centred(const float* X, Index ldx, Index k, const float* mean, 
           _mm256_storeu_ps(d + (v + t + 4) * R + r0, _mm256_permute2f128_ps(q[t], q[t + 4], 0x31));
         }
       }
-      for (; v < w; ++v)
-        for (int t = 0; t < 8; ++t) d[v * R + r0 + t] = t < rows ? x[t][v] - mu[v] : 0.0f;
     }
   }
-#else
+#endif
   for (Index g = 0; g < groups; ++g)
     for (int r = 0; r < R; ++r) {
       float* d = dst + g * R * W + r;
       const Index i = g * R + r;
-      for (Index v = 0; v < w; ++v) d[v * R] = i < k ? X[i * ldx + p + v] - mu[v] : 0.0f;
+      for (Index v = done; v < w; ++v) d[v * R] = i < k ? X[i * ldx + p + v] - mu[v] : 0.0f;
     }
-#endif
 }
 
 // (X − 1 mᵀ)(X − 1 mᵀ)ᵀ for a row-major float k×m X, in double. Panels of 256 columns are
@@ -357,15 +364,13 @@ inline Eigen::MatrixXd centred_gram(const float* X, Index ldx, Index k, Index m,
       }
     }
   };
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t workers = k * k * m < (Index{1} << 24) ? 1 : std::min<std::size_t>(std::min(hw, 4u), tiles.size());
-  std::vector<std::thread> pool;
-  for (std::size_t w = 1; w < workers; ++w)
-    pool.emplace_back(run, tiles.size() * w / workers, tiles.size() * (w + 1) / workers);
-  run(0, tiles.size() / workers);
-  for (auto& t : pool) t.join();
-  const Eigen::MatrixXd G = Gp.topLeftCorner(k, k);
-  return G.selfadjointView<Eigen::Lower>();
+  const std::size_t workers =
+      k * k * m < (Index{1} << 24) ? 1 : std::min<std::size_t>(static_cast<std::size_t>(worker_threads()), tiles.size());
+  on_threads(static_cast<int>(workers), [&](int w) {
+    const auto t = static_cast<std::size_t>(w);
+    run(tiles.size() * t / workers, tiles.size() * (t + 1) / workers);
+  });
+  return Gp.topLeftCorner(k, k).selfadjointView<Eigen::Lower>();
 }
 }  // namespace simd
 
