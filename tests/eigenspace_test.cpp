@@ -404,6 +404,60 @@ TEST(EigenspaceKernels, FloatGramMatchesTheDoubleGramOfTheCentredPatterns) {
   }
 }
 
+// Block Krylov's one-pass steps (kernels.hpp, LanczosPasses): Z = Xcᵀ Q and W = Xc (s Z) from one
+// read of each panel, or W = Xc V — pattern counts off the 24-row groups (and the flushes to
+// double every 16 of them: 401, 800), widths off the 3-column Z tiles, the 8-value blocks, the
+// panels and the threads' chunks, fewer columns than the passes were made for, a row stride of
+// its own and an offset the centring must remove — against the centred values in double.
+TEST(EigenspaceKernels, LanczosPassesMatchTheDoubleProductsOfTheCentredPatterns) {
+  using RowF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  struct Case {
+    int k, m, b, cols;
+  };
+  for (const Case c : {Case{1, 7, 3, 3}, Case{2, 1, 1, 1}, Case{5, 241, 10, 10}, Case{23, 239, 10, 7}, Case{24, 240, 4, 4},
+                       Case{25, 5003, 13, 13}, Case{130, 40000, 10, 10}, Case{401, 999, 10, 9}, Case{800, 97, 5, 5}}) {
+    RowF storage(c.k, c.m + 3);  // row stride m + 3
+    for (Eigen::Index i = 0; i < storage.size(); ++i) storage.data()[i] = 10.0f + u(rng) * (1.0f + float(i % 5));
+    const Eigen::Ref<const RowF> X = storage.leftCols(c.m);
+    const Eigen::VectorXf mean = X.colwise().mean().transpose();
+    const Eigen::MatrixXd Xc = (X.rowwise() - mean.transpose()).cast<double>(), A = Xc.cwiseAbs();
+    Eigen::MatrixXd Q(c.k, c.cols);
+    Eigen::MatrixXf V(c.m, c.cols);
+    for (Eigen::Index i = 0; i < Q.size(); ++i) Q.data()[i] = static_cast<float>(u(rng));  // exact in float
+    for (Eigen::Index i = 0; i < V.size(); ++i) V.data()[i] = u(rng);
+    detail::simd::LanczosPasses passes(X.data(), X.outerStride(), c.k, c.m, mean.data(), c.b);
+    const std::string what = std::to_string(c.k) + "×" + std::to_string(c.m) + ", " + std::to_string(c.cols) + " of " +
+                             std::to_string(c.b) + " columns";
+    // float sums of at most 256 terms (W: a panel's columns; Z: 16 row groups, 48 per lane), then double
+    const double eps = 256 * 6e-8;
+    const double s = 0.125;
+    for (const bool want_w : {true, false}) {
+      Eigen::MatrixXd Z = Eigen::MatrixXd::Constant(c.m, c.cols, std::nan(""));
+      const Eigen::MatrixXd W = passes.run(c.cols, Q.data(), c.k, Z.data(), c.m, nullptr, 0, s, want_w);
+      const Eigen::MatrixXd want_z = Xc.transpose() * Q;
+      EXPECT_LE(((Z - want_z).cwiseAbs() - eps * A.transpose() * Q.cwiseAbs()).maxCoeff(), 1e-12) << what;
+      if (!want_w) {
+        EXPECT_EQ(W.size(), 0) << what;
+        continue;
+      }
+      ASSERT_EQ(W.rows(), c.k) << what;
+      ASSERT_EQ(W.cols(), c.cols) << what;
+      // the kernel's V is s Z rounded to float
+      const Eigen::MatrixXd Vs = (s * Z).cast<float>().cast<double>();
+      EXPECT_LE(((W - Xc * Vs).cwiseAbs() - eps * A * Vs.cwiseAbs()).maxCoeff(), 1e-12) << what;
+      Eigen::MatrixXd Z2(c.m, c.cols);
+      const Eigen::MatrixXd W2 = passes.run(c.cols, Q.data(), c.k, Z2.data(), c.m, nullptr, 0, s, true);
+      EXPECT_EQ(W2, W) << what;  // the same bits again
+      EXPECT_EQ(Z2, Z) << what;
+    }
+    const Eigen::MatrixXd W = passes.run(c.cols, nullptr, 0, nullptr, 0, V.data(), c.m, 1.0, true);
+    const Eigen::MatrixXd Vd = V.cast<double>();
+    EXPECT_LE(((W - Xc * Vd).cwiseAbs() - eps * A * Vd.cwiseAbs()).maxCoeff(), 1e-12) << what;
+  }
+}
+
 TEST(Eigenspace, ExplainedVarianceSumsToOneWithAllComponents) {
   const RowMatrixD X = spectrum_data(40, 12, 2);
   const auto e = EigenspaceD::fit(X, with(Solver::exact, 12));

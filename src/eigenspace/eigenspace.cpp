@@ -76,7 +76,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit(const Eigen::Ref<const RowMatrix>& X,
     case Solver::exact: out = detail::solve_exact<T>(X, stats.mean, opt); break;
     case Solver::jacobi: out = detail::solve_jacobi<T>(X, stats.mean, opt); break;
     case Solver::randomized: out = detail::solve_randomized<T>(X, stats.mean, opt); break;
-    case Solver::krylov: out = detail::solve_krylov<T>(X, stats.mean, opt); break;
+    case Solver::krylov: out = detail::solve_krylov<T>(X, stats.mean, stats.total_variance, opt); break;
     case Solver::gha: out = detail::solve_gha<T>(X, stats.mean, opt); break;
   }
   return made(std::move(out), stats.mean, stats.total_variance, k);

@@ -9,6 +9,7 @@
 #include <immintrin.h>
 #endif
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -230,6 +231,21 @@ void times_t_spans(const float* X, Index ldx, Index k, const float* Y, Index l, 
   }
 }
 
+// Holds vectors in registers from here on (an empty asm that "changes" them): keeps GCC from
+// folding their loads into every use, or from keeping them on the stack.
+__attribute__((always_inline)) inline void pin(FV& v) {
+#if defined(__AVX512F__)
+  __asm__("" : "+v"(v));
+#elif defined(__x86_64__) || defined(__i386__)
+  __asm__("" : "+x"(v));
+#elif defined(__aarch64__)
+  __asm__("" : "+w"(v));
+#else
+  (void)v;
+#endif
+}
+__attribute__((always_inline)) inline void pin(FV& a, FV& b, FV& c) { pin(a), pin(b), pin(c); }
+
 // The Gram matrix's register tile (centred_gram): 3 vectors of rows × kGramColumns columns of
 // accumulators, the row vectors and one broadcast fill the register file. The columns are rows
 // of the same packed panel (kGramColumns divides kGramRows), so it is packed once.
@@ -259,13 +275,7 @@ __attribute__((noinline)) inline void gram_tile(const float* A, const float* B, 
     load(a0, A + v * kGramRows);
     load(a1, A + v * kGramRows + kLanes);
     load(a2, A + v * kGramRows + 2 * kLanes);
-#if defined(__AVX512F__)
-    __asm__("" : "+v"(a0), "+v"(a1), "+v"(a2));
-#elif defined(__x86_64__) || defined(__i386__)
-    __asm__("" : "+x"(a0), "+x"(a1), "+x"(a2));
-#elif defined(__aarch64__)
-    __asm__("" : "+w"(a0), "+w"(a1), "+w"(a2));
-#endif
+    pin(a0, a1, a2);
     const float* b = B + v * ldb;
 #pragma GCC unroll 8
     for (int j = 0; j < kGramColumns; ++j) {
@@ -296,6 +306,10 @@ inline void pack_centred(const float* X, Index ldx, Index k, const float* mean, 
   done = w / 8 * 8;
   for (Index g = 0; g < groups; ++g) {
     float* d = dst + g * R * W;
+    // the rows two groups on, requested now: each row's part of a panel is a few lines, too
+    // short for the hardware's prefetch, and one group's alone left memory idle
+    for (Index i = (g + 2) * R; i < std::min(k, (g + 3) * R); ++i)
+      for (Index v = 0; v < w; v += 16) __builtin_prefetch(X + i * ldx + p + v);
     for (int r0 = 0; r0 < R; r0 += 8) {
       const float* x[8];
       int rows = 0;  // rows of the block below k
@@ -372,6 +386,157 @@ inline Eigen::MatrixXd centred_gram(const float* X, Index ldx, Index k, Index m,
   });
   return Gp.topLeftCorner(k, k).selfadjointView<Eigen::Lower>();
 }
+
+// out[j] += the sum of v[j]'s lanes for j < N, in double.
+template <int N>
+__attribute__((always_inline)) inline void add_lane_sums(const FV* v, double* out) {
+  int j = 0;
+#if defined(__AVX__) && !defined(__AVX512F__)
+  // eight at a time by a tree of horizontal adds (one lane at a time took as long as the tile)
+  for (; j + 8 <= N; j += 8) {
+    __m256 t[4];
+    for (int i = 0; i < 4; ++i) t[i] = _mm256_hadd_ps(__m256(v[j + 2 * i]), __m256(v[j + 2 * i + 1]));
+    const __m256 u0 = _mm256_hadd_ps(t[0], t[1]), u1 = _mm256_hadd_ps(t[2], t[3]);
+    const __m256 s8 = _mm256_add_ps(_mm256_permute2f128_ps(u0, u1, 0x20), _mm256_permute2f128_ps(u0, u1, 0x31));
+    _mm256_storeu_pd(out + j, _mm256_add_pd(_mm256_loadu_pd(out + j), _mm256_cvtps_pd(_mm256_castps256_ps128(s8))));
+    _mm256_storeu_pd(out + j + 4, _mm256_add_pd(_mm256_loadu_pd(out + j + 4), _mm256_cvtps_pd(_mm256_extractf128_ps(s8, 1))));
+  }
+  for (; j + 4 <= N; j += 4) {
+    const __m256 u = _mm256_hadd_ps(_mm256_hadd_ps(__m256(v[j]), __m256(v[j + 1])), _mm256_hadd_ps(__m256(v[j + 2]), __m256(v[j + 3])));
+    const __m128 s4 = _mm_add_ps(_mm256_castps256_ps128(u), _mm256_extractf128_ps(u, 1));
+    _mm256_storeu_pd(out + j, _mm256_add_pd(_mm256_loadu_pd(out + j), _mm256_cvtps_pd(s4)));
+  }
+#endif
+  for (; j < N; ++j) {
+    double s = 0;
+    for (int l = 0; l < kLanes; ++l) s += static_cast<double>(v[j][l]);
+    out[j] += s;
+  }
+}
+
+// Z(v, c) = Σ_i A(i, v) Q(i, c) for kLanczosColumns columns v of a packed panel (pack_centred:
+// group g at A + g gs) against kGramColumns columns of Q packed the same way (group g at Qp + g qs,
+// column c at + c kGramRows), into out (row-major kLanczosColumns × kGramColumns): each product
+// summed in float lanes over kFlushGroups row groups (48 terms per lane), then in double. (Out of
+// line, and the panel's vectors and Q's held in registers as in gram_tile.)
+inline constexpr int kLanczosColumns = 3;
+inline constexpr Index kFlushGroups = 16;
+__attribute__((noinline)) inline void lanczos_z_tile(const float* A, Index gs, const float* Qp, Index qs, Index groups,
+                                                     double* out) {
+  constexpr int C = kGramColumns, N = kLanczosColumns * C;
+  static_assert(kLanczosColumns == 3);
+  for (int j = 0; j < N; ++j) out[j] = 0;
+  for (Index g0 = 0; g0 < groups; g0 += kFlushGroups) {
+    FV acc[N];
+#pragma GCC unroll 24
+    for (int j = 0; j < N; ++j) acc[j] = FV{};
+    for (Index g = g0; g < std::min(groups, g0 + kFlushGroups); ++g)
+#pragma GCC unroll 1
+      for (int r = 0; r < 3; ++r) {  // (unrolled, GCC interleaved the three and spilled accumulators)
+        FV a0, a1, a2;
+        load(a0, A + g * gs + r * kLanes);
+        load(a1, A + g * gs + kGramRows + r * kLanes);
+        load(a2, A + g * gs + 2 * kGramRows + r * kLanes);
+        pin(a0, a1, a2);
+#pragma GCC unroll 8
+        for (int c = 0; c < C; ++c) {
+          FV q;
+          load(q, Qp + g * qs + c * kGramRows + r * kLanes);
+          pin(q);
+          acc[c] += a0 * q;
+          acc[C + c] += a1 * q;
+          acc[2 * C + c] += a2 * q;
+        }
+      }
+    add_lane_sums<N>(acc, out);
+  }
+}
+
+// Block Krylov's passes over the centred patterns Xc = X − 1 meanᵀ of a row-major float k × m X
+// (solve_krylov), each reading X once. Per panel of columns, centred and packed as for the Gram
+// matrix and kept in cache between its two uses:
+//   Z = Xcᵀ Q (m × b, in double) by lanczos_z_tile, and
+//   W = Xc V (k × b, in double) by the Gram matrix's tile, V's rows as its broadcast side, where
+//   V is s Z — the next Lanczos block from the same read of X — or a given m × b matrix.
+// One Lanczos step Z_j = Xcᵀ Q_j, W = Xc Z_j was two passes over X, three reads of it for b = 10
+// (the product with X read it once per 6 columns of Z_j), each bound by L2: the skinny side was
+// re-read from it for every two rows of X. Chunks of columns as for_chunks, their W added in chunk
+// order: the result does not depend on the number of cores.
+class LanczosPasses {
+ public:
+  LanczosPasses(const float* X, Index ldx, Index k, Index m, const float* mean, Index b)
+      : X_(X), ldx_(ldx), k_(k), m_(m), b_(b), mean_(mean), groups_((k + kGramRows - 1) / kGramRows),
+        bp_((b + kGramColumns - 1) / kGramColumns * kGramColumns),
+        // 240 columns (a multiple of the Z tile's 3 and the pack's 8) while the panel is at most
+        // 3 MB: in L2 for 400 patterns, in L3 for 2,000 (panels that fit L2 there, 48 columns,
+        // took 1.3× as long: each row's part of a panel was too short to stream from memory)
+        w_(std::clamp<Index>(786432 / (groups_ * kGramRows) / 24 * 24, 24, 240)),
+        qp_(static_cast<std::size_t>(groups_ * bp_ * kGramRows)) {
+    for (auto& c : chunk_) {
+      c.panel.assign(static_cast<std::size_t>(groups_ * kGramRows * w_), 0.0f);
+      c.v.assign(static_cast<std::size_t>(w_ * bp_), 0.0f);
+    }
+  }
+  // For cols <= b columns: with Q (k × cols, column-major, ldq), Z = Xcᵀ Q into Z (m × cols,
+  // column-major, ldz) and, if want_w, returns W = Xc (s Z); without, returns W = Xc V for V
+  // (m × cols, column-major, ldv).
+  Eigen::MatrixXd run(Index cols, const double* Q, Index ldq, double* Z, Index ldz, const float* V, Index ldv, double s,
+                      bool want_w) {
+    constexpr Index R = kGramRows;
+    cols_ = cols;
+    if (Q)
+      for (Index g = 0; g < groups_; ++g)
+        for (Index c = 0; c < bp_; ++c)
+          for (Index r = 0; r < R; ++r) {
+            const Index i = g * R + r;
+            qp_[static_cast<std::size_t>((g * bp_ + c) * R + r)] = i < k_ && c < cols ? static_cast<float>(Q[c * ldq + i]) : 0.0f;
+          }
+    for_chunks(m_, [&](int c, Index b, Index e) { pass(chunk_[static_cast<std::size_t>(c)], b, e, Q, Z, ldz, V, ldv, s, want_w); });
+    if (!want_w) return {};
+    Eigen::MatrixXd W = chunk_[0].w;
+    for (int c = 1; c < kChunks; ++c) W += chunk_[static_cast<std::size_t>(c)].w;
+    return W.topLeftCorner(k_, cols);
+  }
+
+ private:
+  struct Chunk {
+    std::vector<float> panel, v;  // the packed panel; V's rows of it (w × bp, row-major)
+    Eigen::MatrixXd w;            // this chunk's W (groups × 24 rows, bp columns)
+  };
+  void pass(Chunk& ch, Index b, Index e, const double* Q, double* Z, Index ldz, const float* V, Index ldv, double s,
+            bool want_w) const {
+    constexpr Index R = kGramRows, C = kGramColumns, T = kLanczosColumns;
+    const Index gs = R * w_, ldw = groups_ * R;
+    if (want_w) ch.w.setZero(ldw, bp_);
+    double tile[T * C];
+    for (Index p = b; p < e; p += w_) {
+      const Index w = std::min(w_, e - p);
+      pack_centred(X_, ldx_, k_, mean_, p, w, groups_, w_, ch.panel.data());
+      if (Q)
+        for (Index v0 = 0; v0 < w; v0 += T) {
+          for (Index c0 = 0; c0 < cols_; c0 += C) {
+            lanczos_z_tile(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, groups_, tile);
+            for (Index t = 0; t < std::min(T, w - v0); ++t)
+              for (Index c = 0; c < std::min(C, cols_ - c0); ++c) Z[(c0 + c) * ldz + p + v0 + t] = tile[t * C + c];
+          }
+        }
+      if (!want_w) continue;
+      float* vr = ch.v.data();
+      for (Index v = 0; v < w; ++v)
+        for (Index c = 0; c < bp_; ++c)
+          vr[v * bp_ + c] = c >= cols_ ? 0.0f : Q ? static_cast<float>(s * Z[c * ldz + p + v]) : V[c * ldv + p + v];
+      for (Index g = 0; g < groups_; ++g) {
+        for (Index c0 = 0; c0 < cols_; c0 += C) gram_tile(ch.panel.data() + g * gs, vr + c0, bp_, w, ch.w.data() + c0 * ldw + g * R, ldw);
+      }
+    }
+  }
+  const float* X_;
+  Index ldx_, k_, m_, b_;
+  const float* mean_;
+  Index groups_, bp_, w_, cols_ = 0;
+  std::vector<float> qp_;
+  std::array<Chunk, kChunks> chunk_;
+};
 }  // namespace simd
 
 template <typename RowMat>

@@ -3,6 +3,7 @@
 // on the implicitly centred patterns Xc = X − 1 mᵀ, so no centred copy of X and no covariance
 // matrix is ever formed.
 #include <Eigen/Eigenvalues>
+#include <optional>
 
 #include "../util/files.hpp"
 #include "kernels.hpp"
@@ -124,18 +125,22 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
 }
 
 // Block Krylov (Musco & Musco 2015, Alg. 2): the Rayleigh–Ritz basis is the whole Krylov space
-// [Xc Ω, (Xc Xcᵀ) Xc Ω, …, (Xc Xcᵀ)^q Xc Ω] of q + 1 blocks of b = n + 2 vectors, not only its last
+// [Xc Π, (Xc Xcᵀ) Xc Π, …, (Xc Xcᵀ)^q Xc Π] of q + 1 blocks of b = n + 2 vectors, not only its last
 // block: the power iterations' earlier blocks are kept instead of thrown away, so a few narrow
-// passes reach the accuracy that power iteration needs many wide ones for.
+// passes reach the accuracy that power iteration needs many wide ones for. The random start is
+// Π = Xcᵀ Ω for an orthonormalised Gaussian k × b Ω: drawn from k b numbers rather than m b (the
+// normal numbers of a 27,648 × 10 Π took 9% of that fit), and one power of Xc Xcᵀ further along,
+// for the same passes over X (below).
 // The space is built as block Lanczos with full reorthogonalisation: each new block is made
 // orthogonal to all earlier ones before Xcᵀ is applied to it, so the basis Q is orthonormal as it
 // grows and the iteration's own products Z_j = Xcᵀ Q_j are the columns of B = Xcᵀ Q. Rayleigh–Ritz
 // then needs no pass of its own over X: B Bᵀ = Zᵀ Z and the eigenvectors are Z U Σ⁻¹. (Building
 // each block orthonormal only within itself, as before, made the products unusable there — the
-// blocks converge onto each other — and cost a (q + 1) b-wide pass plus an n-wide one at the end:
-// at q = 5, 13 passes over X, one of them 6 blocks wide, → 12 passes of one block.)
+// blocks converge onto each other.) On float patterns each step Z_j, Xc Z_j is one pass over X
+// (LanczosPasses), q + 2 in all; on double, two.
 template <typename T>
-SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o) {
+SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, double total_variance,
+                             const EigenspaceOptions& o) {
   using Matrix = typename Centred<T>::Matrix;
   const Index k = X.rows(), m = X.cols(), n = o.components, r = std::min(k, m);
   const Index b = std::min<Index>(n + 2, r);
@@ -143,23 +148,43 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
   // cut to what is left (counting whole blocks only left b ≤ r < 2b with no iteration at all)
   const int q = static_cast<int>(std::min<Index>(o.krylov_iterations, (r - 1) / b));
   const Index l = std::min(b * (q + 1), r);
-  const Centred<T> xc{X, mean.cast<T>()};
   std::mt19937_64 rng(o.seed);
   Eigen::MatrixXd Q(k, l);  // the orthonormal basis, block by block, in double
-  Products B(m, l);
-  append_orthonormal(Q, 0, xc.times(gaussian<Matrix>(m, b, rng)).template cast<double>(), rng);
-  for (int j = 0;; ++j) {
-    const Index at = j * b, w = std::min(b, l - at);
-    centred_times_t(X, mean, Matrix(Q.middleCols(at, w).template cast<T>()), B.Z.middleCols(at, w));
-    if (j == q) break;
-    // the next block: Xc Xcᵀ Q_j (from Z_j with its columns scaled to at most one: the span is
-    // the same, the numbers stay in range whatever the data's scale), orthonormal to Q_0 … Q_j
-    const Eigen::VectorXd big = B.Z.middleCols(at, w).cwiseAbs().colwise().maxCoeff().transpose();
-    const Eigen::VectorXd inv = (big.array() > 0).select(big.cwiseInverse(), 1.0);
-    const Matrix Zs = (B.Z.middleCols(at, w) * inv.asDiagonal()).template cast<T>();
-    const Eigen::MatrixXd W = xc.times(Zs).template cast<double>();
-    append_orthonormal(Q, at + w, W.leftCols(std::min(b, l - at - w)), rng);
-  }
+  Products B(m, l);         // (its first block holds Π until Z_0 replaces it)
+  Eigen::MatrixXd omega(k, b);
+  append_orthonormal(omega, 0, gaussian<Eigen::MatrixXd>(k, b, rng), rng);
+  const Eigen::VectorXf mean_f = mean.cast<float>();
+  std::optional<simd::LanczosPasses> passes;
+  if constexpr (std::is_same_v<T, float>) passes.emplace(X.data(), X.outerStride(), k, m, mean_f.data(), b);
+  // Z_j = Xcᵀ Q_j (j ≥ 0; Π for j = −1) into its columns of B and, but for the last, the next
+  // block W = Xc Z_j, orthonormal to Q_0 … Q_j
+  auto step = [&](int j) {
+    const Index at = std::max(j, 0) * b, w = j < 0 ? b : std::min(b, l - at);
+    const double* Qj = j < 0 ? omega.data() : Q.col(at).data();
+    Eigen::Map<Eigen::MatrixXd> Zj(B.Z.col(at).data(), m, w);
+    Eigen::MatrixXd W;
+    if constexpr (std::is_same_v<T, float>) {
+      // one pass over X; Xc Z_j from Z_j scaled by 1/‖Xc‖_F (|Z_j| ≤ ‖Xc‖₂ ≤ ‖Xc‖_F, Q_j and Ω
+      // orthonormal): the float product stays in range whatever the data's scale
+      const double fro2 = static_cast<double>(k - 1) * total_variance;
+      const double s = fro2 > 0 && std::isfinite(fro2) ? 1.0 / std::sqrt(fro2) : 1.0;
+      W = passes->run(w, Qj, k, Zj.data(), m, nullptr, 0, s, j < q);
+    } else {
+      (void)total_variance;
+      centred_times_t(X, mean, Eigen::Map<const Eigen::MatrixXd>(Qj, k, w), Zj);
+      if (j == q) return;
+      // Xc Z_j from Z_j with its columns scaled to at most one: the span is the same, the
+      // numbers stay in range whatever the data's scale
+      const Eigen::VectorXd big = Zj.cwiseAbs().colwise().maxCoeff().transpose();
+      const Eigen::VectorXd inv = (big.array() > 0).select(big.cwiseInverse(), 1.0);
+      const Centred<T> xc{X, mean.cast<T>()};
+      W = xc.times(Matrix((Zj * inv.asDiagonal()).template cast<T>())).template cast<double>();
+    }
+    if (j == q) return;
+    const Index filled = j < 0 ? 0 : at + w;
+    append_orthonormal(Q, filled, W.leftCols(std::min(b, l - filled)), rng);
+  };
+  for (int j = -1; j <= q; ++j) step(j);
   SolverOutput<T> out = rayleigh_ritz<T>(B.Z, n, k);
   out.summary = {"krylov", Termination::completed,
                  "block Krylov space of " + std::to_string(l) + " vectors in " + std::to_string(q + 1) + " blocks of " +
@@ -172,9 +197,9 @@ template SolverOutput<float> solve_randomized(const Eigen::Ref<const RowMat<floa
                                               const EigenspaceOptions&);
 template SolverOutput<double> solve_randomized(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&,
                                                const EigenspaceOptions&);
-template SolverOutput<float> solve_krylov(const Eigen::Ref<const RowMat<float>>&, const Eigen::VectorXd&,
+template SolverOutput<float> solve_krylov(const Eigen::Ref<const RowMat<float>>&, const Eigen::VectorXd&, double,
                                           const EigenspaceOptions&);
-template SolverOutput<double> solve_krylov(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&,
+template SolverOutput<double> solve_krylov(const Eigen::Ref<const RowMat<double>>&, const Eigen::VectorXd&, double,
                                            const EigenspaceOptions&);
 
 }  // namespace eigenskill::detail

@@ -33,7 +33,8 @@ template <typename T>
 SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean,
                                  const EigenspaceOptions& o);
 template <typename T>
-SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o);
+SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, double total_variance,
+                             const EigenspaceOptions& o);
 template <typename T>
 SolverOutput<T> solve_gha(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, const EigenspaceOptions& o);
 
