@@ -207,6 +207,20 @@ TEST(Eigenspace, FloatSolversOnTheThreadedProductsAgreeWithDouble) {
   }
 }
 
+// Float block Krylov makes each step in one pass over the patterns up to 3,264 of them
+// (LanczosPasses::worth_it) and in two beyond: both sides of the threshold against double exact.
+TEST(Eigenspace, FloatKrylovAgreesWithDoubleOnBothSidesOfItsOnePassThreshold) {
+  for (const int k : {3264, 3265}) {
+    ASSERT_EQ(detail::simd::LanczosPasses::worth_it(k), k == 3264);
+    const RowMatrixD X = spectrum_data(k, 50, 23);
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Xf = X.cast<float>();
+    const auto d = EigenspaceD::fit(X, with(Solver::exact, 5));
+    const auto f = Eigenspace::fit(Xf, with(Solver::krylov, 5));
+    EXPECT_LE(largest_principal_angle(d.eigenvectors(), f.eigenvectors().cast<double>()), 1e-4) << k;
+    EXPECT_NEAR(f.eigenvalues()[0] / d.eigenvalues()[0], 1.0, 1e-4) << k;
+  }
+}
+
 // Block Krylov builds its basis as block Lanczos and takes Rayleigh–Ritz from its own products
 // (B = Xcᵀ Q made block by block): on data of rank 4 with a space of 6 blocks of 5 vectors, the
 // space runs out after the first block and the later blocks are made of rounding residue. They

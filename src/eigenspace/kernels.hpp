@@ -464,17 +464,19 @@ __attribute__((noinline)) inline void lanczos_z_tile(const float* A, Index gs, c
 // order: the result does not depend on the number of cores.
 class LanczosPasses {
  public:
+  // 240 columns, a multiple of the Z tile's 3 and the pack's 8. For 400 patterns the panel (392 KB)
+  // stays in L2; for 2,000 (1.9 MB) in L3, as fast as the two passes (panels that fit L2 there, 48
+  // columns, took 1.3× as long: each row's part too short to stream from memory). Beyond ~3,000
+  // patterns the two passes are faster (5,000 × 5,000: 1.1×, 20,000 × 1,200: 1.3×).
+  static constexpr Index kPanel = 240;
+  static bool worth_it(Index k) { return (k + kGramRows - 1) / kGramRows * kGramRows * kPanel * 4 <= (Index{3} << 20); }
   LanczosPasses(const float* X, Index ldx, Index k, Index m, const float* mean, Index b)
       : X_(X), ldx_(ldx), k_(k), m_(m), b_(b), mean_(mean), groups_((k + kGramRows - 1) / kGramRows),
         bp_((b + kGramColumns - 1) / kGramColumns * kGramColumns),
-        // 240 columns (a multiple of the Z tile's 3 and the pack's 8) while the panel is at most
-        // 3 MB: in L2 for 400 patterns, in L3 for 2,000 (panels that fit L2 there, 48 columns,
-        // took 1.3× as long: each row's part of a panel was too short to stream from memory)
-        w_(std::clamp<Index>(786432 / (groups_ * kGramRows) / 24 * 24, 24, 240)),
         qp_(static_cast<std::size_t>(groups_ * bp_ * kGramRows)) {
     for (auto& c : chunk_) {
-      c.panel.assign(static_cast<std::size_t>(groups_ * kGramRows * w_), 0.0f);
-      c.v.assign(static_cast<std::size_t>(w_ * bp_), 0.0f);
+      c.panel.assign(static_cast<std::size_t>(groups_ * kGramRows * kPanel), 0.0f);
+      c.v.assign(static_cast<std::size_t>(kPanel * bp_), 0.0f);
     }
   }
   // For cols <= b columns: with Q (k × cols, column-major, ldq), Z = Xcᵀ Q into Z (m × cols,
@@ -506,12 +508,12 @@ class LanczosPasses {
   void pass(Chunk& ch, Index b, Index e, const double* Q, double* Z, Index ldz, const float* V, Index ldv, double s,
             bool want_w) const {
     constexpr Index R = kGramRows, C = kGramColumns, T = kLanczosColumns;
-    const Index gs = R * w_, ldw = groups_ * R;
+    const Index gs = R * kPanel, ldw = groups_ * R;
     if (want_w) ch.w.setZero(ldw, bp_);
     double tile[T * C];
-    for (Index p = b; p < e; p += w_) {
-      const Index w = std::min(w_, e - p);
-      pack_centred(X_, ldx_, k_, mean_, p, w, groups_, w_, ch.panel.data());
+    for (Index p = b; p < e; p += kPanel) {
+      const Index w = std::min(kPanel, e - p);
+      pack_centred(X_, ldx_, k_, mean_, p, w, groups_, kPanel, ch.panel.data());
       if (Q)
         for (Index v0 = 0; v0 < w; v0 += T) {
           for (Index c0 = 0; c0 < cols_; c0 += C) {
@@ -533,7 +535,7 @@ class LanczosPasses {
   const float* X_;
   Index ldx_, k_, m_, b_;
   const float* mean_;
-  Index groups_, bp_, w_, cols_ = 0;
+  Index groups_, bp_, cols_ = 0;
   std::vector<float> qp_;
   std::array<Chunk, kChunks> chunk_;
 };

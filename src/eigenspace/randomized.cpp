@@ -137,7 +137,7 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
 // then needs no pass of its own over X: B Bᵀ = Zᵀ Z and the eigenvectors are Z U Σ⁻¹. (Building
 // each block orthonormal only within itself, as before, made the products unusable there — the
 // blocks converge onto each other.) On float patterns each step Z_j, Xc Z_j is one pass over X
-// (LanczosPasses), q + 2 in all; on double, two.
+// (LanczosPasses, up to ~3,000 patterns), q + 2 in all; otherwise two.
 template <typename T>
 SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::VectorXd& mean, double total_variance,
                              const EigenspaceOptions& o) {
@@ -155,7 +155,8 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
   append_orthonormal(omega, 0, gaussian<Eigen::MatrixXd>(k, b, rng), rng);
   const Eigen::VectorXf mean_f = mean.cast<float>();
   std::optional<simd::LanczosPasses> passes;
-  if constexpr (std::is_same_v<T, float>) passes.emplace(X.data(), X.outerStride(), k, m, mean_f.data(), b);
+  if constexpr (std::is_same_v<T, float>)
+    if (simd::LanczosPasses::worth_it(k)) passes.emplace(X.data(), X.outerStride(), k, m, mean_f.data(), b);
   // Z_j = Xcᵀ Q_j (j ≥ 0; Π for j = −1) into its columns of B and, but for the last, the next
   // block W = Xc Z_j, orthonormal to Q_0 … Q_j
   auto step = [&](int j) {
@@ -163,15 +164,14 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
     const double* Qj = j < 0 ? omega.data() : Q.col(at).data();
     Eigen::Map<Eigen::MatrixXd> Zj(B.Z.col(at).data(), m, w);
     Eigen::MatrixXd W;
-    if constexpr (std::is_same_v<T, float>) {
+    if (passes) {
       // one pass over X; Xc Z_j from Z_j scaled by 1/‖Xc‖_F (|Z_j| ≤ ‖Xc‖₂ ≤ ‖Xc‖_F, Q_j and Ω
       // orthonormal): the float product stays in range whatever the data's scale
       const double fro2 = static_cast<double>(k - 1) * total_variance;
       const double s = fro2 > 0 && std::isfinite(fro2) ? 1.0 / std::sqrt(fro2) : 1.0;
       W = passes->run(w, Qj, k, Zj.data(), m, nullptr, 0, s, j < q);
     } else {
-      (void)total_variance;
-      centred_times_t(X, mean, Eigen::Map<const Eigen::MatrixXd>(Qj, k, w), Zj);
+      centred_times_t(X, mean, Matrix(Eigen::Map<const Eigen::MatrixXd>(Qj, k, w).template cast<T>()), Zj);
       if (j == q) return;
       // Xc Z_j from Z_j with its columns scaled to at most one: the span is the same, the
       // numbers stay in range whatever the data's scale
