@@ -469,7 +469,7 @@ class LanczosPasses {
   // columns, took 1.3× as long: each row's part too short to stream from memory). Beyond ~3,000
   // patterns the two passes are faster (5,000 × 5,000: 1.1×, 20,000 × 1,200: 1.3×).
   static constexpr Index kPanel = 240;
-  static bool worth_it(Index k) { return (k + kGramRows - 1) / kGramRows * kGramRows * kPanel * 4 <= (Index{3} << 20); }
+  static bool worth_it(Index k) { return k <= 3264; }  // a panel of at most 3 MB (136 groups of 24 rows)
   LanczosPasses(const float* X, Index ldx, Index k, Index m, const float* mean, Index b)
       : X_(X), ldx_(ldx), k_(k), m_(m), b_(b), mean_(mean), groups_((k + kGramRows - 1) / kGramRows),
         bp_((b + kGramColumns - 1) / kGramColumns * kGramColumns),
@@ -515,21 +515,20 @@ class LanczosPasses {
       const Index w = std::min(kPanel, e - p);
       pack_centred(X_, ldx_, k_, mean_, p, w, groups_, kPanel, ch.panel.data());
       if (Q)
-        for (Index v0 = 0; v0 < w; v0 += T) {
+        for (Index v0 = 0; v0 < w; v0 += T)
           for (Index c0 = 0; c0 < cols_; c0 += C) {
             lanczos_z_tile(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, groups_, tile);
             for (Index t = 0; t < std::min(T, w - v0); ++t)
               for (Index c = 0; c < std::min(C, cols_ - c0); ++c) Z[(c0 + c) * ldz + p + v0 + t] = tile[t * C + c];
           }
-        }
       if (!want_w) continue;
       float* vr = ch.v.data();
       for (Index v = 0; v < w; ++v)
         for (Index c = 0; c < bp_; ++c)
           vr[v * bp_ + c] = c >= cols_ ? 0.0f : Q ? static_cast<float>(s * Z[c * ldz + p + v]) : V[c * ldv + p + v];
-      for (Index g = 0; g < groups_; ++g) {
-        for (Index c0 = 0; c0 < cols_; c0 += C) gram_tile(ch.panel.data() + g * gs, vr + c0, bp_, w, ch.w.data() + c0 * ldw + g * R, ldw);
-      }
+      for (Index g = 0; g < groups_; ++g)
+        for (Index c0 = 0; c0 < cols_; c0 += C)
+          gram_tile(ch.panel.data() + g * gs, vr + c0, bp_, w, ch.w.data() + c0 * ldw + g * R, ldw);
     }
   }
   const float* X_;

@@ -129,8 +129,8 @@ SolverOutput<T> solve_randomized(const Eigen::Ref<const RowMat<T>>& X, const Eig
 // block: the power iterations' earlier blocks are kept instead of thrown away, so a few narrow
 // passes reach the accuracy that power iteration needs many wide ones for. The random start is
 // Π = Xcᵀ Ω for an orthonormalised Gaussian k × b Ω: drawn from k b numbers rather than m b (the
-// normal numbers of a 27,648 × 10 Π took 9% of that fit), and one power of Xc Xcᵀ further along,
-// for the same passes over X (below).
+// normal numbers of a 27,648 × 10 Π took 5% of that fit, on one thread), and one power of Xc Xcᵀ
+// further along, for the same passes over float patterns (below).
 // The space is built as block Lanczos with full reorthogonalisation: each new block is made
 // orthogonal to all earlier ones before Xcᵀ is applied to it, so the basis Q is orthonormal as it
 // grows and the iteration's own products Z_j = Xcᵀ Q_j are the columns of B = Xcᵀ Q. Rayleigh–Ritz
