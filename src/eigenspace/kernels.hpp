@@ -306,10 +306,6 @@ inline void pack_centred(const float* X, Index ldx, Index k, const float* mean, 
   done = w / 8 * 8;
   for (Index g = 0; g < groups; ++g) {
     float* d = dst + g * R * W;
-    // the rows two groups on, requested now: each row's part of a panel is a few lines, too
-    // short for the hardware's prefetch, and one group's alone left memory idle
-    for (Index i = (g + 2) * R; i < std::min(k, (g + 3) * R); ++i)
-      for (Index v = 0; v < w; v += 16) __builtin_prefetch(X + i * ldx + p + v);
     for (int r0 = 0; r0 < R; r0 += 8) {
       const float* x[8];
       int rows = 0;  // rows of the block below k
