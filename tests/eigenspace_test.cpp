@@ -218,6 +218,7 @@ TEST(Eigenspace, FloatKrylovAgreesWithDoubleOnBothSidesOfItsOnePassThreshold) {
     const auto f = Eigenspace::fit(Xf, with(Solver::krylov, 5));
     EXPECT_LE(largest_principal_angle(d.eigenvectors(), f.eigenvectors().cast<double>()), 1e-4) << k;
     EXPECT_NEAR(f.eigenvalues()[0] / d.eigenvalues()[0], 1.0, 1e-4) << k;
+    EXPECT_EQ(f.summary().passes, k == 3264 ? 5 + 2 : 2 * 5 + 3) << k;  // q = 5: one pass per step, or two
   }
 }
 
@@ -419,7 +420,7 @@ TEST(EigenspaceKernels, FloatGramMatchesTheDoubleGramOfTheCentredPatterns) {
 }
 
 // Block Krylov's one-pass steps (kernels.hpp, LanczosPasses): Z = Xcᵀ Q and W = Xc (s Z) from one
-// read of each panel, or W = Xc V — pattern counts off the 24-row groups (and the flushes to
+// read of each panel — pattern counts off the 24-row groups (and the flushes to
 // double every 16 of them: 401, 800), widths off the 3-column Z tiles, the 8-value blocks, the
 // panels and the threads' chunks, fewer columns than the passes were made for, a row stride of
 // its own and an offset the centring must remove — against the centred values in double.
@@ -438,9 +439,7 @@ TEST(EigenspaceKernels, LanczosPassesMatchTheDoubleProductsOfTheCentredPatterns)
     const Eigen::VectorXf mean = X.colwise().mean().transpose();
     const Eigen::MatrixXd Xc = (X.rowwise() - mean.transpose()).cast<double>(), A = Xc.cwiseAbs();
     Eigen::MatrixXd Q(c.k, c.cols);
-    Eigen::MatrixXf V(c.m, c.cols);
     for (Eigen::Index i = 0; i < Q.size(); ++i) Q.data()[i] = static_cast<float>(u(rng));  // exact in float
-    for (Eigen::Index i = 0; i < V.size(); ++i) V.data()[i] = u(rng);
     detail::simd::LanczosPasses passes(X.data(), X.outerStride(), c.k, c.m, mean.data(), c.b);
     const std::string what = std::to_string(c.k) + "×" + std::to_string(c.m) + ", " + std::to_string(c.cols) + " of " +
                              std::to_string(c.b) + " columns";
@@ -449,7 +448,7 @@ TEST(EigenspaceKernels, LanczosPassesMatchTheDoubleProductsOfTheCentredPatterns)
     const double s = 0.125;
     for (const bool want_w : {true, false}) {
       Eigen::MatrixXd Z = Eigen::MatrixXd::Constant(c.m, c.cols, std::nan(""));
-      const Eigen::MatrixXd W = passes.run(c.cols, Q.data(), c.k, Z.data(), c.m, nullptr, 0, s, want_w);
+      const Eigen::MatrixXd W = passes.run(c.cols, Q.data(), c.k, Z.data(), c.m, s, want_w);
       const Eigen::MatrixXd want_z = Xc.transpose() * Q;
       EXPECT_LE(((Z - want_z).cwiseAbs() - eps * A.transpose() * Q.cwiseAbs()).maxCoeff(), 1e-12) << what;
       if (!want_w) {
@@ -462,13 +461,10 @@ TEST(EigenspaceKernels, LanczosPassesMatchTheDoubleProductsOfTheCentredPatterns)
       const Eigen::MatrixXd Vs = (s * Z).cast<float>().cast<double>();
       EXPECT_LE(((W - Xc * Vs).cwiseAbs() - eps * A * Vs.cwiseAbs()).maxCoeff(), 1e-12) << what;
       Eigen::MatrixXd Z2(c.m, c.cols);
-      const Eigen::MatrixXd W2 = passes.run(c.cols, Q.data(), c.k, Z2.data(), c.m, nullptr, 0, s, true);
+      const Eigen::MatrixXd W2 = passes.run(c.cols, Q.data(), c.k, Z2.data(), c.m, s, true);
       EXPECT_EQ(W2, W) << what;  // the same bits again
       EXPECT_EQ(Z2, Z) << what;
     }
-    const Eigen::MatrixXd W = passes.run(c.cols, nullptr, 0, nullptr, 0, V.data(), c.m, 1.0, true);
-    const Eigen::MatrixXd Vd = V.cast<double>();
-    EXPECT_LE(((W - Xc * Vd).cwiseAbs() - eps * A * Vd.cwiseAbs()).maxCoeff(), 1e-12) << what;
   }
 }
 

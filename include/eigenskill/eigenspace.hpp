@@ -47,7 +47,8 @@ struct EigenspaceOptions {
   int oversampling = 10;          // randomized and streaming: extra basis vectors p
   int power_iterations = 7;       // randomized and streaming: q (7, as scikit-learn's "auto")
   int krylov_iterations = 5;      // krylov: q, the Krylov space has q + 1 blocks of n + 2 vectors
-                                  // (2q + 2 passes; keeps m × (q + 1)(n + 2) doubles of products)
+                                  // (q + 2 passes on float patterns up to 3,264 of them, else 2q + 3;
+                                  // keeps m × (q + 1)(n + 2) doubles of products)
   int gha_epochs = 150;           // gha: passes over the data
   int gha_batch = 32;             // gha: patterns per update (1 = the online rule)
   double gha_rate = 0.5;          // gha: η_i·λ_i of each component (per-component adaptive step); < 1 is stable

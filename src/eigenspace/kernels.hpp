@@ -388,7 +388,8 @@ template <int N>
 __attribute__((always_inline)) inline void add_lane_sums(const FV* v, double* out) {
   int j = 0;
 #if defined(__AVX__) && !defined(__AVX512F__)
-  // eight at a time by a tree of horizontal adds (one lane at a time took as long as the tile)
+  // eight at a time by a tree of horizontal adds (as first written — each accumulator converted to
+  // double lanes and summed — the Krylov fit took 1.4× as long)
   for (; j + 8 <= N; j += 8) {
     __m256 t[4];
     for (int i = 0; i < 4; ++i) t[i] = _mm256_hadd_ps(__m256(v[j + 2 * i]), __m256(v[j + 2 * i + 1]));
@@ -452,8 +453,8 @@ __attribute__((noinline)) inline void lanczos_z_tile(const float* A, Index gs, c
 // (solve_krylov), each reading X once. Per panel of columns, centred and packed as for the Gram
 // matrix and kept in cache between its two uses:
 //   Z = Xcᵀ Q (m × b, in double) by lanczos_z_tile, and
-//   W = Xc V (k × b, in double) by the Gram matrix's tile, V's rows as its broadcast side, where
-//   V is s Z — the next Lanczos block from the same read of X — or a given m × b matrix.
+//   W = Xc (s Z) (k × b, in double) — the next Lanczos block from the same read of X — by the
+//   Gram matrix's tile, with s Z's rows as its broadcast side.
 // One Lanczos step Z_j = Xcᵀ Q_j, W = Xc Z_j was two passes over X, three reads of it for b = 10
 // (the product with X read it once per 6 columns of Z_j), each bound by L2: the skinny side was
 // re-read from it for every two rows of X. Chunks of columns as for_chunks, their W added in chunk
@@ -467,7 +468,7 @@ class LanczosPasses {
   static constexpr Index kPanel = 240;
   static bool worth_it(Index k) { return k <= 3264; }  // a panel of at most 3 MB (136 groups of 24 rows)
   LanczosPasses(const float* X, Index ldx, Index k, Index m, const float* mean, Index b)
-      : X_(X), ldx_(ldx), k_(k), m_(m), b_(b), mean_(mean), groups_((k + kGramRows - 1) / kGramRows),
+      : X_(X), ldx_(ldx), k_(k), m_(m), mean_(mean), groups_((k + kGramRows - 1) / kGramRows),
         bp_((b + kGramColumns - 1) / kGramColumns * kGramColumns),
         qp_(static_cast<std::size_t>(groups_ * bp_ * kGramRows)) {
     for (auto& c : chunk_) {
@@ -475,21 +476,17 @@ class LanczosPasses {
       c.v.assign(static_cast<std::size_t>(kPanel * bp_), 0.0f);
     }
   }
-  // For cols <= b columns: with Q (k × cols, column-major, ldq), Z = Xcᵀ Q into Z (m × cols,
-  // column-major, ldz) and, if want_w, returns W = Xc (s Z); without, returns W = Xc V for V
-  // (m × cols, column-major, ldv).
-  Eigen::MatrixXd run(Index cols, const double* Q, Index ldq, double* Z, Index ldz, const float* V, Index ldv, double s,
-                      bool want_w) {
+  // For cols <= b columns of Q (k × cols, column-major, ldq): Z = Xcᵀ Q into Z (m × cols,
+  // column-major, ldz) and, if want_w, returns W = Xc (s Z).
+  Eigen::MatrixXd run(Index cols, const double* Q, Index ldq, double* Z, Index ldz, double s, bool want_w) {
     constexpr Index R = kGramRows;
-    cols_ = cols;
-    if (Q)
-      for (Index g = 0; g < groups_; ++g)
-        for (Index c = 0; c < bp_; ++c)
-          for (Index r = 0; r < R; ++r) {
-            const Index i = g * R + r;
-            qp_[static_cast<std::size_t>((g * bp_ + c) * R + r)] = i < k_ && c < cols ? static_cast<float>(Q[c * ldq + i]) : 0.0f;
-          }
-    for_chunks(m_, [&](int c, Index b, Index e) { pass(chunk_[static_cast<std::size_t>(c)], b, e, Q, Z, ldz, V, ldv, s, want_w); });
+    for (Index g = 0; g < groups_; ++g)
+      for (Index c = 0; c < bp_; ++c)
+        for (Index r = 0; r < R; ++r) {
+          const Index i = g * R + r;
+          qp_[static_cast<std::size_t>((g * bp_ + c) * R + r)] = i < k_ && c < cols ? static_cast<float>(Q[c * ldq + i]) : 0.0f;
+        }
+    for_chunks(m_, [&](int c, Index b, Index e) { pass(chunk_[static_cast<std::size_t>(c)], b, e, cols, Z, ldz, s, want_w); });
     if (!want_w) return {};
     Eigen::MatrixXd W = chunk_[0].w;
     for (int c = 1; c < kChunks; ++c) W += chunk_[static_cast<std::size_t>(c)].w;
@@ -498,11 +495,10 @@ class LanczosPasses {
 
  private:
   struct Chunk {
-    std::vector<float> panel, v;  // the packed panel; V's rows of it (w × bp, row-major)
+    std::vector<float> panel, v;  // the packed panel; s Z's rows of it (w × bp, row-major)
     Eigen::MatrixXd w;            // this chunk's W (groups × 24 rows, bp columns)
   };
-  void pass(Chunk& ch, Index b, Index e, const double* Q, double* Z, Index ldz, const float* V, Index ldv, double s,
-            bool want_w) const {
+  void pass(Chunk& ch, Index b, Index e, Index cols, double* Z, Index ldz, double s, bool want_w) const {
     constexpr Index R = kGramRows, C = kGramColumns, T = kLanczosColumns;
     const Index gs = R * kPanel, ldw = groups_ * R;
     if (want_w) ch.w.setZero(ldw, bp_);
@@ -510,27 +506,26 @@ class LanczosPasses {
     for (Index p = b; p < e; p += kPanel) {
       const Index w = std::min(kPanel, e - p);
       pack_centred(X_, ldx_, k_, mean_, p, w, groups_, kPanel, ch.panel.data());
-      if (Q)
-        for (Index v0 = 0; v0 < w; v0 += T)
-          for (Index c0 = 0; c0 < cols_; c0 += C) {
-            lanczos_z_tile(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, groups_, tile);
-            for (Index t = 0; t < std::min(T, w - v0); ++t)
-              for (Index c = 0; c < std::min(C, cols_ - c0); ++c) Z[(c0 + c) * ldz + p + v0 + t] = tile[t * C + c];
-          }
+      for (Index v0 = 0; v0 < w; v0 += T)
+        for (Index c0 = 0; c0 < cols; c0 += C) {
+          lanczos_z_tile(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, groups_, tile);
+          for (Index t = 0; t < std::min(T, w - v0); ++t)
+            for (Index c = 0; c < std::min(C, cols - c0); ++c) Z[(c0 + c) * ldz + p + v0 + t] = tile[t * C + c];
+        }
       if (!want_w) continue;
       float* vr = ch.v.data();
       for (Index v = 0; v < w; ++v)
         for (Index c = 0; c < bp_; ++c)
-          vr[v * bp_ + c] = c >= cols_ ? 0.0f : Q ? static_cast<float>(s * Z[c * ldz + p + v]) : V[c * ldv + p + v];
+          vr[v * bp_ + c] = c < cols ? static_cast<float>(s * Z[c * ldz + p + v]) : 0.0f;
       for (Index g = 0; g < groups_; ++g)
-        for (Index c0 = 0; c0 < cols_; c0 += C)
+        for (Index c0 = 0; c0 < cols; c0 += C)
           gram_tile(ch.panel.data() + g * gs, vr + c0, bp_, w, ch.w.data() + c0 * ldw + g * R, ldw);
     }
   }
   const float* X_;
-  Index ldx_, k_, m_, b_;
+  Index ldx_, k_, m_;
   const float* mean_;
-  Index groups_, bp_, cols_ = 0;
+  Index groups_, bp_;
   std::vector<float> qp_;
   std::array<Chunk, kChunks> chunk_;
 };

@@ -157,6 +157,10 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
   std::optional<simd::LanczosPasses> passes;
   if constexpr (std::is_same_v<T, float>)
     if (simd::LanczosPasses::worth_it(k)) passes.emplace(X.data(), X.outerStride(), k, m, mean_f.data(), b);
+  // one pass: Xc Z_j from Z_j scaled by 1/‖Xc‖_F (|Z_j| ≤ ‖Xc‖₂ ≤ ‖Xc‖_F, Q_j and Ω orthonormal),
+  // so the float product stays in range whatever the data's scale
+  const double fro2 = static_cast<double>(k - 1) * total_variance;
+  const double s = fro2 > 0 && std::isfinite(fro2) ? 1.0 / std::sqrt(fro2) : 1.0;
   // Z_j = Xcᵀ Q_j (j ≥ 0; Π for j = −1) into its columns of B and, but for the last, the next
   // block W = Xc Z_j, orthonormal to Q_0 … Q_j
   auto step = [&](int j) {
@@ -165,12 +169,9 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
     Eigen::Map<Eigen::MatrixXd> Zj(B.Z.col(at).data(), m, w);
     Eigen::MatrixXd W;
     if (passes) {
-      // one pass over X; Xc Z_j from Z_j scaled by 1/‖Xc‖_F (|Z_j| ≤ ‖Xc‖₂ ≤ ‖Xc‖_F, Q_j and Ω
-      // orthonormal): the float product stays in range whatever the data's scale
-      const double fro2 = static_cast<double>(k - 1) * total_variance;
-      const double s = fro2 > 0 && std::isfinite(fro2) ? 1.0 / std::sqrt(fro2) : 1.0;
-      W = passes->run(w, Qj, k, Zj.data(), m, nullptr, 0, s, j < q);
+      W = passes->run(w, Qj, k, Zj.data(), m, s, j < q);
     } else {
+      // two passes
       centred_times_t(X, mean, Matrix(Eigen::Map<const Eigen::MatrixXd>(Qj, k, w).template cast<T>()), Zj);
       if (j == q) return;
       // Xc Z_j from Z_j with its columns scaled to at most one: the span is the same, the
@@ -189,7 +190,7 @@ SolverOutput<T> solve_krylov(const Eigen::Ref<const RowMat<T>>& X, const Eigen::
   out.summary = {"krylov", Termination::completed,
                  "block Krylov space of " + std::to_string(l) + " vectors in " + std::to_string(q + 1) + " blocks of " +
                      std::to_string(b) + (l < b * (q + 1) ? " (the last cut to " + std::to_string(l - q * b) + ")" : ""),
-                 2 * q + 2};
+                 passes ? q + 2 : 2 * q + 3};
   return out;
 }
 
