@@ -250,6 +250,7 @@ BENCHMARK_CAPTURE(BM_SkillPredict, fixed_novelty5, Projection::fixed, 5)->Unit(b
 BENCHMARK_CAPTURE(BM_SkillPredict, float_novelty5, Projection::float32, 5)->Unit(benchmark::kMicrosecond);
 // with a helper thread (set_online_threads(2)): each core reads half of the tables
 BENCHMARK_CAPTURE(BM_SkillPredict, auto_2threads, Projection::automatic, 20, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SkillPredict, fixed_novelty5_2threads, Projection::fixed, 5, 2)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_SkillPredict, float_2threads, Projection::float32, 20, 2)->Unit(benchmark::kMicrosecond);
 
 // STREAM-like read bandwidth (sum of a float array) from L2-sized and memory-sized buffers: the

@@ -1,11 +1,13 @@
 // The integer dot products of the fixed-point projection: every kernel gives the exact integer
 // sums of a plain 64-bit loop (so predictions do not depend on the CPU), over rows of any width
-// and stride, with entries and pixels at their extremes; 16-bit entries through their two bytes.
+// and stride, with entries and pixels at their extremes (|q| ≤ kMaxEntry, the kernels' contract);
+// wide entries through their two bytes.
 #include "../src/skill/int8_dot.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <utility>
@@ -23,7 +25,7 @@ void check_random() {
     for (auto& v : img) v = static_cast<std::uint8_t>(rng());
     const std::size_t dim = static_cast<std::size_t>(rows) * row_bytes;
     std::vector<std::int8_t> q(static_cast<std::size_t>(cols) * dim);
-    for (auto& v : q) v = static_cast<std::int8_t>(static_cast<int>(rng() % 256) - 128);
+    for (auto& v : q) v = static_cast<std::int8_t>(static_cast<int>(rng() % (2 * kMaxEntry + 1)) - kMaxEntry);
     std::vector<std::int64_t> want(static_cast<std::size_t>(cols), 0);  // independent truth, pattern order
     std::int64_t want_energy = 0;
     for (int y = 0; y < rows; ++y)
@@ -62,7 +64,7 @@ void check_extremes(std::int8_t top) {
 
 // Narrow and odd widths at the extremes: a row's masked tail step puts all its bytes in the first
 // lanes, so a drain counted in bytes let those lanes overflow (33 × 992 at 16-bit gave 29.9e9
-// instead of 34.2e9, 3 × 1100 a negative sum). Several columns, so drains happen mid-region. The
+// instead of 34.2e9, 3 × 1100 a negative sum, with entries of ±128). Several columns, so drains happen mid-region. The
 // rows a byte apart (each its own masked tail) and back to back (the kernels read them as one).
 void check_narrow_extremes(std::int8_t top, int row_bytes, int rows) {
   for (const int gap : {1, 0}) {
@@ -84,24 +86,26 @@ void check_narrow_extremes(std::int8_t top, int row_bytes, int rows) {
 
 TEST(IntegerDot, EveryKernelGivesTheExactSums) { check_random(); }
 TEST(IntegerDot, ExtremeValuesDoNotOverflow) {
-  check_extremes(127);
-  check_extremes(-128);
+  check_extremes(kMaxEntry);
+  check_extremes(-kMaxEntry);
 }
 TEST(IntegerDot, NarrowAndOddWidthsDoNotOverflow) {
   const std::pair<int, int> shapes[] = {{33, 992}, {150, 218}, {3, 1100}, {1, 32768}, {64, 512}, {65, 16131}, {1, 70000}, {3, 40000}};
   for (const auto& [w, h] : shapes) {
-    check_narrow_extremes(127, w, h);
-    check_narrow_extremes(-128, w, h);
+    check_narrow_extremes(kMaxEntry, w, h);
+    check_narrow_extremes(-kMaxEntry, w, h);
   }
 }
 
-// A 16-bit entry as two bytes: q = 256 h + l with both halves signed, over the whole range, and
-// the two byte columns' sums give Σ u·q exactly.
-TEST(IntegerDot, SixteenBitEntriesSplitIntoTwoSignedBytes) {
-  for (int q = -kMax16; q <= kMax16; ++q) {
+// A wide entry as two bytes: q = 128 h + l with both halves entries (|h|, |l| ≤ kMaxEntry) over
+// the whole range, and the two byte columns' sums give Σ u·q exactly.
+TEST(IntegerDot, WideEntriesSplitIntoTwoEntries) {
+  for (int q = -kMaxWide; q <= kMaxWide; ++q) {
     std::int8_t h = 0, l = 0;
-    split16(q, h, l);
-    ASSERT_EQ(256 * h + l, q);
+    split_wide(q, h, l);
+    ASSERT_EQ(128 * h + l, q);
+    ASSERT_LE(std::abs(h), kMaxEntry);
+    ASSERT_LE(std::abs(l), kMaxEntry);
   }
   std::mt19937 rng(5);
   const int rows = 37, row_bytes = 301;
@@ -111,15 +115,15 @@ TEST(IntegerDot, SixteenBitEntriesSplitIntoTwoSignedBytes) {
   std::vector<std::int8_t> q(2 * dim);
   std::int64_t want = 0;
   for (std::size_t j = 0; j < dim; ++j) {
-    const int v = j % 7 == 0 ? (j % 2 ? kMax16 : -kMax16) : static_cast<int>(rng() % (2 * kMax16 + 1)) - kMax16;
-    split16(v, q[j], q[dim + j]);
+    const int v = j % 7 == 0 ? (j % 2 ? kMaxWide : -kMaxWide) : static_cast<int>(rng() % (2 * kMaxWide + 1)) - kMaxWide;
+    split_wide(v, q[j], q[dim + j]);
     want += std::int64_t{img[j]} * v;
   }
   const ByteRegion r{img.data(), row_bytes, rows, row_bytes};
   for (const DotKernels* k : cpu_dot_kernels()) {
     std::int64_t d[2] = {0, 0};
     k->dot(r, q.data(), dim, 2, d, nullptr);
-    EXPECT_EQ(256 * d[0] + d[1], want) << k->name;
+    EXPECT_EQ(128 * d[0] + d[1], want) << k->name;
   }
 }
 

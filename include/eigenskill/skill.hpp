@@ -29,8 +29,9 @@ std::string to_string(ControllerKind k);
 ControllerKind controller_from_string(const std::string& s);  // throws OptionError
 
 // The online projection: float eigenvectors on the preprocessed pattern, or fixed point —
-// integer sums straight over an 8-bit frame's bytes, 16-bit eigenvectors for the controller's n
-// (and the mean), 8-bit for the novelty tests' others (a third of the memory traffic of float).
+// integer sums straight over an 8-bit frame's bytes, the eigenvectors as integers with a scale per
+// vector: |q| ≤ 8,255 in two bytes for the controller's n (and the mean), |q| ≤ 64 in one byte for
+// the novelty tests' others (a third of the memory traffic of float).
 enum class Projection {
   automatic,  // fixed where it applies and, on the training frames, moves no action by more than 1% of the
               // output's range or 5% of the model's expected error and no novelty distance by more than 10%

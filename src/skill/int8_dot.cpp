@@ -188,8 +188,8 @@ void dot_vnni(const ByteRegion& region, const std::int8_t* q, std::size_t stride
 }
 #undef VNNI
 
-// AVX2 without VNNI: VPMADDUBSW would saturate (two products of 255 × −128 leave 16 bits), so the
-// pixels and entries are widened to 16 bits and multiplied pairwise into 32 bits (VPMADDWD).
+// AVX2 without VNNI: VPMADDUBSW multiplies the pixels by the entries and sums pairs in 16 bits,
+// exact for |q| ≤ kMaxEntry (int8_dot.hpp); VPMADDWD by ones sums those pairs into 32 bits.
 namespace avx2 {
 #define AVX2 __attribute__((target("avx2")))
 
@@ -201,10 +201,9 @@ AVX2 inline std::int64_t lanes_sum(__m256i v) {
   return s;
 }
 
-// 32 pixels per step: a lane takes 4 products of ≤ 255 · 128, so 16,384 steps (512 KB) fit in
-// 31 bits before a drain. Σ u² is summed directly, in two accumulators (one per half of the step):
-// a lane takes 2 · 255² per step, 16,384 steps 2,130,739,200 < 2³¹ (the VNNI form Σ u(u − 128)
-// + 128 Σ u cost this kernel five more instructions per step).
+// 32 pixels per step: a lane takes 4 products of ≤ 255 · 64, so 16,384 steps (512 KB) fit in
+// 31 bits before a drain. Σ u² from the pixels widened to 16 bits, in two accumulators (one per
+// half of the step): a lane takes 2 · 255² per step, 16,384 steps 2,130,739,200 < 2³¹.
 constexpr int kStep = 32, kDrainSteps = 16384;
 
 // `steps` steps of 32 bytes, the accumulators copied in and out (kept in registers, as run above).
@@ -212,18 +211,19 @@ template <int G, bool E>
 AVX2 __attribute__((noinline)) void run(__m256i* acc, const std::uint8_t* u, const std::int8_t* q, std::size_t stride,
                                         int steps) {
   constexpr int A = G + (E ? 2 : 0);
+  const __m256i ones = _mm256_set1_epi16(1);
   __m256i a[A];
   for (int k = 0; k < A; ++k) a[k] = acc[k];
   for (int s = 0; s < steps; ++s) {
-    const auto* up = reinterpret_cast<const __m128i*>(u + s * kStep);
-    const __m256i u0 = _mm256_cvtepu8_epi16(_mm_loadu_si128(up)), u1 = _mm256_cvtepu8_epi16(_mm_loadu_si128(up + 1));
+    const __m256i U = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(u + s * kStep));
 #pragma GCC unroll 16
     for (int k = 0; k < G; ++k) {
-      const auto* qp = reinterpret_cast<const __m128i*>(q + k * stride + s * kStep);
-      const __m256i q0 = _mm256_cvtepi8_epi16(_mm_loadu_si128(qp)), q1 = _mm256_cvtepi8_epi16(_mm_loadu_si128(qp + 1));
-      a[k] = _mm256_add_epi32(a[k], _mm256_add_epi32(_mm256_madd_epi16(u0, q0), _mm256_madd_epi16(u1, q1)));
+      const __m256i Q = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q + k * stride + s * kStep));
+      a[k] = _mm256_add_epi32(a[k], _mm256_madd_epi16(_mm256_maddubs_epi16(U, Q), ones));
     }
     if constexpr (E) {
+      const __m256i u0 = _mm256_cvtepu8_epi16(_mm256_castsi256_si128(U));
+      const __m256i u1 = _mm256_cvtepu8_epi16(_mm256_extracti128_si256(U, 1));
       a[G] = _mm256_add_epi32(a[G], _mm256_madd_epi16(u0, u0));
       a[G + 1] = _mm256_add_epi32(a[G + 1], _mm256_madd_epi16(u1, u1));
     }

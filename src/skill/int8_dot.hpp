@@ -1,7 +1,8 @@
 // Internal: the integer dot products of the fixed-point projection — 8-bit pixels (unsigned)
-// times 8-bit eigenvector entries (signed), summed exactly in integers, so every kernel (AVX-512
-// VNNI, AVX2, portable) gives the same sums and the same predictions. A 16-bit column is two 8-bit
-// ones (split16): Σ u·q = 256 Σ u·h + Σ u·l, so one kind of pass serves both precisions.
+// times byte eigenvector entries (signed, |q| ≤ kMaxEntry), summed exactly in integers, so every
+// kernel (AVX-512 VNNI, AVX2, portable) gives the same sums and the same predictions. A wide column
+// is two byte ones (split_wide): Σ u·q = 128 Σ u·h + Σ u·l, so one kind of pass serves both
+// precisions.
 #pragma once
 
 #include <cstddef>
@@ -17,17 +18,23 @@ struct ByteRegion {
   int rows = 0, row_bytes = 0;
 };
 
-// 16-bit entries: |q| ≤ kMax16, so that both halves of the split are signed bytes.
-inline constexpr int kMax16 = 32639;
-// q = 256 h + l with h, l in [−128, 127] (h = ⌊(q + 128) / 256⌋), for |q| ≤ kMax16.
-inline void split16(int q, std::int8_t& h, std::int8_t& l) {
-  const int hi = (q + 128) >> 8;  // arithmetic shift: the floor
+// A byte entry's bound: 7 bits and sign, so that AVX2's VPMADDUBSW (pairs of u·q summed in 16 bits,
+// saturating) stays exact: 2 · 255 · 64 = 32,640 < 2¹⁵. With full bytes it needed both sides
+// widened to 16 bits first, 1.4–1.5× the time per frame (BM_ProjectFixedPoint; the AVX2 kernel is
+// then bound by reading the tables from L2).
+inline constexpr int kMaxEntry = 64;
+// Wide entries: |q| ≤ kMaxWide (14 bits and sign), so that both halves of the split are entries.
+inline constexpr int kMaxWide = 128 * kMaxEntry + kMaxEntry - 1;
+// q = 128 h + l with h in [−64, 64], l in [−64, 63] (h = ⌊(q + 64) / 128⌋), for |q| ≤ kMaxWide.
+inline void split_wide(int q, std::int8_t& h, std::int8_t& l) {
+  const int hi = (q + 64) >> 7;  // arithmetic shift: the floor
   h = static_cast<std::int8_t>(hi);
-  l = static_cast<std::int8_t>(q - 256 * hi);
+  l = static_cast<std::int8_t>(q - 128 * hi);
 }
 
 // dots[c] += Σ_j q[c · col_stride + j] · u_j over the region's bytes u in row order, for c < cols,
-// and Σ u² to *energy where it is given (in the same pass over the bytes).
+// and Σ u² to *energy where it is given (in the same pass over the bytes). Every entry
+// |q| ≤ kMaxEntry (the AVX2 kernel's sums are wrong beyond).
 using DotKernel = void (*)(const ByteRegion& r, const std::int8_t* q, std::size_t col_stride, int cols, std::int64_t* dots,
                            std::int64_t* energy);
 void dot_portable(const ByteRegion& r, const std::int8_t* q, std::size_t col_stride, int cols, std::int64_t* dots,

@@ -36,22 +36,22 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
   const auto dim = static_cast<std::size_t>(image_dim_);
   bytes_.resize(static_cast<std::size_t>(byte_columns()) * dim);
   col_scale_.resize(static_cast<std::size_t>(cols_));
-  // Quantise column c to q = round(v / s), s = max|v| / top; a 16-bit q is stored as its two bytes
-  // (split16). At load time too, so float arithmetic and nearbyint (vectorised) rather than lround.
+  // Quantise column c to q = round(v / s), s = max|v| / top; a wide q is stored as its two bytes
+  // (split_wide). At load time too, so float arithmetic and nearbyint (vectorised) rather than lround.
   std::vector<float> qf(dim);
   for (int c = 0; c <= N; ++c) {
     const auto col = e.basis().col(c).head(image_dim_);
     const float peak = col.cwiseAbs().maxCoeff();
     // a peak so small that 1/s overflows (below ~1e-34: a column all but zero on the image rows)
     // is quantised as zero, not as inf or NaN cast to an integer
-    const float fit = peak / static_cast<float>(wide(c) ? kMax16 : 127);
+    const float fit = peak / static_cast<float>(wide(c) ? kMaxWide : kMaxEntry);
     const float s = fit > 0 && std::isfinite(1 / fit) ? fit : 1.0f, inv = 1 / s;
     col_scale_[static_cast<std::size_t>(c)] = s;
     const float* v = col.data();
     for (std::size_t j = 0; j < dim; ++j) qf[j] = std::nearbyint(v[j] * inv);
     std::int8_t* q = bytes_.data() + static_cast<std::size_t>(byte_column(c)) * dim;
     if (wide(c))
-      for (std::size_t j = 0; j < dim; ++j) split16(static_cast<int>(qf[j]), q[j], q[dim + j]);
+      for (std::size_t j = 0; j < dim; ++j) split_wide(static_cast<int>(qf[j]), q[j], q[dim + j]);
     else
       for (std::size_t j = 0; j < dim; ++j) q[j] = static_cast<std::int8_t>(qf[j]);
   }
@@ -75,7 +75,7 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
       const std::int8_t* q = bytes_.data() + static_cast<std::size_t>(byte_column(c)) * dim + j0;
       auto d = D.col(c).head(rows);
       if (wide(c))
-        d = s * (256 * Bytes(q, rows).cast<double>() + Bytes(q + dim, rows).cast<double>());
+        d = s * (128 * Bytes(q, rows).cast<double>() + Bytes(q + dim, rows).cast<double>());
       else
         d = s * Bytes(q, rows).cast<double>();
     }
@@ -109,9 +109,12 @@ bool QuantizedProjection::applies(const FrameView& frame) const noexcept {
 PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, double& residual,
                                            std::uint8_t* scratch) const noexcept {
   static const DotKernels& k = best_dot_kernels();
-  std::array<double, kMaxComponents + 1> r{};
-  std::array<std::int64_t, 2 * kMaxComponents + 2> d{};  // byte_columns() ≤ N + n + 2
+  // Stack buffers sized for kMaxComponents, only their first entries used and set: zeroing all of
+  // them took ~10 KB of memset per frame (3% of predict's time in a profile).
+  std::array<double, kMaxComponents + 1> r;
+  std::array<std::int64_t, 2 * kMaxComponents + 2> d;  // byte_columns() ≤ N + n + 2
   const int N = cols_ - 1;
+  std::fill_n(r.begin(), cols_, 0.0);
   double xx = 0;
   for (const auto& m : modalities_) {
     const ImageView& v = frame.images[static_cast<std::size_t>(m.source)];
@@ -132,7 +135,7 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
       }
       region = {scratch + m.offset, region.row_bytes, m.height, region.row_bytes};
     }
-    // d: the byte columns (two per 16-bit column), then Σ u·q per eigenspace column. Large
+    // d: the byte columns (two per wide column), then Σ u·q per eigenspace column. Large
     // regions in two halves of rows (the second on the helper thread under set_online_threads(2));
     // the sums are exact integers, so the halves do not change them.
     const int B = byte_columns();
@@ -143,7 +146,8 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     if (m.size * B < kSharedPass || region.rows < 2) {
       k.dot(region, q, stride, B, d.data(), &energy);
     } else {
-      std::array<std::int64_t, 2 * kMaxComponents + 2> d1{};
+      std::array<std::int64_t, 2 * kMaxComponents + 2> d1;
+      std::fill_n(d1.begin(), B, 0);
       std::int64_t energy1 = 0;
       const int h0 = region.rows / 2;
       auto half = [&](int h) {
@@ -163,14 +167,14 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     const double s = m.scale * std::sqrt(static_cast<double>(m.size) / static_cast<double>(energy));
     for (int c = 0; c <= N; ++c) {
       const auto b = static_cast<std::size_t>(byte_column(c));
-      const std::int64_t dot = wide(c) ? 256 * d[b] + d[b + 1] : d[b];
+      const std::int64_t dot = wide(c) ? 128 * d[b] + d[b + 1] : d[b];
       r[static_cast<std::size_t>(c)] += s * static_cast<double>(dot);
     }
     xx += s * s * static_cast<double>(energy);
   }
   for (int c = 0; c < cols_; ++c) r[static_cast<std::size_t>(c)] *= col_scale_[static_cast<std::size_t>(c)];
   if (numeric_rows_.rows()) {
-    std::array<float, 1024> x{};
+    std::array<float, 1024> x;  // all numeric_rows_.rows() written by apply_numeric
     if (numeric_rows_.rows() > static_cast<Index>(x.size())) return PatternStatus::missing_input;
     if (const auto s = pre_.apply_numeric(frame, x.data()); s != PatternStatus::ok) return s;
     for (Index j = 0; j < numeric_rows_.rows(); ++j) {
@@ -184,7 +188,7 @@ PatternStatus QuantizedProjection::project(const FrameView& frame, float* p, dou
     p[c] = static_cast<float>(r[static_cast<std::size_t>(c)]);
   }
   // pᵀ(ÃᵀÃ)⁻¹p, into a stack buffer (no allocation)
-  std::array<double, kMaxComponents> g{};
+  std::array<double, kMaxComponents> g;  // all N written by the product
   const Eigen::Map<const Eigen::VectorXd> pv(r.data(), N);
   Eigen::Map<Eigen::VectorXd> gp(g.data(), N);
   gp.noalias() = gram_inv_ * pv;

@@ -1,10 +1,10 @@
 // Internal: the projection p = Aᵀ(x − m) in fixed point, read straight from 8-bit frames. The
 // energy normalisation of §3.1 is a scale per modality, so Aᵀx = Σ_k s_k · A_kᵀu_k with u_k the
 // modality's raw bytes: one integer dot product per eigenvector over the bytes (int8_dot.hpp), no
-// pattern vector. The controller's n eigenvectors and the mean are 16-bit (a ≈ scale · q,
-// |q| ≤ 32,639, their rounding far below the model's error; summed as two byte columns), the
-// novelty tests' other N − n 8-bit (|q| ≤ 127: their thresholds are coarse); each column has its
-// own scale. The numeric sensor rows stay in float.
+// pattern vector. The controller's n eigenvectors and the mean are wide (a ≈ scale · q,
+// |q| ≤ 8,255, their rounding far below the model's error; summed as two byte columns), the
+// novelty tests' other N − n single bytes (|q| ≤ 64: their thresholds are coarse); each column has
+// its own scale. The numeric sensor rows stay in float.
 #pragma once
 
 #include <cstdint>
@@ -42,11 +42,11 @@ class QuantizedProjection {
   Eigen::Index image_dim_ = 0;
   int cols_ = 0;                    // N + 1: the eigenvectors, then the mean
   int n_ = 0;                       // the controller's eigenvectors
-  // The tables, a column of image_dim_ bytes each: the 16-bit columns (0 … n−1, then the mean) as
-  // their high and low bytes, then the 8-bit ones (n … N−1). Filled once at load: huge pages.
+  // The tables, a column of image_dim_ bytes each: the wide columns (0 … n−1, then the mean) as
+  // their high and low bytes, then the single-byte ones (n … N−1). Filled once at load: huge pages.
   std::vector<std::int8_t, util::HugePageAllocator<std::int8_t>> bytes_;
   int byte_columns() const noexcept { return 2 * (n_ + 1) + (cols_ - 1 - n_); }
-  bool wide(int c) const noexcept { return c < n_ || c == cols_ - 1; }  // eigenspace column c is 16-bit
+  bool wide(int c) const noexcept { return c < n_ || c == cols_ - 1; }  // eigenspace column c is wide
   int byte_column(int c) const noexcept {  // the first byte column of eigenspace column c (N: the mean)
     return c < n_ ? 2 * c : c == cols_ - 1 ? 2 * n_ : 2 * (n_ + 1) + (c - n_);
   }
