@@ -6,6 +6,7 @@
 #include <numeric>
 #include <random>
 #include <thread>
+#include <type_traits>
 
 #include "../src/eigenspace/kernels.hpp"
 #include "../src/util/symmetric_eigen.hpp"
@@ -150,6 +151,56 @@ TEST_P(EverySolver, SameSeedSameBitsAndOrderOfDataDoesNotMatter) {
   for (int i = 0; i < 150; ++i) Xp.row(i) = X.row(perm[static_cast<std::size_t>(i)]);
   const auto c = fit_with(GetParam().name, Xp, 5);
   EXPECT_LE((a.eigenvectors() - c.eigenvectors()).cwiseAbs().maxCoeff(), 2 * GetParam().angle + 1e-7);
+}
+
+// Data of lower rank than the space asked for: 50 patterns, all 3 but one that is 4 (rank 1), and
+// 50 equal patterns (rank 0), in double and in float. Every solver must still give n orthonormal
+// columns, the first the data's direction; a training pattern's residual must be 0 (GHA, which
+// learns from the variance, refuses equal patterns instead). (They gave
+// copies of the first column: every Xcᵀv is a multiple of the same vector, and so was what
+// Gram–Schmidt left of it; the residual of pattern 7 then came out 2/3 of its distance from the
+// mean instead of 0. A column of exact zeros fails the same checks.)
+template <typename T>
+void check_rank_deficient(const SolverCase& c, int rank) {
+  const std::string& solver = c.name;
+  using Space = BasicEigenspace<T>;
+  const int k = 50, m = 300, n = 3;
+  typename Space::RowMatrix X = Space::RowMatrix::Constant(k, m, T(3));
+  if (rank == 1) X.row(7).array() += T(1);
+  Space e;
+  if (solver == "streaming") {
+    MatrixStream<T> stream(X);
+    e = Space::fit_stream(stream, with(Solver::automatic, n), 37);
+  } else {
+    e = Space::fit(X, with(solver_from_string(solver), n));
+  }
+  const Eigen::MatrixXd A = e.eigenvectors().template cast<double>();
+  const bool f32 = std::is_same_v<T, float>;
+  const double tol = f32 ? 1e-6 : 1e-12;
+  const std::string what = solver + (std::is_same_v<T, float> ? " float" : " double") + " rank " + std::to_string(rank);
+  EXPECT_LE((A.transpose() * A - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), tol) << what;
+  if (rank == 1) {  // a_1 = 1/√m (sign convention), to the solver's accuracy
+    EXPECT_NEAR(A.col(0).sum() / std::sqrt(double(m)), 1.0, std::max(tol, c.angle * c.angle)) << what;
+  }
+  // 0 beyond the rank, to rounding of the data's scale (9 = 3²) or the solver's accuracy (λ₁ ≈ 6)
+  const double value_tol = std::max((f32 ? 1e-4 : 1e-12) * 9, 6 * c.angle * c.angle);
+  for (int j = rank; j < n; ++j) EXPECT_LE(std::abs(double(e.eigenvalues()[j])), value_tol) << what << " λ" << j + 1;
+  for (const int i : {0, 7}) {  // ‖x − m‖ ≤ √m
+    const typename Space::Vector x = X.row(i).transpose();
+    EXPECT_LE(double(e.residual(x)), std::max(f32 ? 1e-5 : 1e-12, c.angle) * std::sqrt(double(m))) << what << " pattern " << i;
+  }
+}
+
+TEST_P(EverySolver, OrthonormalOnDataOfLowerRankThanTheSpace) {
+  check_rank_deficient<double>(GetParam(), 1);
+  check_rank_deficient<float>(GetParam(), 1);
+  if (GetParam().name == "gha") {
+    const RowMatrixD X = RowMatrixD::Constant(50, 300, 3.0);
+    EXPECT_THROW(EigenspaceD::fit(X, with(Solver::gha, 3)), Error);
+    return;
+  }
+  check_rank_deficient<double>(GetParam(), 0);
+  check_rank_deficient<float>(GetParam(), 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Solvers, EverySolver,

@@ -115,7 +115,9 @@ class BasicEigenspace {
   Eigen::Index components() const { return basis_.cols() - 1; }     // n
   Eigen::Index samples() const { return samples_; }                 // k
   Column mean() const { return basis_.col(components()); }          // m
-  Columns eigenvectors() const { return basis_.leftCols(components()); }  // m×n, columns a_i, orthonormal
+  // m×n, columns a_i, orthonormal. Beyond the patterns' rank (fewer distinct patterns than n + 1),
+  // directions orthogonal to the rest, of eigenvalue 0.
+  Columns eigenvectors() const { return basis_.leftCols(components()); }
   const Matrix& basis() const { return basis_; }                    // [a_1 … a_n | m], one allocation
   const Vector& eigenvalues() const { return eigenvalues_; }        // covariance eigenvalues (÷ k−1), descending
   double total_variance() const { return total_variance_; }         // trace of the covariance

@@ -41,13 +41,33 @@ M orth(const M& A) {
 }
 
 // Modified Gram–Schmidt in double: restores exact orthonormality, keeps the order of columns.
+// A column that loses more than half its norm is swept a second time ("twice is enough"); one
+// still lost in the earlier columns' span — the data's rank is exhausted, so the solver's vector
+// is rounding residue of directions already found — is replaced by the unit vector e_i least
+// covered by them, made orthogonal to them: a direction of eigenvalue 0. Without this, data of
+// rank r < n gave n − r exact zero columns, or copies of an earlier column (constant patterns
+// but one: every Xcᵀv is a multiple of the same vector, and so is what Gram–Schmidt leaves).
 template <typename M>
 void orthonormalise(M& A) {
   Eigen::MatrixXd D = A.template cast<double>();
-  for (Index j = 0; j < D.cols(); ++j) {
+  const auto sweep = [&D](Index j) {
     for (Index i = 0; i < j; ++i) D.col(j) -= D.col(i).dot(D.col(j)) * D.col(i);
-    const double nrm = D.col(j).norm();
-    if (nrm > 0) D.col(j) /= nrm;
+    return D.col(j).norm();
+  };
+  for (Index j = 0; j < D.cols(); ++j) {
+    double before = D.col(j).norm();
+    if (!std::isfinite(before)) continue;  // left for the solver's NaN check (made())
+    double nrm = sweep(j);
+    if (nrm < 0.5 * before) before = nrm, nrm = sweep(j);
+    if (!(nrm >= 0.5 * before) || !(nrm > 0)) {
+      Index least = 0;
+      D.leftCols(j).rowwise().squaredNorm().minCoeff(&least);  // ≤ j / m: e_i keeps most of its norm
+      D.col(j).setZero();
+      D(least, j) = 1;
+      sweep(j);
+      nrm = sweep(j);
+    }
+    D.col(j) /= nrm;
   }
   A = D.cast<typename M::Scalar>();
 }
