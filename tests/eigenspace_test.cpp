@@ -182,8 +182,9 @@ void check_rank_deficient(const SolverCase& c, int rank) {
   if (rank == 1) {  // a_1 = 1/√m (sign convention), to the solver's accuracy
     EXPECT_NEAR(A.col(0).sum() / std::sqrt(double(m)), 1.0, std::max(tol, c.angle * c.angle)) << what;
   }
-  // 0 beyond the rank, to rounding of the data's scale (9 = 3²) or the solver's accuracy (λ₁ ≈ 6)
-  const double value_tol = std::max((f32 ? 1e-4 : 1e-12) * 9, 6 * c.angle * c.angle);
+  // 0 beyond the rank, to rounding of a pattern's squared norm (‖x‖² ≈ 9m = 2,700: float streaming,
+  // which sums squares, came to 1.1e-3 on SSE2) or the solver's accuracy (λ₁ ≈ 6)
+  const double value_tol = std::max((f32 ? 1e-6 : 1e-14) * 9 * m, 6 * c.angle * c.angle);
   for (int j = rank; j < n; ++j) EXPECT_LE(std::abs(double(e.eigenvalues()[j])), value_tol) << what << " λ" << j + 1;
   for (const int i : {0, 7}) {  // ‖x − m‖ ≤ √m
     const typename Space::Vector x = X.row(i).transpose();
