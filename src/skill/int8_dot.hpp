@@ -20,7 +20,7 @@ struct ByteRegion {
 
 // A byte entry's bound: 7 bits and sign, so that AVX2's VPMADDUBSW (pairs of u·q summed in 16 bits,
 // saturating) stays exact: 2 · 255 · 64 = 32,640 < 2¹⁵. With full bytes it needed both sides
-// widened to 16 bits first, 1.4–1.5× the time per frame (BM_ProjectFixedPoint; the AVX2 kernel is
+// widened to 16 bits first, 1.3–1.4× the time per frame (BM_ProjectFixedPoint; the AVX2 kernel is
 // then bound by reading the tables from L2).
 inline constexpr int kMaxEntry = 64;
 // Wide entries: |q| ≤ kMaxWide (14 bits and sign), so that both halves of the split are entries.
