@@ -672,3 +672,35 @@ TEST(SkillThreads, TwoOnlineThreadsPredictTheBitsOfOne) {
   }
   std::filesystem::remove_all(dir);
 }
+
+// Frames of two distinct images span one direction: a controller on 3 components gets 2 of no
+// variance, which the fit summary counts and warns of; frames that vary along 3 or more get none.
+TEST(SkillFit, WarnsOfControllerComponentsWithoutVariance) {
+  const auto dir = std::filesystem::path(temp_dir("flat"));
+  {
+    DatasetWriter w(dir.string(), {"image"}, {"dx"});
+    for (int i = 0; i < 30; ++i) w.add(Frame{{texture(64, 48, i % 2 ? 4.0 : -4.0, 0, 0)}, {}}, {i % 2 ? 1.0 : -1.0});
+    w.finish();
+  }
+  SkillOptions o;
+  o.eigenspace.components = 3;
+  o.novelty_components = 3;
+  o.basis = {5, 5, 5};
+  const SkillModel flat = SkillModel::fit(Dataset::open(dir.string()), o);
+  EXPECT_EQ(flat.fit_summary().flat_components, 2);
+  EXPECT_NE(flat.fit_summary().full().find("carry no variance"), std::string::npos);
+  const std::string file = (std::filesystem::path(temp_dir("flat_model")) / "m.eskill").string();
+  flat.save(file);
+  EXPECT_EQ(SkillModel::load(file).fit_summary().flat_components, 2);  // counted again at load
+  std::filesystem::remove_all(std::filesystem::path(file).parent_path());
+  std::filesystem::remove_all(dir);
+  {
+    DatasetWriter w(dir.string(), {"image"}, {"dx"});
+    for (int i = 0; i < 30; ++i) w.add(Frame{{texture(64, 48, -4 + 0.3 * i, 2 - 0.1 * i, 0.02 * i)}, {}}, {0.1 * i});
+    w.finish();
+  }
+  const SkillModel varied = SkillModel::fit(Dataset::open(dir.string()), o);
+  EXPECT_EQ(varied.fit_summary().flat_components, 0);
+  EXPECT_EQ(varied.fit_summary().full().find("carry no variance"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}

@@ -209,6 +209,10 @@ struct FitSummary {
   // RMS, and the largest change of a novelty distance as a fraction of its threshold
   double projection_deviation = -1, projection_of_error = -1, projection_novelty_shift = -1;
   bool fixed_projection = false;  // chosen (or asked for); else the float path
+  // The controller's components of no variance (eigenvalue ≤ 1e-6 of the first): beyond the
+  // patterns' rank, directions the training frames do not move along; full() warns of them
+  // (a loaded model counts them again from its eigenvalues)
+  int flat_components = 0;
   // SkillOptions::auto_select: every candidate tried, with its validation RMS and score
   struct Candidate {
     int components = 0;
@@ -293,6 +297,7 @@ class SkillModel {
   std::shared_ptr<const detail::QuantizedProjection> fixed_;  // set when the projection is fixed point
   PredictStatus predict_here(const FrameView& frame, Prediction& out) const noexcept;  // this model alone
   static void choose_projection(SkillModel& m, const Dataset& data, const Eigen::MatrixXd& Y);
+  int flat_components() const noexcept;  // FitSummary::flat_components, from the eigenvalues
 };
 
 // The B-spline controller inside a skill model.

@@ -386,6 +386,7 @@ class ModelFile {
       if (n > 0) read_novelty(r, m, P.rows());
       m.training_report_ = r.text("training_report");
       read_summary(r, m, q);
+      m.summary_.flat_components = m.flat_components();
       read_scenarios(r, m, name);
     } catch (const OptionError& e) {
       r.fail(std::string("inconsistent content: ") + e.what());

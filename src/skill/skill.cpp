@@ -97,6 +97,9 @@ std::string FitSummary::full() const {
     for (Index i = 0; i < c.validation_rms.size(); ++i) o << " " << c.validation_rms[i];
     o << ", score " << c.score << "\n";
   }
+  if (flat_components > 0)
+    o << "warning       " << flat_components << " of the controller's components carry no variance (eigenvalue <= 1e-6 "
+      << "of the first): the training patterns vary along fewer directions; use fewer components\n";
   if (projection_deviation >= 0)
     o << "projection    " << (fixed_projection ? "fixed point" : "float") << " (fixed point moves actions by "
       << 100 * projection_deviation << "% of the range, " << 100 * projection_of_error
@@ -553,6 +556,7 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   m.summary_.training_rms = rms_on(*m.controller_, P, Y);
   m.summary_.validation_rms = std::move(fit.validation_rms);
   m.summary_.validation_folds = m.summary_.validation_rms.size() ? opt.validation_folds : 0;
+  m.summary_.flat_components = m.flat_components();
   choose_projection(m, data, Y);
   m.training_report_ = m.summary_.full();
   m.train_P_ = std::move(P);
@@ -638,6 +642,14 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
     break;
   }
   return out.status;
+}
+
+int SkillModel::flat_components() const noexcept {
+  if (!has_eigenspace() || !controller_) return 0;
+  const auto& ev = eigenspace_.eigenvalues();
+  int flat = 0;
+  for (Index j = 0; j < std::min<Index>(controller_->inputs(), ev.size()); ++j) flat += !(ev[j] > 1e-6f * ev[0]) ? 1 : 0;
+  return flat;
 }
 
 PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) const noexcept {
