@@ -78,6 +78,7 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
                     {"folds", m.novelty().folds}};
     j["pattern_size"] = m.eigenspace().dim();
     j["eigenspace_termination"] = to_string(s.eigenspace.termination);
+    j["flat_components"] = s.flat_components;
   }
   j["termination"] = to_string(s.controller.termination);
   j["termination_message"] = s.controller.message;
@@ -97,6 +98,11 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
     j["scenarios"].push_back({{"fraction", sc.fraction},
                               {"frames", sc.model->fit_summary().frames},
                               {"validation_rms", to_json(sc.model->fit_summary().validation_rms)}});
+  if (s.flat_components > 0)
+    fmt::print(stderr,
+               "train: warning: {} of the controller's {} components carry no variance (eigenvalue <= 1e-6 of the "
+               "first): the frames vary along fewer directions; try --components {}\n",
+               s.flat_components, m.controller().inputs(), std::max(1, m.controller().inputs() - s.flat_components));
   if (a.json_out) {
     fmt::print("{}\n", j.dump(2));
     return;
