@@ -209,9 +209,10 @@ struct FitSummary {
   // RMS, and the largest change of a novelty distance as a fraction of its threshold
   double projection_deviation = -1, projection_of_error = -1, projection_novelty_shift = -1;
   bool fixed_projection = false;  // chosen (or asked for); else the float path
-  // The controller's components of no variance (eigenvalue ≤ 1e-6 of the first): beyond the
-  // patterns' rank, directions the training frames do not move along; full() warns of them
+  // The controller's components of no variance (eigenvalue ≤ kFlatEigenvalue of the first): beyond
+  // the patterns' rank, directions the training frames do not move along; full() warns of them
   // (a loaded model counts them again from its eigenvalues)
+  static constexpr double kFlatEigenvalue = 1e-6;
   int flat_components = 0;
   // SkillOptions::auto_select: every candidate tried, with its validation RMS and score
   struct Candidate {

@@ -100,9 +100,10 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
                               {"validation_rms", to_json(sc.model->fit_summary().validation_rms)}});
   if (s.flat_components > 0)
     fmt::print(stderr,
-               "train: warning: {} of the controller's {} components carry no variance (eigenvalue <= 1e-6 of the "
+               "train: warning: {} of the controller's {} components carry no variance (eigenvalue <= {:g} of the "
                "first): the frames vary along fewer directions; try --components {}\n",
-               s.flat_components, m.controller().inputs(), std::max(1, m.controller().inputs() - s.flat_components));
+               s.flat_components, m.controller().inputs(), FitSummary::kFlatEigenvalue,
+               std::max(1, m.controller().inputs() - s.flat_components));
   if (a.json_out) {
     fmt::print("{}\n", j.dump(2));
     return;

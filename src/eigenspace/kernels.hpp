@@ -59,7 +59,7 @@ void orthonormalise(M& A) {
     if (!std::isfinite(before)) continue;  // left for the solver's NaN check (made())
     double nrm = sweep(j);
     if (nrm < 0.5 * before) before = nrm, nrm = sweep(j);
-    if (!(nrm >= 0.5 * before) || !(nrm > 0)) {
+    if (!(nrm > 0.5 * before)) {  // (also a column of zeros, before = nrm = 0)
       Index least = 0;
       D.leftCols(j).rowwise().squaredNorm().minCoeff(&least);  // ≤ j / m: e_i keeps most of its norm
       D.col(j).setZero();

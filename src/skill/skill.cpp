@@ -98,8 +98,8 @@ std::string FitSummary::full() const {
     o << ", score " << c.score << "\n";
   }
   if (flat_components > 0)
-    o << "warning       " << flat_components << " of the controller's components carry no variance (eigenvalue <= 1e-6 "
-      << "of the first): the training patterns vary along fewer directions; use fewer components\n";
+    o << "warning       " << flat_components << " of the controller's components carry no variance (eigenvalue <= "
+      << kFlatEigenvalue << " of the first): the training patterns vary along fewer directions; use fewer components\n";
   if (projection_deviation >= 0)
     o << "projection    " << (fixed_projection ? "fixed point" : "float") << " (fixed point moves actions by "
       << 100 * projection_deviation << "% of the range, " << 100 * projection_of_error
@@ -648,7 +648,7 @@ int SkillModel::flat_components() const noexcept {
   if (!has_eigenspace() || !controller_) return 0;
   const auto& ev = eigenspace_.eigenvalues();
   int flat = 0;
-  for (Index j = 0; j < std::min<Index>(controller_->inputs(), ev.size()); ++j) flat += !(ev[j] > 1e-6f * ev[0]) ? 1 : 0;
+  for (Index j = 0; j < std::min<Index>(controller_->inputs(), ev.size()); ++j) flat += !(ev[j] > FitSummary::kFlatEigenvalue * ev[0]) ? 1 : 0;
   return flat;
 }
 
