@@ -1,6 +1,7 @@
 #!/usr/bin/python3
-"""One comparison run on the same data: eigenskill's eigenspace fits (exact, randomized), scikit-learn
-PCA(svd_solver='randomized') and OpenCV's cv::PCA (when built), each with its median time and the
+"""One comparison run on the same data: eigenskill's eigenspace fits (exact, randomized, Krylov),
+scikit-learn PCA(svd_solver='randomized') at its fastest OpenBLAS kernel and OpenCV's cv::PCA (when
+built), each with its median time and the
 largest principal angle to the exact eigenspace; then the ratios, and the memory-bandwidth bound.
 usage: compare.py BUILD_DIR   (bench/compare.sh installs what it needs and calls this)"""
 import json
@@ -10,6 +11,41 @@ import sys
 import tempfile
 
 import numpy as np
+
+
+def sklearn_fit(path, k, m):
+    """Median of 5 fits of scikit-learn's randomized PCA on the k x m float32 patterns at path."""
+    from sklearn.decomposition import PCA
+    import time
+
+    X = np.fromfile(path, dtype=np.float32).reshape(k, m)
+    times = []
+    for _ in range(5):
+        t = time.perf_counter()
+        pca = PCA(n_components=8, svd_solver="randomized", random_state=0).fit(X)
+        times.append(time.perf_counter() - t)
+    np.save(path + ".sklearn.npy", pca.components_)
+    print(np.median(times) * 1e3)
+
+
+if sys.argv[1] == "--sklearn":  # one measurement, in a process of its own (its OpenBLAS kernel)
+    sklearn_fit(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
+    sys.exit()
+
+
+def openblas_kernels():
+    """The OpenBLAS kernels to measure scikit-learn with: the environment's (OPENBLAS_CORETYPE, or
+    OpenBLAS's own choice), and the AVX-512 ones the CPU runs. An OpenBLAS older than the CPU falls
+    back to an older kernel (Debian 12's 0.3.21 picks Haswell's AVX2 code on AVX-512 Zen 5); the
+    fastest is reported, so that scikit-learn is measured at its best on every machine."""
+    flags = open("/proc/cpuinfo").read().split()
+    kernels = [os.environ.get("OPENBLAS_CORETYPE")]
+    if "avx512bw" in flags:
+        kernels.append("SkylakeX")
+    if "avx512_bf16" in flags:
+        kernels.append("Cooperlake")
+    return list(dict.fromkeys(kernels))
+
 
 build = sys.argv[1]
 bench = os.path.join(build, "bench", "eigenskill_bench")
@@ -38,18 +74,23 @@ with tempfile.TemporaryDirectory() as dump:
     env = dict(os.environ, EIGENSKILL_BENCH_DUMP=dump)
     es = run_bench(bench, "BM_Fit/(exact|randomized|krylov)_[0-9]|BM_ReadBandwidth|BM_StreamTriad", env)
     rows = {}
-    from sklearn.decomposition import PCA  # noqa: E402  (after the C++ run: no thread contention)
-    import time  # noqa: E402
-
-    for shape in ("400x27648", "2000x76800"):
+    kernels = openblas_kernels()
+    for shape in ("400x27648", "2000x76800"):  # after the C++ run: no thread contention
         k, m = map(int, shape.split("x"))
-        X = np.fromfile(f"{dump}/patterns_{k}x{m}.f32", dtype=np.float32).reshape(k, m)
-        times = []
-        for _ in range(5):
-            t = time.perf_counter()
-            pca = PCA(n_components=8, svd_solver="randomized", random_state=0).fit(X)
-            times.append(time.perf_counter() - t)
-        r = {"sklearn randomized": (np.median(times) * 1e3, angle(exact_basis(X), pca.components_.T.astype(np.float64)))}
+        path = f"{dump}/patterns_{k}x{m}.f32"
+        best = None
+        for kernel in kernels:
+            kenv = dict(os.environ)
+            kenv.pop("OPENBLAS_CORETYPE", None)
+            if kernel:
+                kenv["OPENBLAS_CORETYPE"] = kernel
+            ms = float(subprocess.run([sys.executable, __file__, "--sklearn", path, str(k), str(m)], check=True,
+                                      capture_output=True, text=True, env=kenv).stdout)
+            print(f"  ({shape}: scikit-learn with OpenBLAS kernel {kernel or 'of its choice'}: {ms:.1f} ms)")
+            if best is None or ms < best[0]:
+                best = (ms, np.load(path + ".sklearn.npy"))
+        X = np.fromfile(path, dtype=np.float32).reshape(k, m)
+        r = {"sklearn randomized": (best[0], angle(exact_basis(X), best[1].T.astype(np.float64)))}
         for solver in ("exact", "randomized", "krylov"):
             b = es[f"BM_Fit/{solver}_{shape}"]
             r[f"eigenskill {solver}"] = (b["real_time"], b["angle_rad"])
