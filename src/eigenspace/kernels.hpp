@@ -16,6 +16,7 @@
 #include <thread>
 #include <type_traits>
 #include <utility>
+#include <utility>
 #include <vector>
 
 #include "eigenskill/error.hpp"
@@ -280,16 +281,18 @@ inline constexpr int kGramColumns = 3;  // no fused multiply-add: each product n
 #endif
 static_assert(kGramRows % kGramColumns == 0);
 
-// G(i, j) += Σ_v A(i, v) B(j, v) for a kGramRows × kGramColumns tile of G (column-major, ldg).
-// A holds kGramRows rows of a panel packed kGramRows values per column v; B kGramColumns rows,
+// G(i, j) += Σ_v A(i, v) B(j, v) for a kGramRows × C tile of G (column-major, ldg), C <=
+// kGramColumns. A holds kGramRows rows of a panel packed kGramRows values per column v; B C rows,
 // ldb values apart per column. The tile is summed in float over the panel's w columns and added
 // to G in double. (Out of line, and the row vectors held in registers by an empty asm: otherwise
 // GCC folds their loads into each multiply-add — 16 loads per 12 of them instead of 7 — or keeps
 // them on the stack once inlined, each at about half the speed on AVX2.)
-__attribute__((noinline)) inline void gram_tile(const float* A, const float* B, Index ldb, Index w, double* G, Index ldg) {
-  FV c[kGramColumns][3];
+template <int C = kGramColumns>
+__attribute__((noinline)) void gram_tile(const float* A, const float* B, Index ldb, Index w, double* G, Index ldg) {
+  static_assert(C >= 1 && C <= kGramColumns);
+  FV c[C][3];
 #pragma GCC unroll 8
-  for (int j = 0; j < kGramColumns; ++j) c[j][0] = c[j][1] = c[j][2] = FV{};
+  for (int j = 0; j < C; ++j) c[j][0] = c[j][1] = c[j][2] = FV{};
   for (Index v = 0; v < w; ++v) {
     FV a0, a1, a2;
     load(a0, A + v * kGramRows);
@@ -298,7 +301,7 @@ __attribute__((noinline)) inline void gram_tile(const float* A, const float* B, 
     pin(a0, a1, a2);
     const float* b = B + v * ldb;
 #pragma GCC unroll 8
-    for (int j = 0; j < kGramColumns; ++j) {
+    for (int j = 0; j < C; ++j) {
       const float t = b[j];
       c[j][0] += a0 * t;
       c[j][1] += a1 * t;
@@ -306,7 +309,7 @@ __attribute__((noinline)) inline void gram_tile(const float* A, const float* B, 
     }
   }
 #pragma GCC unroll 8
-  for (int j = 0; j < kGramColumns; ++j)
+  for (int j = 0; j < C; ++j)
 #pragma GCC unroll 3
     for (int r = 0; r < 3; ++r)
       for (int l = 0; l < kLanes; ++l) G[j * ldg + r * kLanes + l] += static_cast<double>(c[j][r][l]);
@@ -432,16 +435,17 @@ __attribute__((always_inline)) inline void add_lane_sums(const FV* v, double* ou
 }
 
 // Z(v, c) = Σ_i A(i, v) Q(i, c) for kLanczosColumns columns v of a packed panel (pack_centred:
-// group g at A + g gs) against kGramColumns columns of Q packed the same way (group g at Qp + g qs,
-// column c at + c kGramRows), into out (row-major kLanczosColumns × kGramColumns): each product
+// group g at A + g gs) against C <= kGramColumns columns of Q packed the same way (group g at
+// Qp + g qs, column c at + c kGramRows), into out (row-major kLanczosColumns × C): each product
 // summed in float lanes over kFlushGroups row groups (48 terms per lane), then in double. (Out of
 // line, and the panel's vectors and Q's held in registers as in gram_tile.)
 inline constexpr int kLanczosColumns = 3;
 inline constexpr Index kFlushGroups = 16;
-__attribute__((noinline)) inline void lanczos_z_tile(const float* A, Index gs, const float* Qp, Index qs, Index groups,
-                                                     double* out) {
-  constexpr int C = kGramColumns, N = kLanczosColumns * C;
-  static_assert(kLanczosColumns == 3);
+template <int C>
+__attribute__((noinline)) void lanczos_z_tile(const float* A, Index gs, const float* Qp, Index qs, Index groups,
+                                              double* out) {
+  constexpr int N = kLanczosColumns * C;
+  static_assert(kLanczosColumns == 3 && C >= 1 && C <= kGramColumns);
   for (int j = 0; j < N; ++j) out[j] = 0;
   for (Index g0 = 0; g0 < groups; g0 += kFlushGroups) {
     FV acc[N];
@@ -467,6 +471,16 @@ __attribute__((noinline)) inline void lanczos_z_tile(const float* A, Index gs, c
       }
     add_lane_sums<N>(acc, out);
   }
+}
+
+// f(std::integral_constant<int, n>{}) for 1 <= n <= kGramColumns: the width of a tile as a
+// template argument, so a block's last columns get a tile of their own width (b = 10 on AVX-512,
+// tiles of 8, spent 6/16 of the passes' multiply-adds on zero padding).
+template <typename F>
+void with_tile_width(Index n, F&& f) {
+  [&]<int... I>(std::integer_sequence<int, I...>) {
+    (void)((n == I + 1 && (f(std::integral_constant<int, I + 1>{}), true)) || ...);
+  }(std::make_integer_sequence<int, kGramColumns>{});
 }
 
 // Block Krylov's passes over the centred patterns Xc = X − 1 meanᵀ of a row-major float k × m X
@@ -527,11 +541,13 @@ class LanczosPasses {
       const Index w = std::min(kPanel, e - p);
       pack_centred(X_, ldx_, k_, mean_, p, w, groups_, kPanel, ch.panel.data());
       for (Index v0 = 0; v0 < w; v0 += T)
-        for (Index c0 = 0; c0 < cols; c0 += C) {
-          lanczos_z_tile(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, groups_, tile);
-          for (Index t = 0; t < std::min(T, w - v0); ++t)
-            for (Index c = 0; c < std::min(C, cols - c0); ++c) Z[(c0 + c) * ldz + p + v0 + t] = tile[t * C + c];
-        }
+        for (Index c0 = 0; c0 < cols; c0 += C)
+          with_tile_width(std::min(C, cols - c0), [&](auto width) {
+            constexpr int n = decltype(width)::value;
+            lanczos_z_tile<n>(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, groups_, tile);
+            for (Index t = 0; t < std::min(T, w - v0); ++t)
+              for (Index c = 0; c < n; ++c) Z[(c0 + c) * ldz + p + v0 + t] = tile[t * n + c];
+          });
       if (!want_w) continue;
       float* vr = ch.v.data();
       for (Index v = 0; v < w; ++v)
@@ -539,7 +555,9 @@ class LanczosPasses {
           vr[v * bp_ + c] = c < cols ? static_cast<float>(s * Z[c * ldz + p + v]) : 0.0f;
       for (Index g = 0; g < groups_; ++g)
         for (Index c0 = 0; c0 < cols; c0 += C)
-          gram_tile(ch.panel.data() + g * gs, vr + c0, bp_, w, ch.w.data() + c0 * ldw + g * R, ldw);
+          with_tile_width(std::min(C, cols - c0), [&](auto width) {
+            gram_tile<decltype(width)::value>(ch.panel.data() + g * gs, vr + c0, bp_, w, ch.w.data() + c0 * ldw + g * R, ldw);
+          });
     }
   }
   const float* X_;
