@@ -436,22 +436,23 @@ __attribute__((always_inline)) inline void add_lane_sums(const FV* v, double* ou
 
 // Z(v, c) = Σ_i A(i, v) Q(i, c) for kLanczosColumns columns v of a packed panel (pack_centred:
 // group g at A + g gs) against C <= kGramColumns columns of Q packed the same way (group g at
-// Qp + g qs, column c at + c kGramRows), into out (row-major kLanczosColumns × C): each product
-// summed in float lanes over kFlushGroups row groups (48 terms per lane), then in double. (Out of
-// line, and the panel's vectors and Q's held in registers as in gram_tile.)
+// Qp + g qs, column c at + c kGramRows), over the row groups [g0, g1) (at most kFlushGroups: 48
+// terms per lane), into out (row-major kLanczosColumns × C): each product summed in float lanes,
+// then in double. (Out of line, and the panel's vectors and Q's held in registers as in
+// gram_tile.)
 inline constexpr int kLanczosColumns = 3;
 inline constexpr Index kFlushGroups = 16;
 template <int C>
-__attribute__((noinline)) void lanczos_z_tile(const float* A, Index gs, const float* Qp, Index qs, Index groups,
+__attribute__((noinline)) void lanczos_z_tile(const float* A, Index gs, const float* Qp, Index qs, Index g0, Index g1,
                                               double* out) {
   constexpr int N = kLanczosColumns * C;
   static_assert(kLanczosColumns == 3 && C >= 1 && C <= kGramColumns);
   for (int j = 0; j < N; ++j) out[j] = 0;
-  for (Index g0 = 0; g0 < groups; g0 += kFlushGroups) {
+  {
     FV acc[N];
 #pragma GCC unroll 24
     for (int j = 0; j < N; ++j) acc[j] = FV{};
-    for (Index g = g0; g < std::min(groups, g0 + kFlushGroups); ++g)
+    for (Index g = g0; g < g1; ++g)
 #pragma GCC unroll 1
       for (int r = 0; r < 3; ++r) {  // (unrolled, GCC interleaved the three and spilled accumulators)
         FV a0, a1, a2;
@@ -540,14 +541,22 @@ class LanczosPasses {
     for (Index p = b; p < e; p += kPanel) {
       const Index w = std::min(kPanel, e - p);
       pack_centred(X_, ldx_, k_, mean_, p, w, groups_, kPanel, ch.panel.data());
-      for (Index v0 = 0; v0 < w; v0 += T)
-        for (Index c0 = 0; c0 < cols; c0 += C)
-          with_tile_width(std::min(C, cols - c0), [&](auto width) {
-            constexpr int n = decltype(width)::value;
-            lanczos_z_tile<n>(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, groups_, tile);
-            for (Index t = 0; t < std::min(T, w - v0); ++t)
-              for (Index c = 0; c < n; ++c) Z[(c0 + c) * ldz + p + v0 + t] = tile[t * n + c];
-          });
+      // Z's sums in blocks of kFlushGroups row groups, each over all the panel's columns: the
+      // block's part of Q (24 KB on AVX-512) stays in L1 instead of being read from L2 again for
+      // every kLanczosColumns columns, which bound the tile by L2's bandwidth
+      for (Index g0 = 0; g0 < groups_; g0 += kFlushGroups)
+        for (Index v0 = 0; v0 < w; v0 += T)
+          for (Index c0 = 0; c0 < cols; c0 += C)
+            with_tile_width(std::min(C, cols - c0), [&](auto width) {
+              constexpr int n = decltype(width)::value;
+              lanczos_z_tile<n>(ch.panel.data() + v0 * R, gs, qp_.data() + c0 * R, bp_ * R, g0,
+                                std::min(groups_, g0 + kFlushGroups), tile);
+              for (Index t = 0; t < std::min(T, w - v0); ++t)
+                for (Index c = 0; c < n; ++c) {
+                  double& z = Z[(c0 + c) * ldz + p + v0 + t];
+                  z = g0 == 0 ? tile[t * n + c] : z + tile[t * n + c];
+                }
+            });
       if (!want_w) continue;
       float* vr = ch.v.data();
       for (Index v = 0; v < w; ++v)
