@@ -296,6 +296,33 @@ TEST(Controller, GcvIsNotFooledByARepeatedSample) {
   }
 }
 
+// Two distinct inputs, each recorded 15 times, targets ±1: GCV cannot validate any fit that reaches
+// both (it took the smoothest, a constant: predictions within 0.01 of the mean), so the smoothness
+// is the given one, the fit reproduces both targets, and the message says why. With ten distinct
+// inputs on a line GCV chooses again.
+TEST(Controller, GcvNeedsEnoughDistinctSamples) {
+  const std::vector<KnotVector> knots = {KnotVector::uniform(3, 7, -1, 1)};
+  for (const LsqSolver solver : {LsqSolver::dual, LsqSolver::dense}) {
+    Eigen::MatrixXd P(30, 1), Y(30, 1);
+    for (int i = 0; i < 30; ++i) P(i, 0) = i % 2 ? 0.8 : -0.8, Y(i, 0) = i % 2 ? 1 : -1;
+    TrainingOptions o;
+    o.choose_smoothness = true;
+    o.smoothness = 1e-2;
+    o.lsq_solver = solver;
+    BsplineController c(knots, 1);
+    const TrainingSummary s = train(c, P, Y, o);
+    EXPECT_FALSE(s.smoothness_chosen) << to_string(solver);
+    EXPECT_EQ(s.smoothness[0], 1e-2) << to_string(solver);
+    EXPECT_NE(s.message.find("only 2 distinct samples"), std::string::npos) << s.message;
+    for (const double x : {-0.8, 0.8}) EXPECT_NEAR(c.evaluate(Eigen::VectorXd::Constant(1, x))[0], x > 0 ? 1 : -1, 0.01);
+
+    Eigen::MatrixXd P10(30, 1), Y10(30, 1);
+    for (int i = 0; i < 30; ++i) P10(i, 0) = -0.9 + 0.2 * (i % 10), Y10(i, 0) = 0.5 * P10(i, 0);
+    BsplineController c10(knots, 1);
+    EXPECT_TRUE(train(c10, P10, Y10, o).smoothness_chosen) << to_string(solver);
+  }
+}
+
 // The dual solver's GCV works on the spectrum of its K × K system, the dense one's on the R × R
 // normal equations: the same criterion, so the same smoothness and the same control vertices.
 // (Two outputs: the dual solver's preconditioner is a Cholesky factor per λ; five: its eigenvectors.)

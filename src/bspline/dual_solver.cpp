@@ -168,7 +168,8 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
   Eigen::VectorXd lambda(q);
-  fit.chosen = opt.choose_smoothness;
+  const Index distinct = opt.choose_smoothness ? K - repeated_rows(d) : K;
+  fit.chosen = opt.choose_smoothness && distinct >= kMinGcvSamples;
   // GCV chooses λ per output from G₁ = U diag(σ) Uᵀ: the hat matrix H = G₁ (G₁ + λ I)⁻¹ for every
   // λ is then O(K) per trial, and it needs only σ and Uᵀ r, not U (symmetric_eigen.hpp). The
   // preconditioner (G₁/λ + I)⁻¹ is one Cholesky factor per distinct λ — up to kFactors of them;
@@ -176,11 +177,10 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   constexpr Index kFactors = 3;
   Eigen::MatrixXd U;
   Eigen::VectorXd sigma;
-  if (opt.choose_smoothness) {
+  if (fit.chosen) {
     SymmetricEigen es = symmetric_eigen(G, q > kFactors ? K : 0, Eigen::MatrixXd(R));
     if (!es.converged) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
     sigma = es.values.cwiseMax(0.0);
-    const Index distinct = K - repeated_rows(d);
     for (Index o = 0; o < q; ++o) {
       lambda[o] = gcv_choose(sigma, es.projected.col(o), 0.0, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda[o] / pen.tau;
@@ -255,7 +255,8 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   for (Index o = 0; o < q; ++o) sm += " " + sci(fit.smoothness[o]);
   fit.message = "dual solve on " + std::to_string(K) + " samples for " + std::to_string(d.rules) +
                 " rules (DCT-diagonalised penalty, " + std::to_string(terms) + "-term preconditioner): " +
-                std::to_string(it) + " CG iterations, relative residual " + sci(rel) + ", " + sm;
+                std::to_string(it) + " CG iterations, relative residual " + sci(rel) + ", " + sm +
+                (opt.choose_smoothness && !fit.chosen ? too_few_for_gcv(distinct) : "");
   return fit;
 }
 

@@ -130,6 +130,11 @@ double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double
   return std::pow(10.0, best);
 }
 
+std::string too_few_for_gcv(Index distinct) {
+  return " (only " + std::to_string(distinct) + " distinct samples, too few for GCV to choose it: it needs " +
+         std::to_string(kMinGcvSamples) + "; set it, or record more poses)";
+}
+
 Index repeated_rows(const Design& d) {
   using Row = std::pair<std::vector<Index>, std::vector<double>>;
   std::vector<Row> rows(static_cast<std::size_t>(d.samples));
@@ -171,7 +176,8 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   for (Index o = 0; o < q; ++o) rhs.col(o) = apply_t(d, R0.col(o));
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
-  const bool choose = opt.choose_smoothness && R <= kDenseGcvMaxRules;
+  const Index distinct = opt.choose_smoothness ? K - repeated_rows(d) : K;
+  const bool choose = opt.choose_smoothness && R <= kDenseGcvMaxRules && distinct >= kMinGcvSamples;
   if (choose) {  // simultaneous diagonalisation: A v = σ S v through S = L Lᵀ
     const Eigen::LLT<Eigen::MatrixXd> Ls(S);
     const Eigen::MatrixXd Linv_A = Ls.matrixL().solve(A);
@@ -179,7 +185,6 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (C + C.transpose()));
     if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the normal equations");
     const Eigen::VectorXd sigma = es.eigenvalues().cwiseMax(0.0);
-    const Index distinct = K - repeated_rows(d);
     for (Index o = 0; o < q; ++o) {
       const Eigen::VectorXd z = es.eigenvectors().transpose() * Ls.matrixL().solve(rhs.col(o));
       // coordinates of r in H's eigenbasis (F̂ = B L⁻ᵀ U Σ^(-1/2)): z_i / sqrt(σ_i)
@@ -217,7 +222,9 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   V.rowwise() += ybar;
   fit.message = std::string("dense ") + (lambda > 0 ? "Cholesky" : "LDLT") + " of the " + std::to_string(R) +
                 "-rule normal equations, " + smoothness_text(fit) +
-                (opt.choose_smoothness ? " (too many rules to choose it; set it, or use fewer basis functions)" : "");
+                (!opt.choose_smoothness      ? ""
+                 : distinct < kMinGcvSamples ? too_few_for_gcv(distinct)
+                                             : " (too many rules to choose it; set it, or use fewer basis functions)");
   return fit;
 }
 

@@ -49,6 +49,13 @@ double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double
 // minus these: a repeat is no new degree of freedom, and with labels that agree it would let
 // GCV → 0 as λ → 0 (an interpolating fit).
 Index repeated_rows(const Design& d);
+// GCV judges each sample by the others (it approximates leave-one-out). With fewer distinct
+// samples than this it cannot tell a fit from noise: with two (a few images, each recorded many
+// times) every fit that reaches both leaves no degree of freedom, and GCV took the smoothest it
+// could (predictions ±0.01 for targets ±1). The smoothness is then the given one.
+inline constexpr Index kMinGcvSamples = 10;
+// The note a fit's message gets when GCV was asked for but had too few distinct samples.
+std::string too_few_for_gcv(Index distinct);
 
 // min ‖B c − y‖² + λ ‖D c‖² + ρ ‖c − ȳ‖² per output column of Y (P: the samples B was built
 // from), into V (rules × outputs). The solver follows the shape: a dense LDLᵀ of the R×R normal

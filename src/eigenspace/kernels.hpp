@@ -16,7 +16,6 @@
 #include <thread>
 #include <type_traits>
 #include <utility>
-#include <utility>
 #include <vector>
 
 #include "eigenskill/error.hpp"
@@ -447,31 +446,29 @@ __attribute__((noinline)) void lanczos_z_tile(const float* A, Index gs, const fl
                                               double* out) {
   constexpr int N = kLanczosColumns * C;
   static_assert(kLanczosColumns == 3 && C >= 1 && C <= kGramColumns);
-  for (int j = 0; j < N; ++j) out[j] = 0;
-  {
-    FV acc[N];
+  FV acc[N];
 #pragma GCC unroll 24
-    for (int j = 0; j < N; ++j) acc[j] = FV{};
-    for (Index g = g0; g < g1; ++g)
+  for (int j = 0; j < N; ++j) acc[j] = FV{};
+  for (Index g = g0; g < g1; ++g)
 #pragma GCC unroll 1
-      for (int r = 0; r < 3; ++r) {  // (unrolled, GCC interleaved the three and spilled accumulators)
-        FV a0, a1, a2;
-        load(a0, A + g * gs + r * kLanes);
-        load(a1, A + g * gs + kGramRows + r * kLanes);
-        load(a2, A + g * gs + 2 * kGramRows + r * kLanes);
-        pin(a0, a1, a2);
+    for (int r = 0; r < 3; ++r) {  // (unrolled, GCC interleaved the three and spilled accumulators)
+      FV a0, a1, a2;
+      load(a0, A + g * gs + r * kLanes);
+      load(a1, A + g * gs + kGramRows + r * kLanes);
+      load(a2, A + g * gs + 2 * kGramRows + r * kLanes);
+      pin(a0, a1, a2);
 #pragma GCC unroll 8
-        for (int c = 0; c < C; ++c) {
-          FV q;
-          load(q, Qp + g * qs + c * kGramRows + r * kLanes);
-          pin(q);
-          acc[c] += a0 * q;
-          acc[C + c] += a1 * q;
-          acc[2 * C + c] += a2 * q;
-        }
+      for (int c = 0; c < C; ++c) {
+        FV q;
+        load(q, Qp + g * qs + c * kGramRows + r * kLanes);
+        pin(q);
+        acc[c] += a0 * q;
+        acc[C + c] += a1 * q;
+        acc[2 * C + c] += a2 * q;
       }
-    add_lane_sums<N>(acc, out);
-  }
+    }
+  for (int j = 0; j < N; ++j) out[j] = 0;
+  add_lane_sums<N>(acc, out);
 }
 
 // f(std::integral_constant<int, n>{}) for 1 <= n <= kGramColumns: the width of a tile as a
