@@ -4,16 +4,17 @@ the same frames; malformed lines get an error answer and the server goes on; two
 each get their own answers; SIGTERM ends the server and removes its socket; and the process that
 serves never loads the simulator (MuJoCo, OSMesa, Mesa's LLVM).
 usage: serve_test.py BUILD_DIR CASE   (CASE: stdin | socket | fast_start)"""
+import atexit
 import json
 import os
 import re
+import select
 import signal
 import socket
 import subprocess
 import sys
 import tempfile
 import threading
-import time
 
 BUILD, CASE = sys.argv[1], sys.argv[2]
 E = os.path.join(BUILD, "eigenskill")
@@ -86,22 +87,29 @@ elif CASE == "socket":
             out.append(json.loads(f.readline()))
         s.close()
 
+    def listening(srv):
+        """The server's "listening on" line (it is printed once connections are accepted)."""
+        ready, _, _ = select.select([srv.stderr], [], [], 120)
+        line = srv.stderr.readline() if ready else ""
+        assert "serve: listening on " in line, (line, srv.poll())
+        return line
+
     for spec in ("unix", "tcp"):
         path = f"{T}/serve.sock"
         listen = f"unix:{path}" if spec == "unix" else "tcp:127.0.0.1:0"
         srv = subprocess.Popen([E, "serve", "--model", m, "--listen", listen], stderr=subprocess.PIPE, text=True)
+        # a failed check must not leave the server running: ctest would wait for it until its timeout
+        atexit.register(lambda p=srv: p.poll() is None and p.kill())
+        line = listening(srv)
         if spec == "unix":
-            for _ in range(500):
-                if os.path.exists(path):
-                    break
-                time.sleep(0.01)
+            assert line.strip() == f"serve: listening on unix:{path}", line
 
             def connect():
                 s = socket.socket(socket.AF_UNIX)
                 s.connect(path)
                 return s
         else:
-            port = int(re.search(r"tcp:127\.0\.0\.1:(\d+)", srv.stderr.readline()).group(1))
+            port = int(re.search(r"tcp:127\.0\.0\.1:(\d+)", line).group(1))
 
             def connect():
                 return socket.create_connection(("127.0.0.1", port))

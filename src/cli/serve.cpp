@@ -137,6 +137,8 @@ int listen_on(const std::string& spec, std::string& unix_path) {
     const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
     if (fd < 0 || ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 || ::listen(fd, 16) != 0)
       throw UsageError("--listen " + spec + ": " + std::strerror(errno) + " (remove a stale socket file first)");
+    // once listening: the file exists from bind() on, and a connect before listen() is refused
+    info("serve: listening on unix:{}\n", unix_path);
     return fd;
   }
   if (spec.rfind("tcp:", 0) == 0) {

@@ -98,7 +98,8 @@ const std::vector<Entry>& entries() {
        [](const O& o) { return o.training.batch ? "true" : "false"; }, [](O& o, const std::string& v) { o.training.batch = to_flag("batch", v); }},
       {{"smoothness", "float-or-auto", "",
         "least-squares penalty on neighbouring control-vertex differences: auto (chosen per output by generalised "
-        "cross-validation) or a value (scale-free: relative to the data's weight)"},
+        "cross-validation; 1e-2 for frames of fewer than 10 distinct patterns) or a value (scale-free: relative "
+        "to the data's weight)"},
        [](const O& o) { return o.training.choose_smoothness ? std::string("auto") : num(o.training.smoothness); },
        [](O& o, const std::string& v) {
          o.training.choose_smoothness = v == "auto";
