@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """One comparison run on the same data: eigenskill's eigenspace fits (exact, randomized, Krylov),
 scikit-learn PCA(svd_solver='randomized') at its fastest OpenBLAS kernel and OpenCV's cv::PCA (when
-built), each with its median time and the
-largest principal angle to the exact eigenspace; then the ratios, and the memory-bandwidth bound.
+built), each with its median time and the largest principal angle to the exact eigenspace; then the
+ratios, and the memory-bandwidth bound.
 usage: compare.py BUILD_DIR   (bench/compare.sh installs what it needs and calls this)"""
 import json
 import os

@@ -176,8 +176,9 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   for (Index o = 0; o < q; ++o) rhs.col(o) = apply_t(d, R0.col(o));
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
-  const Index distinct = opt.choose_smoothness ? K - repeated_rows(d) : K;
-  const bool choose = opt.choose_smoothness && R <= kDenseGcvMaxRules && distinct >= kMinGcvSamples;
+  const bool gcv_fits = opt.choose_smoothness && R <= kDenseGcvMaxRules;
+  const Index distinct = gcv_fits ? K - repeated_rows(d) : K;
+  const bool choose = gcv_fits && distinct >= kMinGcvSamples;
   if (choose) {  // simultaneous diagonalisation: A v = σ S v through S = L Lᵀ
     const Eigen::LLT<Eigen::MatrixXd> Ls(S);
     const Eigen::MatrixXd Linv_A = Ls.matrixL().solve(A);
@@ -222,9 +223,9 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   V.rowwise() += ybar;
   fit.message = std::string("dense ") + (lambda > 0 ? "Cholesky" : "LDLT") + " of the " + std::to_string(R) +
                 "-rule normal equations, " + smoothness_text(fit) +
-                (!opt.choose_smoothness      ? ""
-                 : distinct < kMinGcvSamples ? too_few_for_gcv(distinct)
-                                             : " (too many rules to choose it; set it, or use fewer basis functions)");
+                (!opt.choose_smoothness ? ""
+                 : gcv_fits             ? too_few_for_gcv(distinct)
+                                        : " (too many rules to choose it; set it, or use fewer basis functions)");
   return fit;
 }
 
