@@ -8,10 +8,13 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <sstream>
 
 #include "eigenskill/dataset.hpp"
 #include "eigenskill/image.hpp"
+#include "eigenskill/servo.hpp"
 #include "eigenskill/skill.hpp"
 #include "helpers.hpp"
 
@@ -291,4 +294,132 @@ TEST(HostileCsv, ByteOrderMarkLineEndingsAndOverflow) {
   };
   for (const auto& f : files_in(kCorpus / "csv")) EXPECT_EQ(message(text(f)), "") << f;
   for (const auto& f : files_in(kHostile / "csv")) message(text(f));
+}
+
+namespace {
+// The blob bytes of array `name` in p (empty span when absent).
+struct ArrayAt {
+  std::string dtype;
+  std::size_t offset = 0, count = 0;
+};
+std::optional<ArrayAt> find_array(const Parts& p, const std::string& name) {
+  for (const auto& line : p.lines) {
+    std::istringstream ls(line);
+    std::string tag, nm, dtype;
+    std::size_t rows = 0, cols = 0, offset = 0;
+    if (ls >> tag >> nm >> dtype >> rows >> cols >> offset && tag == "array" && nm == name) return ArrayAt{dtype, offset, rows * cols};
+  }
+  return std::nullopt;
+}
+void set_header(Parts& p, const std::string& key, const std::string& value) {
+  for (auto& line : p.lines)
+    if (line.rfind(key + " ", 0) == 0) line = key + " " + value;
+}
+}  // namespace
+
+// Review 2, fault 1: tables of finite but huge numbers (control vertices, knn values, linear
+// weights at ±DBL_MAX) and knots 5e-324 apart, with the checksum made right and the novelty
+// thresholds opened wide so nothing else refuses the frame: the action overflows to Inf or NaN.
+// It must never come back as ok or outside_trained_region, and the servo loop must never move.
+TEST(HostileModel, HugeFiniteTablesNeverGiveANonFiniteMove) {
+  constexpr double big = std::numeric_limits<double>::max();
+  std::size_t tried = 0, non_finite_refused = 0;
+  for (const auto& f : files_in(kCorpus / "model")) {
+    const Parts base = split(slurp(f));
+    std::vector<Parts> crafted;
+    for (const std::string name : {"control_vertices", "knn_values", "linear_weights"}) {
+      const auto a = find_array(base, name);
+      if (!a) continue;
+      for (const double sign : {1.0, -1.0}) {
+        Parts p = base;
+        for (std::size_t i = 0; i < a->count; ++i) {
+          const double v = (i % 2 ? -sign : sign) * big;
+          std::memcpy(p.blob.data() + a->offset + 8 * i, &v, 8);
+        }
+        crafted.push_back(std::move(p));
+      }
+    }
+    for (int j = 0; j < 8; ++j) {  // knots packed 5e-324 apart from the first
+      const auto a = find_array(base, "knots." + std::to_string(j));
+      if (!a) continue;
+      Parts p = base;
+      double first = 0;
+      std::memcpy(&first, p.blob.data() + a->offset, 8);
+      for (std::size_t i = 1; i < a->count; ++i) {
+        const double v = std::nextafter(first, big) + static_cast<double>(i - 1) * 5e-324;
+        std::memcpy(p.blob.data() + a->offset + 8 * i, &v, 8);
+      }
+      crafted.push_back(std::move(p));
+    }
+    for (auto& p : crafted) {
+      set_header(p, "novelty.residual_threshold", "1e300");
+      set_header(p, "novelty.distance_threshold", "1e300");
+      const auto bytes = join(p);
+      ++tried;
+      std::optional<SkillModel> m;
+      try {
+        m = deserialise(bytes, "crafted.esk");
+      } catch (const ModelFileError&) {
+        continue;  // refused whole: fine
+      }
+      Frame frame;
+      for (const auto& s : m->preprocessor().input_shapes()) {
+        Image8 img(s[0], s[1], s[2]);
+        for (std::size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = static_cast<std::uint8_t>(i * 37 + 11);
+        frame.images.push_back(std::move(img));
+      }
+      frame.values.assign(m->input_columns().size(), 0.25);
+      Prediction pr = m->make_prediction();
+      const PredictStatus s = m->predict(frame, pr);
+      if (s == PredictStatus::ok || s == PredictStatus::outside_trained_region) {
+        EXPECT_TRUE(pr.action.allFinite()) << f << ": " << to_string(s) << " with a non-finite action";
+      }
+      if (s == PredictStatus::bad_input && pr.pattern == PatternStatus::not_finite_output) ++non_finite_refused;
+      // the loop: a cell that records every move it is asked for
+      struct Recorder final : Cell {
+        Frame frame;
+        std::vector<Eigen::VectorXd> moves;
+        Frame sense() override { return frame; }
+        void move(const Eigen::VectorXd& c) override { moves.push_back(c); }
+      } cell;
+      cell.frame = frame;
+      ServoOptions o;
+      o.tolerance = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(m->output_columns().size()), 1e-9);
+      o.max_steps = 3;
+      run_servo(*m, cell, o);
+      for (const auto& mv : cell.moves) EXPECT_TRUE(mv.allFinite()) << f << ": the loop sent a non-finite move";
+    }
+  }
+  EXPECT_GE(tried, 10u);
+  EXPECT_GE(non_finite_refused, 4u) << "the crafted tables should overflow and be refused as not_finite_output";
+}
+
+// Review 2, fault 11: the format says every array starts at a multiple of 8 and arrays do not
+// overlap; an offset moved onto another array (or off the grid) changes what loads.
+TEST(HostileModel, MisalignedOrOverlappingArraysAreRefused) {
+  for (const auto& f : files_in(kCorpus / "model")) {
+    const Parts base = split(slurp(f));
+    std::size_t edits = 0;
+    for (std::size_t i = 0; i < base.lines.size(); ++i) {
+      std::istringstream ls(base.lines[i]);
+      std::string tag, nm, dtype;
+      std::size_t rows = 0, cols = 0, offset = 0;
+      if (!(ls >> tag >> nm >> dtype >> rows >> cols >> offset) || tag != "array" || rows * cols == 0) continue;
+      for (const std::size_t moved : {offset + 4, offset + 1, offset >= 8 ? offset - 8 : offset + 8}) {
+        Parts p = base;
+        p.lines[i] = "array " + nm + " " + dtype + " " + std::to_string(rows) + " " + std::to_string(cols) + " " + std::to_string(moved);
+        try {
+          deserialise(join(p), "crafted.esk");
+          ADD_FAILURE() << f << ": array " << nm << " moved to offset " << moved << " was accepted";
+        } catch (const ModelFileError& e) {
+          const std::string msg = e.what();
+          EXPECT_TRUE(msg.find("multiple of 8") != std::string::npos || msg.find("overlaps") != std::string::npos ||
+                      msg.find("past the end") != std::string::npos)
+              << msg;
+        }
+        ++edits;
+      }
+    }
+    EXPECT_GT(edits, 10u) << f;
+  }
 }

@@ -116,6 +116,7 @@ Frame RobotAdapter::sense() {
 }
 
 void RobotAdapter::move(const Eigen::VectorXd& c) {
+  if (!c.allFinite()) throw Error("robot '" + command_ + "': refused to send a move with NaN or Inf (a damaged model?)");
   std::string request = "move";
   char num[32];
   for (Eigen::Index i = 0; i < c.size(); ++i) {

@@ -36,6 +36,9 @@ std::string to_string(PatternStatus s) {
     case PatternStatus::missing_input: return "the frame has fewer images or sensor values than the model takes";
     case PatternStatus::no_energy: return "pattern has no energy (all-zero image)";
     case PatternStatus::not_finite: return "pattern has NaN or Inf values";
+    case PatternStatus::not_finite_output:
+      return "the model's correction for this frame is not finite (a damaged model file, or tables that overflow): "
+             "retrain or restore the model";
   }
   return "?";
 }

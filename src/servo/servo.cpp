@@ -52,6 +52,9 @@ ServoSummary run_servo(const SkillModel& model, Cell& cell, const ServoOptions& 
       r.trace.push_back(std::move(step));
       r.reason = why;
     };
+    if (step.status != PredictStatus::bad_input && !step.action.allFinite()) {  // a Cell is never sent NaN or Inf
+      step.status = PredictStatus::bad_input;
+    }
     if (step.status == PredictStatus::bad_input) {
       stop(StopReason::bad_input);
       break;

@@ -5,6 +5,7 @@
 // whole (signed, no trailing characters, finite), every size and offset is checked with
 // overflow-safe arithmetic against the file and against the other fields before anything is
 // allocated, and every refusal names the file and the field.
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -101,6 +102,7 @@ struct ArrayRef {
   std::string dtype;
   std::int64_t rows = 0, cols = 0;
   std::size_t offset = 0;  // into the whole file
+  std::size_t bytes = 0;
 };
 
 class Reader {
@@ -153,9 +155,19 @@ class Reader {
                             __builtin_mul_overflow(count, esize, &bytes) ||
                             __builtin_add_overflow(static_cast<std::uint64_t>(blob), static_cast<std::uint64_t>(offset), &at);
       if (overflow || at > blob_end || bytes > blob_end - at) fail("array '" + f[0] + "' runs past the end of the file");
+      if (offset % 8 != 0) fail("array '" + f[0] + "' starts at offset " + std::to_string(offset) + ", not a multiple of 8");
       r.offset = static_cast<std::size_t>(at);
+      r.bytes = static_cast<std::size_t>(bytes);
       if (!arrays_.emplace(f[0], r).second) fail("array '" + f[0] + "' appears twice");
     }
+    // No two arrays share a byte: an offset pointed into another array would load its values.
+    std::vector<std::pair<const std::string*, const ArrayRef*>> laid;
+    for (const auto& [nm, r] : arrays_)
+      if (r.bytes) laid.emplace_back(&nm, &r);
+    std::sort(laid.begin(), laid.end(), [](const auto& a, const auto& b) { return a.second->offset < b.second->offset; });
+    for (std::size_t i = 1; i < laid.size(); ++i)
+      if (laid[i].second->offset < laid[i - 1].second->offset + laid[i - 1].second->bytes)
+        fail("array '" + *laid[i].first + "' overlaps array '" + *laid[i - 1].first + "'");
   }
   [[noreturn]] void fail(const std::string& why) const { throw ModelFileError("model file '" + name_ + "': " + why); }
   std::uint32_t version() const { return version_; }

@@ -692,8 +692,16 @@ PredictStatus SkillModel::predict_here(const FrameView& frame, Prediction& out) 
     }
   }
   out.outside_mask = controller_->evaluate(out.components.data(), out.action.data());
+  // Finite tables can still overflow (control vertices near DBL_MAX, knots 5e-324 apart): a
+  // non-finite correction is never an answer to move on, whatever the novelty tests say.
+  const auto not_finite = [&] {
+    out.pattern = PatternStatus::not_finite_output;
+    return out.status = PredictStatus::bad_input;
+  };
+  if (!out.action.allFinite()) return not_finite();
   if (has_eigenspace()) {  // the novelty tests (docs/novelty.md); the larger excess names the test
     out.distance = detail::nearest_distance(novelty_rows_, novelty_.projections.cols(), out.projection_.data());
+    if (!std::isfinite(out.residual) || !std::isfinite(out.distance)) return not_finite();
     const double rs = out.residual / novelty_.residual_threshold;
     const double ds = novelty_.distance_threshold > 0 ? out.distance / novelty_.distance_threshold : 0;
     if (rs > 1 || ds > 1) {
