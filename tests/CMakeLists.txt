@@ -45,6 +45,13 @@ foreach(case stdin socket fast_start)
   set_tests_properties(serve.${case} PROPERTIES TIMEOUT 300)
 endforeach()
 
+# The second hostile review's faults against the command (issue 31): serve, the robot adapter, files.
+foreach(case serve_utf8 serve_long_line serve_slow_client serve_memory serve_emfile robot_no_read robot_closed_stdin
+             robot_orphan files)
+  add_test(NAME hostile_cli.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile_cli_test.py ${PROJECT_BINARY_DIR} ${case})
+  set_tests_properties(hostile_cli.${case} PROPERTIES TIMEOUT 300)
+endforeach()
+
 # The novelty tests against frames no training frame resembles, in both scenarios.
 foreach(scenario grasp hole)
   add_test(NAME novelty.${scenario} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/novelty_test.py ${PROJECT_BINARY_DIR} ${scenario})

@@ -1,13 +1,17 @@
 // Hostile input (issue 13): crafted model files with a valid checksum, broken images and CSVs.
 // Every input is refused with an eigenskill error naming it, or loads to something that works;
 // never a signal, an out-of-bounds read (the ASan build runs these too) or a NaN action.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -422,4 +426,95 @@ TEST(HostileModel, MisalignedOrOverlappingArraysAreRefused) {
     }
     EXPECT_GT(edits, 10u) << f;
   }
+}
+
+namespace {
+SkillModel small_numeric_model(const fs::path& dir) {
+  {
+    std::ofstream f(dir / "f.csv");
+    f << "x,y\n";
+    for (int i = 0; i < 50; ++i) f << i / 49.0 << "," << std::sin(3 * i / 49.0) << "\n";
+  }
+  SkillOptions o;
+  o.eigenspace.components = 0;
+  o.inputs = {"x"};
+  o.basis = {7};
+  return SkillModel::fit(Dataset::open((dir / "f.csv").string()), o);
+}
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+// Review 2, fault 9: a model is written only to a new name or over a model file — never through a
+// FIFO or device (which once blocked for ever), never over the training data or an image.
+TEST(HostileFiles, ModelsAreSavedOnlyToANewNameOrOverAModel) {
+  const auto dir = temp_dir("hostile_save");
+  const SkillModel m = small_numeric_model(dir);
+  const std::string csv = (dir / "f.csv").string();
+  const auto before = slurp(csv);
+  EXPECT_NE(error_of([&] { m.save(csv); }).find("not an eigenskill model"), std::string::npos);
+  EXPECT_EQ(slurp(csv), before) << "the data file was replaced";
+  const fs::path fifo = dir / "pipe.esk";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(error_of([&] { m.save(fifo.string()); }).find("not a regular file"), std::string::npos);  // and does not block
+  EXPECT_NE(error_of([&] { SkillModel::check_save_target(fifo.string()); }).find("not a regular file"), std::string::npos);
+  EXPECT_NE(error_of([&] { m.save("/dev/null"); }).find("not a regular file"), std::string::npos);
+  const std::string nul = (dir / "m.esk").string() + std::string(1, '\0') + "x";
+  EXPECT_NE(error_of([&] { m.save(nul); }).find("NUL"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "m.esk")) << "a name with a NUL byte was truncated";
+  // a new name, then over the model it wrote; a name with a comma or a newline is a fine name
+  for (const std::string name : {"m.esk", "a,b.esk", "line\nbreak.esk"}) {
+    m.save((dir / name).string());
+    m.save((dir / name).string());
+    EXPECT_EQ(SkillModel::load((dir / name).string()).output_columns(), m.output_columns()) << name;
+  }
+  EXPECT_NE(error_of([&] { SkillModel::load(nul); }).find("NUL"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+// A writer killed between its temporary and the rename leaves `.NAME.XXXXXX`; the next write to
+// the same target removes it — but never a temporary a live writer still holds.
+TEST(HostileFiles, StaleTemporariesAreRemovedByTheNextWrite) {
+  const auto dir = temp_dir("hostile_stale");
+  const SkillModel m = small_numeric_model(dir);
+  std::ofstream(dir / ".m.esk.Ab3dE9") << "left by a writer that was killed";
+  std::ofstream(dir / ".m.esk.live01") << "held by a live writer";
+  std::ofstream(dir / ".other.esk.Zz9yY8") << "another target's";
+  const int held = ::open((dir / ".m.esk.live01").c_str(), O_RDONLY);
+  ASSERT_GE(held, 0);
+  ASSERT_EQ(::flock(held, LOCK_EX), 0);
+  m.save((dir / "m.esk").string());
+  EXPECT_FALSE(fs::exists(dir / ".m.esk.Ab3dE9"));
+  EXPECT_TRUE(fs::exists(dir / ".m.esk.live01"));
+  EXPECT_TRUE(fs::exists(dir / ".other.esk.Zz9yY8"));
+  ::close(held);
+  fs::remove_all(dir);
+}
+
+// A model whose own path contains "(scenario" is an ordinary model (the nesting limit once looked
+// at the file name).
+TEST(HostileFiles, AnyPathLoadsIncludingScenarioLikeNames) {
+  const auto dir = temp_dir("hostile_names");
+  {
+    std::ofstream f(dir / "f.csv");
+    f << "x,y\n";
+    for (int i = 0; i < 200; ++i) f << i / 199.0 - 0.5 << "," << (i / 199.0 - 0.5) * 2 << "\n";
+  }
+  SkillOptions o;
+  o.eigenspace.components = 0;
+  o.inputs = {"x"};
+  o.basis = {7};
+  o.scenarios = {0.25};
+  const SkillModel m = SkillModel::fit(Dataset::open((dir / "f.csv").string()), o);
+  ASSERT_EQ(m.scenarios().size(), 1u);
+  const std::string path = (dir / "grasp (scenario 1).esk").string();
+  m.save(path);
+  EXPECT_EQ(SkillModel::load(path).scenarios().size(), 1u);
+  fs::remove_all(dir);
 }

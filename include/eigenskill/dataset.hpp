@@ -74,12 +74,12 @@ class Dataset {
 
 // Writes a dataset folder incrementally: images as PNG next to labels.csv. The CSV is
 // written to labels.csv.tmp and renamed by finish(), so an interrupted run leaves no
-// half-written labels.csv.
+// half-written labels.csv. A folder that already holds a labels.csv is refused unless overwrite.
 class DatasetWriter {
  public:
   DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
                 std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs = {},
-                const std::map<std::string, std::string>& units = {});
+                const std::map<std::string, std::string>& units = {}, bool overwrite = false);
   DatasetWriter(const DatasetWriter&) = delete;  // one writer per folder
   DatasetWriter& operator=(const DatasetWriter&) = delete;
   void add(const Frame& frame, const std::vector<double>& numeric);  // numeric in column order

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -95,6 +96,17 @@ void set_max_image_pixels(std::uint64_t pixels);
 // black. Throws ImageError naming the file.
 Image8 read_image(const std::string& path);
 Image8 decode_image(std::span<const std::uint8_t> bytes, const std::string& name);  // the same from memory
+
+// The size and channels an image file's header states, without decoding its pixels.
+struct ImageShape {
+  int width = 0, height = 0, channels = 0;
+};
+ImageShape image_shape(std::span<const std::uint8_t> bytes, const std::string& name);  // throws ImageError
+std::string to_string(const ImageShape& s);  // "192x144 gray"
+// Reads an image only when its header states `expected`: else returns nullopt with what it states
+// in `found`, having decoded no pixel (a request naming a huge image costs its header, not its
+// pixels). The file may be at most a few times the size of such an image.
+std::optional<Image8> read_image(const std::string& path, const ImageShape& expected, ImageShape& found);
 // Writes by extension: .png (gray or RGB), .pgm (gray), .ppm (RGB), through a fresh temporary file
 // in the target's folder renamed into place; the target must be a regular file or absent.
 void write_image(const std::string& path, const Image8& image);

@@ -55,16 +55,6 @@ struct PreprocessOptions {
   std::optional<OptionError> check() const;  // the first invalid field, if any
 };
 
-enum class PatternStatus {
-  ok,
-  wrong_size,      // an image's width or height differs from the training images'
-  wrong_channels,  // gray where the training images were colour, or the reverse
-  missing_input,   // fewer images or sensor values than the model takes
-  no_energy,       // an all-zero image: §3.1's normalisation is undefined
-  not_finite,      // a NaN or Inf sensor value
-  not_finite_output,  // the model's correction (or a novelty distance) came out NaN or Inf: a damaged
-                      // model file or tables that overflow; never moved on
-};
 std::string to_string(PatternStatus s);  // a sentence for messages
 
 class Preprocessor {

@@ -118,6 +118,7 @@ struct CollectOptions {
   };
   std::vector<Grid> more_grids;
   bool with_ft = true;    // write the wrist F/T columns fx..tz
+  bool overwrite = false;  // replace a dataset already in the folder (else refused)
   std::uint64_t seed = 1;
   std::optional<OptionError> check(std::size_t axes) const;
 };

@@ -250,6 +250,9 @@ class SkillModel {
 
   // Model file (docs/model-format.md): written to a temporary name and renamed.
   void save(const std::string& path) const;
+  // Throws ModelFileError unless path is a new name or an existing model file: never a folder, link,
+  // FIFO, device, a name with a NUL byte, or a file of another kind (the training data, an image).
+  static void check_save_target(const std::string& path);
   static SkillModel load(const std::string& path);  // throws ModelFileError naming the file and the fault
 
   const SkillOptions& options() const { return options_; }

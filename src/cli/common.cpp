@@ -77,6 +77,37 @@ Eigen::VectorXd parse_vector(const std::string& s, Eigen::Index n, const std::st
   return Eigen::Map<const Eigen::VectorXd>(v.data(), n);
 }
 
+std::string read_frame_images(const SkillModel& m, const std::vector<std::string>& paths, Frame& frame) {
+  const auto& shapes = m.preprocessor().input_shapes();
+  if (paths.size() != m.image_columns().size() || paths.size() != shapes.size())
+    throw UsageError("the model takes " + std::to_string(m.image_columns().size()) + " image(s) per frame, got " +
+                     std::to_string(paths.size()));
+  frame.images.clear();
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    const ImageShape want{shapes[i][0], shapes[i][1], shapes[i][2]};
+    ImageShape found;
+    auto img = read_image(paths[i], want, found);
+    if (!img) {
+      frame.images.clear();
+      frame.status = found.width == want.width && found.height == want.height ? PatternStatus::wrong_channels
+                                                                                : PatternStatus::wrong_size;
+      return "image '" + paths[i] + "' is " + to_string(found) + "; the model takes " + to_string(want) + " (column '" +
+             m.image_columns()[i] + "', as the training images were)";
+    }
+    frame.images.push_back(std::move(*img));
+  }
+  return "";
+}
+
+nlohmann::ordered_json refusal_json(const SkillModel& m, PatternStatus status, const std::string& reason) {
+  Prediction p = m.make_prediction();
+  p.status = PredictStatus::bad_input;
+  p.pattern = status;
+  nlohmann::ordered_json j = prediction_json(m, p);
+  j["reason"] = reason;
+  return j;
+}
+
 bool refused(PredictStatus s) { return s == PredictStatus::unfamiliar_pattern || s == PredictStatus::bad_input; }
 
 nlohmann::ordered_json prediction_json(const SkillModel& m, const Prediction& p) {

@@ -24,7 +24,7 @@ void run(const EvaluateArgs& a) {
   j["outside_fraction"] = r.frames ? static_cast<double>(r.outside) / r.frames : 0.0;
   j["bad_frames"] = r.bad;
   if (a.json) {
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}\n", util::json_text(j, 2));
     return;
   }
   fmt::print("{} frames of {}\n", r.frames, a.data);

@@ -70,7 +70,7 @@ void run(const InspectArgs& a) {
                               {"validation_rms", to_json(ss.validation_rms)}});
   }
   if (a.json) {
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}\n", util::json_text(j, 2));
     return;
   }
   fmt::print("model {}: {} controller, outputs {}\n", a.model, j["controller"].get<std::string>(),

@@ -26,8 +26,10 @@ void run(const PredictArgs& a) {
     nlohmann::ordered_json j;
     if (nimg) j["image"] = a.images[f * nimg];
     Frame frame;
+    std::string mismatch;
     try {
-      for (std::size_t i = 0; i < nimg; ++i) frame.images.push_back(read_image(a.images[f * nimg + i]));
+      mismatch = read_frame_images(m, {a.images.begin() + static_cast<std::ptrdiff_t>(f * nimg),
+                                       a.images.begin() + static_cast<std::ptrdiff_t>((f + 1) * nimg)}, frame);
     } catch (const ImageError& e) {  // one unreadable frame does not stop the batch
       j["status"] = "error";
       j["reason"] = e.what();
@@ -37,13 +39,13 @@ void run(const PredictArgs& a) {
     }
     frame.values = vals;
     m.predict(frame, p);
-    const nlohmann::ordered_json answer = prediction_json(m, p);
+    const nlohmann::ordered_json answer = mismatch.empty() ? prediction_json(m, p) : refusal_json(m, frame.status, mismatch);
     for (const auto& [k, v] : answer.items()) j[k] = v;
     any_refused |= refused(p.status);
     out.push_back(j);
   }
   if (a.json) {
-    fmt::print("{}\n", out.dump(2));
+    fmt::print("{}\n", util::json_text(out, 2));
   } else {
     for (const auto& j : out) {
       fmt::print("{}:", j.contains("image") ? j["image"].get<std::string>() : "values");

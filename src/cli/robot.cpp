@@ -9,6 +9,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <csignal>
 #include <cstring>
 
 #include "../util/text.hpp"
@@ -17,76 +18,155 @@
 extern char** environ;
 
 namespace eigenskill::cli {
+namespace {
+using Clock = std::chrono::steady_clock;
+constexpr double kGraceSeconds = 2;  // after quit, and again after SIGTERM
+
+// SIGINT / SIGTERM while a robot program runs: the adapter's wait returns, the session ends and
+// the program's group is stopped (it no longer shares the terminal's group, so Ctrl-C alone
+// would not reach it).
+volatile sig_atomic_t g_interrupted = 0;
+void on_interrupt(int) { g_interrupted = 1; }
+
+Clock::time_point after(double seconds) {
+  return Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+}
+double seconds_left(Clock::time_point deadline) { return std::chrono::duration<double>(deadline - Clock::now()).count(); }
+
+// Waits up to `seconds` for the program to exit; true when it has (and was reaped).
+bool reaped(pid_t pid, double seconds) {
+  const auto deadline = after(seconds);
+  for (;;) {
+    const pid_t r = ::waitpid(pid, nullptr, WNOHANG);
+    if (r == pid || (r < 0 && errno == ECHILD)) return true;
+    if (seconds_left(deadline) <= 0) return false;
+    ::usleep(5000);
+  }
+}
+
+// True while any process of group pgid is alive.
+bool group_alive(pid_t pgid) { return ::kill(-pgid, 0) == 0 || errno == EPERM; }
+}  // namespace
 
 RobotAdapter::RobotAdapter(const std::string& command, const SkillModel& model, double timeout)
-    : timeout_(timeout), outputs_(model.output_columns().size()), images_(model.image_columns().size()), command_(command) {
+    : model_(model), timeout_(timeout), outputs_(model.output_columns().size()), images_(model.image_columns().size()),
+      command_(command) {
   int in[2], out[2];
   if (::pipe2(in, O_CLOEXEC) != 0 || ::pipe2(out, O_CLOEXEC) != 0) throw Error("robot: cannot create pipes");
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_adddup2(&fa, in[0], 0);
   posix_spawn_file_actions_adddup2(&fa, out[1], 1);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+  posix_spawnattr_setpgroup(&attr, 0);  // a group of its own, led by the shell: every child it starts is in it
   const char* argv[] = {"/bin/sh", "-c", command.c_str(), nullptr};
-  const int rc = posix_spawn(&pid_, "/bin/sh", &fa, nullptr, const_cast<char* const*>(argv), environ);
+  const int rc = posix_spawn(&pid_, "/bin/sh", &fa, &attr, const_cast<char* const*>(argv), environ);
   posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&attr);
   ::close(in[0]);
   ::close(out[1]);
   to_ = in[1];
   from_ = out[0];
-  if (rc != 0) throw Error("robot: cannot start '" + command + "'");
+  if (rc != 0) {
+    pid_ = -1;
+    throw Error("robot: cannot start '" + command + "'");
+  }
+  ::fcntl(to_, F_SETFL, O_NONBLOCK);  // writes wait in poll, with the deadline, never in write()
   ::signal(SIGPIPE, SIG_IGN);  // a robot program that died is an error answer, not a dead eigenskill
-  const std::string hello = ask("hello eigenskill-robot 1 outputs=" + util::join(model.output_columns()) +
-                                " units=" + util::join(model.output_units()) + " images=" + std::to_string(images_) +
-                                " inputs=" + util::join(model.input_columns()));
-  const auto words = util::split(hello, ' ');
-  if (words.empty() || words[0] != "hello")
-    throw Error("robot '" + command + "': answered '" + hello + "' to hello (docs/robot-adapter.md)");
-  for (const auto& w : words) confirm_ |= w == "confirm", truth_ |= w == "truth";
+  struct sigaction sa{};
+  sa.sa_handler = on_interrupt;  // no SA_RESTART: poll returns EINTR and the session ends
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+  try {  // a constructor that throws runs no destructor: the program must not be left running
+    const std::string hello = ask("hello eigenskill-robot 1 outputs=" + util::join(model.output_columns()) +
+                                  " units=" + util::join(model.output_units()) + " images=" + std::to_string(images_) +
+                                  " inputs=" + util::join(model.input_columns()));
+    const auto words = util::split(hello, ' ');
+    if (words.empty() || words[0] != "hello") fail("answered '" + hello + "' to hello (docs/robot-adapter.md)");
+    for (const auto& w : words) confirm_ |= w == "confirm", truth_ |= w == "truth";
+  } catch (...) {
+    stop();
+    throw;
+  }
 }
 
-RobotAdapter::~RobotAdapter() {
+RobotAdapter::~RobotAdapter() { stop(); }
+
+// quit, then the group's grace period, SIGTERM, another, SIGKILL.
+void RobotAdapter::stop() noexcept {
   if (to_ >= 0) {
-    const std::string quit = "quit\n";
+    const std::string quit = "quit\n";  // best effort: the pipe is non-blocking
     [[maybe_unused]] const ssize_t n = ::write(to_, quit.data(), quit.size());
     ::close(to_);
   }
   if (from_ >= 0) ::close(from_);
   if (pid_ > 0) {
-    for (int i = 0; i < 100; ++i) {  // a second to finish, then it is stopped
-      if (::waitpid(pid_, nullptr, WNOHANG) == pid_) return;
-      ::usleep(10000);
+    // the shell may have exited while a program it started lives on in the group: stop the group
+    const bool exited = !g_interrupted && reaped(pid_, kGraceSeconds);
+    if (group_alive(pid_)) {
+      ::kill(-pid_, SIGTERM);
+      const auto deadline = after(kGraceSeconds);
+      while ((!exited && !reaped(pid_, 0)) || group_alive(pid_)) {
+        if (seconds_left(deadline) <= 0) {
+          ::kill(-pid_, SIGKILL);
+          break;
+        }
+        ::usleep(5000);
+      }
     }
-    ::kill(pid_, SIGTERM);
-    ::waitpid(pid_, nullptr, 0);
+    if (!exited) ::waitpid(pid_, nullptr, 0);
+  }
+  to_ = from_ = pid_ = -1;
+  ::signal(SIGINT, SIG_DFL);
+  ::signal(SIGTERM, SIG_DFL);
+}
+
+void RobotAdapter::fail(const std::string& why) const { throw Error("robot '" + command_ + "': " + why); }
+
+void RobotAdapter::send(const std::string& line, double seconds) const {
+  const auto deadline = after(seconds);
+  for (std::size_t done = 0; done < line.size();) {
+    if (g_interrupted) fail("interrupted (SIGINT or SIGTERM)");
+    const ssize_t w = ::write(to_, line.data() + done, line.size() - done);
+    if (w > 0) {
+      done += static_cast<std::size_t>(w);
+      continue;
+    }
+    if (w < 0 && errno == EPIPE)  // a failed write ends the session (review 2: it once went on for 50 steps)
+      fail("the program ended without answering '" + line.substr(0, line.size() - 1) + "' (its input is closed)");
+    if (w < 0 && errno != EAGAIN && errno != EINTR) fail(std::string("cannot write to the program (") + std::strerror(errno) + ")");
+    const double left = seconds_left(deadline);
+    pollfd p{to_, POLLOUT, 0};
+    if (left <= 0 || (::poll(&p, 1, static_cast<int>(left * 1000) + 1) == 0 && seconds_left(deadline) <= 0))
+      fail("did not read '" + line.substr(0, line.size() - 1) + "' within " + std::to_string(timeout_) + " s");
   }
 }
 
 std::string RobotAdapter::ask(const std::string& request) const {
-  const std::string line = request + "\n";
-  for (std::size_t done = 0; done < line.size();) {
-    const ssize_t w = ::write(to_, line.data() + done, line.size() - done);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) break;  // the program ended: what it wrote before still counts, else "ended without answering"
-    done += static_cast<std::size_t>(w);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_);
+  const auto deadline = after(timeout_);
+  send(request + "\n", timeout_);
   for (;;) {
     const auto nl = buffer_.find('\n');
     if (nl != std::string::npos) {
       std::string answer = buffer_.substr(0, nl);
       buffer_.erase(0, nl + 1);
       if (!answer.empty() && answer.back() == '\r') answer.pop_back();
-      if (answer.rfind("error", 0) == 0) throw Error("robot '" + command_ + "': " + answer + " (to '" + request + "')");
+      if (answer.rfind("error", 0) == 0) fail(answer + " (to '" + request + "')");
       return answer;
     }
-    const auto left = std::chrono::duration<double, std::milli>(deadline - std::chrono::steady_clock::now()).count();
+    if (buffer_.size() > (1u << 16)) fail("answered '" + request + "' with a line over 65536 bytes");
+    if (g_interrupted) fail("interrupted (SIGINT or SIGTERM)");
+    const double left = seconds_left(deadline);
     pollfd p{from_, POLLIN, 0};
-    const int ready = left > 0 ? ::poll(&p, 1, static_cast<int>(left) + 1) : 0;
+    const int ready = left > 0 ? ::poll(&p, 1, static_cast<int>(left * 1000) + 1) : 0;
     if (ready < 0 && errno == EINTR) continue;
-    if (ready <= 0) throw Error("robot '" + command_ + "': no answer to '" + request + "' within " + std::to_string(timeout_) + " s");
+    if (ready <= 0) fail("no answer to '" + request + "' within " + std::to_string(timeout_) + " s");
     char chunk[4096];
     const ssize_t r = ::read(from_, chunk, sizeof chunk);
-    if (r <= 0) throw Error("robot '" + command_ + "': the program ended without answering '" + request + "'");
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) fail("the program ended without answering '" + request + "'");
     buffer_.append(chunk, static_cast<std::size_t>(r));
   }
 }
@@ -101,22 +181,23 @@ Frame RobotAdapter::sense() {
   const auto words = util::split(a, ' ');
   if (words.empty() || words[0] != "frame") throw Error("robot '" + command_ + "': answered '" + a + "' to sense (expected frame …)");
   Frame f;
+  std::vector<std::string> paths;
   for (std::size_t i = 1; i < words.size(); ++i) {
     if (words[i].empty()) continue;
     if (words[i] == "values") {
       if (i + 1 < words.size()) f.values = split_numbers(words[++i], "robot values");
       continue;
     }
-    f.images.push_back(read_image(words[i]));
+    paths.push_back(words[i]);
   }
-  if (f.images.size() != images_)
-    throw Error("robot '" + command_ + "': sent " + std::to_string(f.images.size()) + " image(s), the model takes " +
-                std::to_string(images_));
+  if (paths.size() != images_)
+    fail("sent " + std::to_string(paths.size()) + " image(s), the model takes " + std::to_string(images_));
+  last_refusal_ = read_frame_images(model_, paths, f);  // headers checked before any pixel is decoded
   return f;
 }
 
 void RobotAdapter::move(const Eigen::VectorXd& c) {
-  if (!c.allFinite()) throw Error("robot '" + command_ + "': refused to send a move with NaN or Inf (a damaged model?)");
+  if (!c.allFinite()) fail("refused to send a move with NaN or Inf (a damaged model?)");
   std::string request = "move";
   char num[32];
   for (Eigen::Index i = 0; i < c.size(); ++i) {

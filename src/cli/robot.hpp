@@ -12,6 +12,9 @@
 
 namespace eigenskill::cli {
 
+// The program runs in a process group of its own: on a timeout, an error, SIGINT or SIGTERM the
+// whole group gets SIGTERM, then SIGKILL after a grace period — it never outlives the session.
+// Every write has the same deadline as a read, and a failed write ends the session.
 class RobotAdapter final : public Cell, public GroundTruth {
  public:
   // Starts `/bin/sh -c command` and greets it with the model's outputs, units and inputs.
@@ -26,12 +29,19 @@ class RobotAdapter final : public Cell, public GroundTruth {
   std::optional<bool> confirm() override;
   Eigen::VectorXd pose_error() const override;
   bool knows_truth() const { return truth_; }
+  // Why the last sensed frame is bad_input when its image was not the model's size ("" otherwise).
+  const std::string& last_refusal() const { return last_refusal_; }
 
  private:
   std::string ask(const std::string& request) const;  // one line out, one line back; throws Error
+  void send(const std::string& line, double seconds) const;  // throws Error past the deadline or when the pipe broke
+  [[noreturn]] void fail(const std::string& why) const;
+  void stop() noexcept;  // ends the program and its whole process group
+  const SkillModel& model_;
   pid_t pid_ = -1;
   int to_ = -1, from_ = -1;
   mutable std::string buffer_;
+  std::string last_refusal_;
   double timeout_ = 30;
   bool confirm_ = false, truth_ = false;
   std::size_t outputs_ = 0, images_ = 0;

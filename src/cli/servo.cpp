@@ -131,9 +131,9 @@ void run(const ServoArgs& a) {
     if (!a.trace.empty()) t["trace"] = fmt::format("trial_{:03d}", i);
     j["trials"].push_back(t);
   }
-  if (!a.trace.empty()) std::ofstream(fs::path(a.trace) / "servo.json") << j.dump(2) << "\n";
+  if (!a.trace.empty()) std::ofstream(fs::path(a.trace) / "servo.json") << util::json_text(j, 2) << "\n";
   if (a.json) {
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}\n", util::json_text(j, 2));
     return;
   }
   fmt::print("servo {} with {}: tolerance {} {}; stop: {}\n", j["scenario"].get<std::string>(), a.model,

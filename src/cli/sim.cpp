@@ -10,6 +10,7 @@ struct CollectArgs {
   int samples = 0;
   double range_scale = 1;
   bool no_ft = false;
+  bool overwrite = false;
 };
 
 void collect(const CollectArgs& a) {
@@ -31,6 +32,7 @@ void collect(const CollectArgs& a) {
       co.more_grids.push_back(g);
   }
   co.with_ft = !a.no_ft;
+  co.overwrite = a.overwrite;
   co.seed = a.cell.seed;
   Progress bar("collect");
   const auto n = sim::collect(*cell, co, a.out, [&](std::size_t d, std::size_t t) { bar.update(d, t); });
@@ -69,6 +71,7 @@ void register_sim(CLI::App* sim) {
   collect_cmd->add_option("--range-scale", c->range_scale, "scale of the displacement range (grasp ±15 mm, ±20°; hole ±4 mm)")
       ->capture_default_str();
   collect_cmd->add_flag("--no-ft", c->no_ft, "do not record the wrist force/torque columns");
+  collect_cmd->add_flag("--overwrite", c->overwrite, "replace a dataset already in --out (else refused)");
   collect_cmd->callback([c] { collect(*c); });
   auto v = std::make_shared<ViewArgs>();
   auto* view_cmd = sim->add_subcommand("view", "render one hand-camera frame at a displacement");

@@ -47,15 +47,9 @@ SkillOptions skill_options(const TrainArgs& a, const CLI::App* s) {
 
 void run(const TrainArgs& a, const CLI::App* cmd) {
   const Dataset data = Dataset::open(a.data);
-  // Never write the model over the data it is trained on.
-  bool is_data = util::same_file(a.out, data.csv()) || util::same_file(a.out, a.data);
-  if (std::FILE* f = std::fopen(a.out.c_str(), "rb")) {  // an existing target: is it one of the images?
-    std::fclose(f);
-    for (std::size_t r = 0; r < data.size() && !is_data; ++r)
-      for (std::size_t c = 0; c < data.image_columns().size() && !is_data; ++c) is_data = util::same_file(a.out, data.image_path(r, c));
-  }
-  if (is_data) throw UsageError("--out '" + a.out + "' is part of the training data; give another file name");
-  util::check_writable_target<Error>(a.out, "--out");
+  // Refused before training, not after: a FIFO, device or folder, and any file that is not a model
+  // (the training data, its images)
+  SkillModel::check_save_target(a.out);
   Progress bar("train");
   const SkillModel m = SkillModel::fit(data, skill_options(a, cmd), bar.fn());
   bar.done();
@@ -105,7 +99,7 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
                s.flat_components, m.controller().inputs(), FitSummary::kFlatEigenvalue,
                std::max(1, m.controller().inputs() - s.flat_components));
   if (a.json_out) {
-    fmt::print("{}\n", j.dump(2));
+    fmt::print("{}\n", util::json_text(j, 2));
     return;
   }
   fmt::print("trained {} on {} frames → {}\n", to_string(m.controller().kind()), data.size(), a.out);

@@ -261,9 +261,12 @@ Frame Dataset::load_frame(std::size_t row, const std::vector<std::string>& senso
 
 DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
                              std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs,
-                             const std::map<std::string, std::string>& units)
+                             const std::map<std::string, std::string>& units, bool overwrite)
     : folder_(folder), image_columns_(std::move(image_columns)), numeric_columns_(std::move(numeric_columns)) {
   std::error_code ec;
+  if (!overwrite && fs::exists(fs::path(folder_) / "labels.csv", ec))
+    throw DatasetError("dataset '" + folder_ + "' already holds a dataset (labels.csv); give a new folder, or overwrite it "
+                       "(sim collect --overwrite)");
   fs::create_directories(folder_, ec);
   if (ec) throw DatasetError("dataset '" + folder_ + "': cannot create folder (" + ec.message() + ")");
   for (const auto& c : image_columns_)

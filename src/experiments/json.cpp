@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "eigenskill/experiments.hpp"
+#include "../util/json_text.hpp"
 
 namespace eigenskill::experiments {
 namespace fs = std::filesystem;
@@ -46,7 +47,7 @@ void save(const json& j, const std::string& folder, const std::string& file) {
   std::error_code ec;
   fs::create_directories(folder, ec);
   std::ofstream out(fs::path(folder) / file);
-  out << j.dump(2) << "\n";
+  out << util::json_text(j, 2) << "\n";
   if (!out) throw Error("experiment: cannot write " + (fs::path(folder) / file).string());
 }
 
@@ -161,11 +162,11 @@ json novelty_json(const NoveltySummary& s) {
 }
 }  // namespace
 
-std::string to_json(const Fig3Summary& s) { return fig3_json(s).dump(2); }
-std::string to_json(const Table1Summary& s) { return table1_json(s).dump(2); }
-std::string to_json(const GraspSummary& s) { return grasp_json(s).dump(2); }
-std::string to_json(const NoveltySummary& s) { return novelty_json(s).dump(2); }
-std::string to_json(const TrialSummary& t) { return trial(t).dump(2); }
+std::string to_json(const Fig3Summary& s) { return util::json_text(fig3_json(s), 2); }
+std::string to_json(const Table1Summary& s) { return util::json_text(table1_json(s), 2); }
+std::string to_json(const GraspSummary& s) { return util::json_text(grasp_json(s), 2); }
+std::string to_json(const NoveltySummary& s) { return util::json_text(novelty_json(s), 2); }
+std::string to_json(const TrialSummary& t) { return util::json_text(trial(t), 2); }
 
 void write(const Fig3Summary& s, const std::string& folder) {
   save(fig3_json(s), folder, "fig3.json");

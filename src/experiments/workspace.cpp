@@ -36,6 +36,7 @@ std::string Workspace::collect(sim::ScenarioCell& cell, const std::vector<int>& 
   c.grid = grid;
   c.more_grids = more;
   c.samples = samples;
+  c.overwrite = true;  // the workspace is the experiment's own
   sim::collect(cell, c, data, [&](std::size_t d, std::size_t t) {
     if (progress) progress({"collect", d, t});
   });

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 
 #include "../util/files.hpp"
 #include "../util/text.hpp"
@@ -40,8 +41,14 @@ void check_size(const std::string& name, std::uint64_t w, std::uint64_t h) {
 
 // Binary PGM (P5) / PPM (P6): "P5 W H MAXVAL" separated by whitespace and #-comments, then exactly
 // one whitespace byte, then W·H·C samples of 1 byte (MAXVAL < 256) or 2 big-endian bytes.
-Image8 decode_pnm(std::span<const std::uint8_t> b, const std::string& name) {
-  const int channels = b[1] == '5' ? 1 : 3;
+struct PnmHeader {
+  std::uint64_t w = 0, h = 0, maxval = 0;
+  int channels = 1;
+  std::size_t pixels_at = 0;  // offset of the first sample
+};
+PnmHeader pnm_header(std::span<const std::uint8_t> b, const std::string& name) {
+  PnmHeader r;
+  r.channels = b[1] == '5' ? 1 : 3;
   std::size_t i = 2;
   auto field = [&](const char* what, std::uint64_t hi) {
     for (;;) {  // whitespace and comments
@@ -60,12 +67,20 @@ Image8 decode_pnm(std::span<const std::uint8_t> b, const std::string& name) {
     }
     return v;
   };
-  const std::uint64_t w = field("width", std::uint64_t{1} << 32), h = field("height", std::uint64_t{1} << 32);
-  const std::uint64_t maxval = field("maximum value", 65535);
-  if (maxval == 0) fail(name, "bad PNM header: the maximum value is 0");
+  r.w = field("width", std::uint64_t{1} << 32), r.h = field("height", std::uint64_t{1} << 32);
+  r.maxval = field("maximum value", 65535);
+  if (r.maxval == 0) fail(name, "bad PNM header: the maximum value is 0");
   if (i >= b.size() || !std::strchr(" \t\r\n\v\f", b[i]) || !b[i]) fail(name, "bad PNM header: no whitespace before the pixels");
-  ++i;
-  check_size(name, w, h);
+  r.pixels_at = i + 1;
+  check_size(name, r.w, r.h);
+  return r;
+}
+
+Image8 decode_pnm(std::span<const std::uint8_t> b, const std::string& name) {
+  const PnmHeader hd = pnm_header(b, name);
+  const std::uint64_t w = hd.w, h = hd.h, maxval = hd.maxval;
+  const int channels = hd.channels;
+  const std::size_t i = hd.pixels_at;
   const std::uint64_t bytes_per_sample = maxval < 256 ? 1 : 2;
   const std::uint64_t samples = w * h * static_cast<std::uint64_t>(channels), need = samples * bytes_per_sample;
   if (b.size() - i < need)
@@ -150,21 +165,81 @@ Image8 decode_jpeg(std::span<const std::uint8_t> b, const std::string& name) {
 std::uint64_t max_image_pixels() { return max_pixels().load(std::memory_order_relaxed); }
 void set_max_image_pixels(std::uint64_t pixels) { max_pixels().store(std::max<std::uint64_t>(pixels, 1)); }
 
-Image8 decode_image(std::span<const std::uint8_t> b, const std::string& name) {
+namespace {
+enum class Format { pnm, png, jpeg };
+Format format_of(std::span<const std::uint8_t> b, const std::string& name) {
   if (b.empty()) fail(name, "empty file");
-  if (b.size() >= 2 && b[0] == 'P' && (b[1] == '5' || b[1] == '6')) return decode_pnm(b, name);
+  if (b.size() >= 2 && b[0] == 'P' && (b[1] == '5' || b[1] == '6')) return Format::pnm;
   if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '4')
     fail(name, "ASCII or 1-bit PNM (P1-P4) is not read; convert it to binary PGM/PPM (P5/P6) or PNG");
   static constexpr std::uint8_t kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-  if (b.size() >= 8 && std::memcmp(b.data(), kPng, 8) == 0) return decode_png(b, name);
-  if (b.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return decode_jpeg(b, name);
+  if (b.size() >= 8 && std::memcmp(b.data(), kPng, 8) == 0) return Format::png;
+  if (b.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return Format::jpeg;
   fail(name, "not a PNG, JPEG or binary PGM/PPM file (convert it to one of them)");
+}
+}  // namespace
+
+ImageShape image_shape(std::span<const std::uint8_t> b, const std::string& name) {
+  switch (format_of(b, name)) {
+    case Format::pnm: {
+      const PnmHeader h = pnm_header(b, name);
+      return {static_cast<int>(h.w), static_cast<int>(h.h), h.channels};
+    }
+    case Format::png: {
+      png_image png{};
+      png.version = PNG_IMAGE_VERSION;
+      if (!png_image_begin_read_from_memory(&png, b.data(), b.size()))
+        fail(name, std::string("cannot decode the PNG (") + png.message + ")");
+      const ImageShape r{static_cast<int>(std::min<png_uint_32>(png.width, 1u << 30)),
+                         static_cast<int>(std::min<png_uint_32>(png.height, 1u << 30)),
+                         (png.format & PNG_FORMAT_FLAG_COLOR) ? 3 : 1};
+      png_image_free(&png);
+      check_size(name, static_cast<std::uint64_t>(r.width), static_cast<std::uint64_t>(r.height));
+      return r;
+    }
+    case Format::jpeg: {
+      tjhandle t = tjInitDecompress();
+      if (!t) fail(name, "cannot start the JPEG decoder");
+      int w = 0, h = 0, subsampling = 0, colourspace = 0;
+      const int rc = tjDecompressHeader3(t, b.data(), static_cast<unsigned long>(b.size()), &w, &h, &subsampling, &colourspace);
+      const std::string why = rc != 0 ? tjGetErrorStr2(t) : "";
+      tjDestroy(t);
+      if (rc != 0) fail(name, "cannot decode the JPEG (" + why + ")");
+      check_size(name, static_cast<std::uint64_t>(std::max(w, 0)), static_cast<std::uint64_t>(std::max(h, 0)));
+      return {w, h, colourspace == TJCS_GRAY ? 1 : 3};
+    }
+  }
+  fail(name, "unknown format");
+}
+
+std::string to_string(const ImageShape& s) {
+  return std::to_string(s.width) + "x" + std::to_string(s.height) + (s.channels == 1 ? " gray" : s.channels == 3 ? " RGB" : " (" + std::to_string(s.channels) + " channels)");
+}
+
+Image8 decode_image(std::span<const std::uint8_t> b, const std::string& name) {
+  switch (format_of(b, name)) {
+    case Format::pnm: return decode_pnm(b, name);
+    case Format::png: return decode_png(b, name);
+    case Format::jpeg: return decode_jpeg(b, name);
+  }
+  fail(name, "unknown format");
 }
 
 Image8 read_image(const std::string& path) {
   // the largest file a capped image can be: 16-bit RGB PNM plus a generous header
   const std::uint64_t max_bytes = 6 * max_image_pixels() + (1u << 20);
   const std::vector<std::uint8_t> bytes = util::read_file<ImageError>(path, "image", max_bytes);
+  return decode_image(bytes, path);
+}
+
+std::optional<Image8> read_image(const std::string& path, const ImageShape& expected, ImageShape& found) {
+  // no encoding of a w×h×c image is larger than 16-bit PNM or an incompressible PNG/JPEG of it, ×4
+  const std::uint64_t pixels = static_cast<std::uint64_t>(std::max(expected.width, 1)) * static_cast<std::uint64_t>(std::max(expected.height, 1)) *
+                               static_cast<std::uint64_t>(std::max(expected.channels, 1));
+  const std::vector<std::uint8_t> bytes = util::read_file<ImageError>(path, "image", 8 * pixels + (1u << 16));
+  found = image_shape(bytes, path);
+  if (found.width != expected.width || found.height != expected.height || found.channels != expected.channels)
+    return std::nullopt;
   return decode_image(bytes, path);
 }
 

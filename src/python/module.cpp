@@ -566,13 +566,14 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def(
           "collect",
           [](sim::ScenarioCell& c, const std::string& folder, std::vector<int> grid, int samples, double range_scale,
-             bool with_ft, std::uint64_t seed) {
+             bool with_ft, std::uint64_t seed, bool overwrite) {
             sim::CollectOptions o;
             o.grid = std::move(grid), o.samples = samples, o.range_scale = range_scale, o.with_ft = with_ft, o.seed = seed;
+            o.overwrite = overwrite;
             return sim::collect(c, o, folder);
           },
           py::arg("folder"), py::kw_only(), py::arg("grid") = std::vector<int>(), py::arg("samples") = 0,
-          py::arg("range_scale") = 1.0, py::arg("with_ft") = true, py::arg("seed") = 1,
+          py::arg("range_scale") = 1.0, py::arg("with_ft") = true, py::arg("seed") = 1, py::arg("overwrite") = false,
           "record a dataset by systematic perturbation around the goal (§4.2); returns the number of frames");
 
   mod.def(

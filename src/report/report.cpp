@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "eigenskill/skill.hpp"
+#include "../util/json_text.hpp"
 
 extern char** environ;
 
@@ -243,7 +244,7 @@ std::string write_report(const ReportOptions& o) {
     mj["folder"] = "data/" + label;
     manifest["models"].push_back(mj);
   }
-  write_text(fs::path(o.out) / "data" / "manifest.json", manifest.dump(2) + "\n");
+  write_text(fs::path(o.out) / "data" / "manifest.json", util::json_text(manifest, 2) + "\n");
   run_script(script, o.out);
   return (fs::absolute(o.out) / "index.html").string();
 }

@@ -361,7 +361,7 @@ std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::stri
   for (std::size_t a = 0; a < sp.outputs.size(); ++a) units[sp.outputs[a]] = sp.units[a];
   if (o.with_ft)
     for (const auto& c : ft) units[c] = c[0] == 'f' ? "N" : "N m";
-  DatasetWriter w(folder, {"image"}, cols, sp.outputs, units);
+  DatasetWriter w(folder, {"image"}, cols, sp.outputs, units, o.overwrite);
   for (std::size_t i = 0; i < poses.size(); ++i) {
     cell.set_displacement(poses[i]);
     const Frame f = cell.sense();

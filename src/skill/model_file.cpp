@@ -5,6 +5,9 @@
 // whole (signed, no trailing characters, finite), every size and offset is checked with
 // overflow-safe arithmetic against the file and against the other fields before anything is
 // allocated, and every refusal names the file and the field.
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -366,7 +369,8 @@ class ModelFile {
     return w.bytes();
   }
 
-  static SkillModel read(std::span<const std::uint8_t> bytes, const std::string& name) {
+  // depth: 0 for a file, 1 for a local scenario inside one (scenarios nest one level only)
+  static SkillModel read(std::span<const std::uint8_t> bytes, const std::string& name, int depth = 0) {
     const Reader r(bytes, name);
     if (r.str("format") != "eigenskill-model") r.fail("field 'format' is not eigenskill-model");
     SkillModel m;
@@ -399,7 +403,7 @@ class ModelFile {
       m.training_report_ = r.text("training_report");
       read_summary(r, m, q);
       m.summary_.flat_components = m.flat_components();
-      read_scenarios(r, m, name);
+      read_scenarios(r, m, name, depth);
     } catch (const OptionError& e) {
       r.fail(std::string("inconsistent content: ") + e.what());
     } catch (const ModelFileError&) {
@@ -411,9 +415,9 @@ class ModelFile {
   }
 
  private:
-  static void read_scenarios(const Reader& r, SkillModel& m, const std::string& name) {
+  static void read_scenarios(const Reader& r, SkillModel& m, const std::string& name, int depth) {
     if (r.version() < 2) return;
-    const int count = r.count("scenarios", name.find("(scenario") == std::string::npos ? 8 : 0);  // one level only
+    const int count = r.count("scenarios", depth == 0 ? 8 : 0);
     for (int i = 1; i <= count; ++i) {
       const std::string p = "scenario." + std::to_string(i);
       SkillModel::Scenario sc;
@@ -421,7 +425,7 @@ class ModelFile {
       sc.half_width = r.vector<double>(p + ".half_width", static_cast<std::int64_t>(m.options_.outputs.size()));
       const auto bytes = r.matrix<std::uint8_t>(p + ".model", -1, 1);
       SkillModel sub = read(std::span<const std::uint8_t>(bytes.data(), static_cast<std::size_t>(bytes.size())),
-                            name + " (scenario " + std::to_string(i) + ")");
+                            name + " (scenario " + std::to_string(i) + ")", depth + 1);
       // the online call shares one Prediction between the scenarios: their shapes must agree
       if (sub.options_.outputs != m.options_.outputs || sub.image_columns_ != m.image_columns_ ||
           sub.options_.inputs != m.options_.inputs || sub.pre_.dim() != m.pre_.dim() ||
@@ -592,8 +596,21 @@ class ModelFile {
 std::vector<std::uint8_t> serialise(const SkillModel& model) { return ModelFile::write(model); }
 SkillModel deserialise(std::span<const std::uint8_t> bytes, const std::string& name) { return ModelFile::read(bytes, name); }
 
+void SkillModel::check_save_target(const std::string& path) {
+  util::check_writable_target<ModelFileError>(path, "model file");
+  // an existing file is replaced only when it is a model: never the training data or an image
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
+  if (fd < 0) return;  // a new name
+  char head[8] = {};
+  const ssize_t got = ::read(fd, head, sizeof head);
+  ::close(fd);
+  if (got != 8 || std::memcmp(head, kMagic, 8) != 0)
+    throw ModelFileError("model file '" + path + "': exists and is not an eigenskill model; remove it first or give another name");
+}
+
 void SkillModel::save(const std::string& path) const {
   if (!controller_) throw ModelFileError("model file '" + path + "': nothing to save (the model is not trained)");
+  check_save_target(path);
   const auto bytes = serialise(*this);
   util::write_file_atomic<ModelFileError>(path, bytes.data(), bytes.size(), "model file");
 }

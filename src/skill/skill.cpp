@@ -601,6 +601,10 @@ Prediction SkillModel::make_prediction() const {
 }
 
 PredictStatus SkillModel::predict(const Frame& frame, Prediction& out) const noexcept {
+  if (frame.status != PatternStatus::ok) {
+    out.pattern = frame.status;
+    return out.status = PredictStatus::bad_input;
+  }
   if (frame.images.size() > static_cast<std::size_t>(kMaxFrameImages)) {
     out.pattern = PatternStatus::missing_input;
     return out.status = PredictStatus::bad_input;

@@ -2,6 +2,7 @@
 #include "files.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -26,8 +27,16 @@ struct Fd {
 
 namespace {
 // Opens path read-only and checks it is a regular file of at most max_bytes; returns fd and size.
+// A C path ends at its first NUL byte: "a.esk\0x" would silently name "a.esk".
+template <typename E>
+void check_no_nul(const std::string& path, const std::string& what) {
+  if (path.find('\0') != std::string::npos)
+    throw E(what + " '" + path.substr(0, path.find('\0')) + "…': the name contains a NUL byte");
+}
+
 template <typename E>
 std::uint64_t open_regular(const std::string& path, const std::string& what, std::uint64_t max_bytes, Fd& f) {
+  check_no_nul<E>(path, what);
   f.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);  // O_NONBLOCK: a FIFO must not block the open
   if (f.fd < 0) throw E(what + " '" + path + "': cannot open (" + reason() + ")");
   struct stat st{};
@@ -115,6 +124,7 @@ std::vector<std::uint8_t> read_file(const std::string& path, const std::string& 
 
 template <typename E>
 void check_writable_target(const std::string& path, const std::string& what) {
+  check_no_nul<E>(path, what);
   struct stat st{};
   if (::lstat(path.c_str(), &st) != 0) {
     if (errno == ENOENT) return;
@@ -125,16 +135,36 @@ void check_writable_target(const std::string& path, const std::string& what) {
   if (!S_ISREG(st.st_mode)) throw E(what + " '" + path + "': exists and is not a regular file (a device, FIFO or socket)");
 }
 
+namespace {
+// Temporaries `.NAME.XXXXXX` that a killed writer left (review 2: 4–5 MB each after SIGKILL during
+// train). A live writer holds an exclusive flock on its temporary; one nobody holds is stale.
+void remove_stale_temporaries(const std::filesystem::path& dir, const std::string& stem) {
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() != stem.size() + 6 || name.compare(0, stem.size(), stem) != 0) continue;
+    Fd t;
+    t.fd = ::open(it->path().c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
+    struct stat st{};
+    if (t.fd < 0 || ::fstat(t.fd, &st) != 0 || !S_ISREG(st.st_mode) || st.st_uid != ::geteuid()) continue;
+    if (::flock(t.fd, LOCK_EX | LOCK_NB) == 0) ::unlink(it->path().c_str());
+  }
+}
+}  // namespace
+
 template <typename E>
 void write_file_atomic(const std::string& path, const void* data, std::size_t size, const std::string& what,
                        bool durable) {
   check_writable_target<E>(path, what);
   const std::filesystem::path target(path);
   const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
-  std::string tmpl = (dir / ("." + target.filename().string() + ".XXXXXX")).string();
+  const std::string stem = "." + target.filename().string() + ".";
+  remove_stale_temporaries(dir, stem);
+  std::string tmpl = (dir / (stem + "XXXXXX")).string();
   Fd f;
   f.fd = ::mkstemp(tmpl.data());  // O_CREAT | O_EXCL in the target's folder: never follows a planted link
   if (f.fd < 0) throw E(what + " '" + path + "': cannot create a file in '" + dir.string() + "' (" + reason() + ")");
+  ::flock(f.fd, LOCK_EX);  // held until this process closes it or dies: the mark of a live writer
   auto fail = [&](const std::string& why) {
     ::unlink(tmpl.c_str());
     throw E(what + " '" + path + "': " + why);
