@@ -123,6 +123,10 @@ Image8 to_gray(const Image8& image);
 ImageF to_float(const Image8& image);
 // Clamps to [0, 255] and rounds.
 Image8 to_8bit(const ImageF& image);
+// An 8-bit copy of a view, float samples clamped to [0, 255] and rounded to nearest: the one 8-bit
+// conversion of every entry point (a dataset in memory, a Python robot's frames). nullopt when a
+// float sample is NaN or Inf.
+std::optional<Image8> to_image8(const ImageView& view);
 // Linear map of [min, max] to [0, 255] (for showing eigenvectors as pictures, Fig. 1c).
 Image8 to_8bit_scaled(const ImageF& image);
 // Images side by side, top-aligned, `gap` white columns between them (Fig. 12's strips); gray

@@ -260,7 +260,8 @@ class SkillModel {
   bool has_eigenspace() const { return eigenspace_.components() > 0; }
   // The eigenspace of N = novelty().components eigenvectors; the first n feed the controller.
   const Eigenspace& eigenspace() const { return eigenspace_; }
-  const Controller& controller() const { return *controller_; }
+  bool trained() const noexcept { return controller_ != nullptr; }  // fitted or loaded (a default-made model is not)
+  const Controller& controller() const;  // throws Error on a model that is not trained
   const BsplineController* bspline() const;  // null unless the controller is a B-spline
   const std::vector<std::string>& image_columns() const { return image_columns_; }
   const std::vector<std::string>& input_columns() const { return options_.inputs; }

@@ -222,16 +222,9 @@ Frame Dataset::load_frame(std::size_t row, const std::vector<std::string>& senso
   Frame f;
   if (!views_.empty()) {  // in memory: a copy of the viewed images
     for (const ImageView& v : views_[row]) {
-      Image8 img(v.width, v.height, v.channels);
-      for (int y = 0; y < v.height; ++y)
-        for (int x = 0; x < v.width; ++x)
-          for (int c = 0; c < v.channels; ++c) {
-            const std::uint8_t* p = v.row(y) + x * v.pixel_stride;
-            img.at(x, y, c) = v.sample == ImageView::Sample::u8
-                                  ? p[c]
-                                  : static_cast<std::uint8_t>(std::clamp(std::lround(reinterpret_cast<const float*>(p)[c]), 0L, 255L));
-          }
-      f.images.push_back(std::move(img));
+      auto img = to_image8(v);
+      if (!img) throw DatasetError(csv_ + ": frame " + std::to_string(row) + ": an image has NaN or Inf pixels");
+      f.images.push_back(std::move(*img));
     }
     for (const auto& name : sensor_columns) f.values.push_back(values_(static_cast<Eigen::Index>(row), numeric_index(name)));
     return f;

@@ -122,6 +122,24 @@ Image8 to_8bit(const ImageF& img) {
   return convert<std::uint8_t>(img, [](float v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); });
 }
 
+std::optional<Image8> to_image8(const ImageView& v) {
+  Image8 out(v.width, v.height, v.channels);
+  for (int y = 0; y < v.height; ++y)
+    for (int x = 0; x < v.width; ++x) {
+      const std::uint8_t* p = v.row(y) + x * v.pixel_stride;
+      for (int c = 0; c < v.channels; ++c) {
+        if (v.sample == ImageView::Sample::u8) {
+          out.at(x, y, c) = p[c];
+          continue;
+        }
+        const float f = reinterpret_cast<const float*>(p)[c];
+        if (!std::isfinite(f)) return std::nullopt;
+        out.at(x, y, c) = static_cast<std::uint8_t>(std::clamp(std::lround(f), 0L, 255L));
+      }
+    }
+  return out;
+}
+
 Image8 to_8bit_scaled(const ImageF& img) {
   if (img.empty()) throw ImageError("to_8bit_scaled: empty image");
   const auto [lo, hi] = std::minmax_element(img.pixels.begin(), img.pixels.end());

@@ -29,34 +29,87 @@ struct PyImage {
   ImageView view;
 };
 
-PyImage image_from(py::handle obj, const char* what = "image") {
+// Numpy arrays are validated in their own width (py::ssize_t) before any cast to int: a shape of
+// 2**32 + 192 once read as 192 (review 2), and a copy that fails (a huge broadcast view) is an
+// error, not a null array.
+constexpr py::ssize_t kMaxSide = py::ssize_t{1} << 20;       // pixels per image side
+constexpr py::ssize_t kMaxBatch = py::ssize_t{10'000'000};   // frames per predict_batch / fit call
+
+// A uint8 or float32 array of any other pixel dtype converted; other dtypes refused.
+py::array pixel_array(py::handle obj, const char* what) {
   py::array a = py::array::ensure(obj);
-  if (!a) throw OptionError(what, "expected a numpy array of shape (H, W) or (H, W, C)");
+  if (!a) throw OptionError(what, "expected a numpy array");
+  if (a.dtype().is(py::dtype::of<std::uint8_t>()) || a.dtype().is(py::dtype::of<float>())) return a;
   const auto kind = a.dtype().kind();
-  if (!(a.dtype().is(py::dtype::of<std::uint8_t>()) || a.dtype().is(py::dtype::of<float>()))) {
-    if (kind == 'f' || kind == 'u' || kind == 'i' || kind == 'b')
-      a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);  // a converted copy
-    else
-      throw OptionError(what, std::string("dtype '") + py::str(a.dtype()).cast<std::string>() + "' is not a pixel type (use uint8 or float32)");
-  }
-  if (a.ndim() != 2 && a.ndim() != 3)
-    throw OptionError(what, "shape " + py::str(py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()))).cast<std::string>() +
-                                " is not (H, W) or (H, W, C)");
-  const int channels = a.ndim() == 3 ? static_cast<int>(a.shape(2)) : 1;
-  if (channels != 1 && channels != 3) throw OptionError(what, "has " + std::to_string(channels) + " channels (use 1 or 3)");
-  if (a.ndim() == 3 && a.strides(2) != static_cast<py::ssize_t>(a.itemsize()))  // channels must sit together
-    a = py::array::ensure(a, py::array::c_style);
-  if (a.ndim() == 3 && a.strides(2) != static_cast<py::ssize_t>(a.itemsize()))
-    a = a.attr("copy")().cast<py::array>();
-  PyImage img{a, {}};
+  if (!(kind == 'f' || kind == 'u' || kind == 'i' || kind == 'b'))
+    throw OptionError(what, std::string("dtype '") + py::str(a.dtype()).cast<std::string>() + "' is not a pixel type (use uint8 or float32)");
+  py::array f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);  // a converted copy
+  if (!f) throw OptionError(what, "cannot be converted to float32 (too large for memory?)");
+  return f;
+}
+
+std::string shape_text(const py::array& a) {
+  return py::str(py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()))).cast<std::string>();
+}
+
+// The view of the image whose height axis is `axis` (then width, then channels if present) at `data`.
+ImageView view_at(const py::array& a, int axis, const void* data, const char* what) {
+  const bool colour = a.ndim() == axis + 3;
+  const py::ssize_t h = a.shape(axis), w = a.shape(axis + 1), c = colour ? a.shape(axis + 2) : 1;
+  if (h < 1 || w < 1 || h > kMaxSide || w > kMaxSide)
+    throw OptionError(what, "shape " + shape_text(a) + ": an image needs 1.." + std::to_string(kMaxSide) + " rows and columns");
+  if (c != 1 && c != 3) throw OptionError(what, "has " + std::to_string(c) + " channels (use 1 or 3)");
   const bool f32 = a.dtype().is(py::dtype::of<float>());
-  img.view = f32 ? ImageView::contiguous(static_cast<const float*>(a.data()), static_cast<int>(a.shape(1)),
-                                         static_cast<int>(a.shape(0)), channels)
-                 : ImageView::contiguous(static_cast<const std::uint8_t*>(a.data()), static_cast<int>(a.shape(1)),
-                                         static_cast<int>(a.shape(0)), channels);
-  img.view.row_stride = a.strides(0);
-  img.view.pixel_stride = a.strides(1);
-  return img;
+  ImageView v = f32 ? ImageView::contiguous(static_cast<const float*>(data), static_cast<int>(w), static_cast<int>(h), static_cast<int>(c))
+                    : ImageView::contiguous(static_cast<const std::uint8_t*>(data), static_cast<int>(w), static_cast<int>(h), static_cast<int>(c));
+  v.row_stride = a.strides(axis);
+  v.pixel_stride = a.strides(axis + 1);
+  return v;
+}
+
+// The channels of a pixel must sit together: else a C-ordered copy.
+py::array channels_together(py::array a, const char* what) {
+  if (a.strides(a.ndim() - 1) == static_cast<py::ssize_t>(a.itemsize())) return a;
+  py::array c = py::array::ensure(a, py::array::c_style);
+  if (!c) throw OptionError(what, "shape " + shape_text(a) + ": cannot be copied to contiguous memory (too large?)");
+  return c;
+}
+
+PyImage image_from(py::handle obj, const char* what = "image") {
+  py::array a = pixel_array(obj, what);
+  if (a.ndim() != 2 && a.ndim() != 3) throw OptionError(what, "shape " + shape_text(a) + " is not (H, W) or (H, W, C)");
+  if (a.ndim() == 3) {
+    if (a.shape(2) != 1 && a.shape(2) != 3) throw OptionError(what, "has " + std::to_string(a.shape(2)) + " channels (use 1 or 3)");
+    a = channels_together(a, what);
+  }
+  const ImageView v = view_at(a, 0, a.data(), what);
+  return PyImage{a, v};
+}
+
+// Frames (N, H, W[, C]) read in place: frame i is the view at data + i · stride(0), no per-frame object.
+struct PyStack {
+  py::array array;
+  py::ssize_t frames = 0;
+  ImageView frame(py::ssize_t i) const {
+    ImageView v = first;
+    v.data = static_cast<const std::uint8_t*>(array.data()) + i * array.strides(0);
+    return v;
+  }
+  ImageView first;
+};
+
+PyStack stack_from(py::handle obj, const char* what = "images") {
+  py::array a = pixel_array(obj, what);
+  if (a.ndim() != 3 && a.ndim() != 4) throw OptionError(what, "shape " + shape_text(a) + " is not (N, H, W) or (N, H, W, C)");
+  if (a.shape(0) > kMaxBatch)
+    throw OptionError(what, std::to_string(a.shape(0)) + " frames in one call; at most " + std::to_string(kMaxBatch) + " (split the batch)");
+  if (a.ndim() == 4) {
+    if (a.shape(3) != 1 && a.shape(3) != 3) throw OptionError(what, "has " + std::to_string(a.shape(3)) + " channels (use 1 or 3)");
+    a = channels_together(a, what);
+  }
+  PyStack st{a, a.shape(0), {}};
+  st.first = view_at(a, 1, a.data(), what);
+  return st;
 }
 
 py::array to_numpy(const Image8& img) {
@@ -118,22 +171,19 @@ PyPrediction predict(const SkillModel& m, py::handle images, const std::optional
 // Many frames at once: images (N, H, W[, C]) — or a list of such arrays for multi-image
 // models — and values (N, r); the loop runs without the GIL.
 py::dict predict_batch(const SkillModel& m, py::handle images, const std::optional<Eigen::MatrixXd>& values) {
-  std::vector<py::array> stacks;
+  std::vector<PyStack> stacks;
   if (!images.is_none()) {
     if (py::isinstance<py::list>(images) || py::isinstance<py::tuple>(images))
-      for (auto a : images) stacks.push_back(py::array::ensure(a));
+      for (auto a : images) stacks.push_back(stack_from(a));
     else
-      stacks.push_back(py::array::ensure(images));
+      stacks.push_back(stack_from(images));
   }
+  if (stacks.size() > static_cast<std::size_t>(kMaxFrameImages)) throw OptionError("images", "too many images for one frame");
+  if (values && values->rows() > kMaxBatch) throw OptionError("values", "at most " + std::to_string(kMaxBatch) + " rows in one call (split the batch)");
   py::ssize_t n = values ? values->rows() : 0;
-  std::vector<std::vector<PyImage>> per_stack;
-  for (auto& s : stacks) {
-    if (!s || (s.ndim() != 3 && s.ndim() != 4)) throw OptionError("images", "expected an array of shape (N, H, W) or (N, H, W, C)");
-    if (n && s.shape(0) != n) throw OptionError("images", "as many frames as rows of values are needed");
-    n = s.shape(0);
-    std::vector<PyImage> frames;
-    for (py::ssize_t i = 0; i < n; ++i) frames.push_back(image_from(s[py::int_(i)]));
-    per_stack.push_back(std::move(frames));
+  for (const auto& s : stacks) {
+    if (n && s.frames != n) throw OptionError("images", "as many frames as rows of values are needed");
+    n = s.frames;
   }
   const auto q = static_cast<Eigen::Index>(m.output_columns().size());
   const Eigen::Index k = m.controller().inputs();
@@ -146,12 +196,12 @@ py::dict predict_batch(const SkillModel& m, py::handle images, const std::option
     std::array<ImageView, kMaxFrameImages> views;
     std::vector<double> v;
     for (py::ssize_t i = 0; i < n; ++i) {
-      for (std::size_t s = 0; s < per_stack.size(); ++s) views[s] = per_stack[s][static_cast<std::size_t>(i)].view;
+      for (std::size_t s = 0; s < stacks.size(); ++s) views[s] = stacks[s].frame(i);
       if (values) {
         v.resize(static_cast<std::size_t>(values->cols()));
         for (Eigen::Index j = 0; j < values->cols(); ++j) v[static_cast<std::size_t>(j)] = (*values)(i, j);
       }
-      m.predict(FrameView{std::span<const ImageView>(views.data(), per_stack.size()), v}, p);
+      m.predict(FrameView{std::span<const ImageView>(views.data(), stacks.size()), v}, p);
       action.row(i) = p.action.transpose();
       components.row(i) = p.components.transpose();
       residual[i] = p.residual;
@@ -230,30 +280,23 @@ SkillModel fit(py::object data, py::object images, py::object outputs, py::objec
     if (X.rows() != Y.rows()) throw OptionError("inputs", "as many rows as outputs are needed");
     in_names = names_of(input_names, X.cols(), "x");
   }
-  std::vector<py::array> stacks;
+  std::vector<PyStack> stacks;
   if (!images.is_none()) {
     if (py::isinstance<py::list>(images) || py::isinstance<py::tuple>(images))
-      for (auto s : images) stacks.push_back(py::array::ensure(s));
+      for (auto s : images) stacks.push_back(stack_from(s));
     else
-      stacks.push_back(py::array::ensure(images));
+      stacks.push_back(stack_from(images));
   }
   std::vector<std::vector<ImageView>> frames;
-  std::vector<std::vector<PyImage>> keep;
-  for (auto& s : stacks) {
-    if (!s || (s.ndim() != 3 && s.ndim() != 4)) throw OptionError("images", "expected an array of shape (N, H, W) or (N, H, W, C)");
-    if (s.shape(0) != Y.rows()) throw OptionError("images", "one image per row of outputs is needed");
-    std::vector<PyImage> col;
-    for (py::ssize_t i = 0; i < s.shape(0); ++i) col.push_back(image_from(s[py::int_(i)]));
-    keep.push_back(std::move(col));
-  }
-  if (!keep.empty()) {
+  for (const auto& s : stacks)
+    if (s.frames != Y.rows()) throw OptionError("images", "one image per row of outputs is needed");
+  if (!stacks.empty()) {
     frames.resize(static_cast<std::size_t>(Y.rows()));
-    for (auto& f : frames) f.reserve(keep.size());
-    for (auto& col : keep)
-      for (std::size_t i = 0; i < col.size(); ++i) frames[i].push_back(col[i].view);
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      for (const auto& s : stacks) frames[i].push_back(s.frame(static_cast<py::ssize_t>(i)));
   }
   std::vector<std::string> image_columns;
-  for (std::size_t i = 0; i < keep.size(); ++i) image_columns.push_back(i == 0 ? "image" : "image" + std::to_string(i + 1));
+  for (std::size_t i = 0; i < stacks.size(); ++i) image_columns.push_back(i == 0 ? "image" : "image" + std::to_string(i + 1));
   Eigen::MatrixXd values(Y.rows(), X.cols() + Y.cols());
   values << X, Y;
   std::vector<std::string> columns = in_names;
@@ -295,17 +338,13 @@ class PyCell final : public Cell, public GroundTruth {
     Frame frame;
     py::object images = py::hasattr(f, "images") ? f.attr("images") : f;
     for (const PyImage& img : frame_images(images)) {
-      const ImageView& v = img.view;
-      Image8 out(v.width, v.height, v.channels);
-      for (int y = 0; y < v.height; ++y)
-        for (int x = 0; x < v.width; ++x)
-          for (int c = 0; c < v.channels; ++c) {
-            const std::uint8_t* p = v.row(y) + x * v.pixel_stride;
-            out.at(x, y, c) = v.sample == ImageView::Sample::u8
-                                  ? p[c]
-                                  : static_cast<std::uint8_t>(std::clamp(reinterpret_cast<const float*>(p)[c], 0.0f, 255.0f));
-          }
-      frame.images.push_back(std::move(out));
+      auto out = to_image8(img.view);  // the library's one 8-bit conversion
+      if (!out) {  // NaN or Inf pixels: the frame is bad_input, as model.predict says (review 2: it was moved on)
+        frame.images.clear();
+        frame.status = PatternStatus::not_finite;
+        break;
+      }
+      frame.images.push_back(std::move(*out));
     }
     if (py::hasattr(f, "values")) frame.values = f.attr("values").cast<std::vector<double>>();
     return frame;
@@ -436,6 +475,11 @@ PYBIND11_MODULE(_eigenskill, mod) {
           py::arg("max_rules") = 50, "the rules in the paper's form: IF p1 IS X1_i AND … THEN dx IS …");
 
   py::class_<SkillModel>(mod, "SkillModel", "The skill: preprocess → eigenspace → B-spline controller (§3, Fig. 4).")
+      // SkillModel.__new__(SkillModel) would make an instance with no C++ model behind it, and
+      // pybind11 hands its methods uninitialised memory (review 2: a SIGSEGV): only load and fit make one
+      .def_static("__new__", [](const py::args&, const py::kwargs&) -> py::object {
+        throw py::type_error("a SkillModel is made by SkillModel.load(path) or SkillModel.fit(...)");
+      })
       .def_static("load", &SkillModel::load, py::arg("path"), "read a model file")
       .def_static("fit", &fit, py::arg("data") = py::none(), py::kw_only(), py::arg("images") = py::none(),
                   py::arg("outputs") = py::none(), py::arg("inputs") = py::none(), py::arg("output_names") = py::none(),
@@ -443,7 +487,9 @@ PYBIND11_MODULE(_eigenskill, mod) {
                   "train from a dataset folder (data=) or from numpy arrays: images (N, H, W[, C]) uint8/float, "
                   "outputs (N, q) or {name: (N,)}, inputs (N, r); the options are the train command's (components=5, "
                   "basis=[11, 7, 7], smoothness='auto', …; eigenskill.option_table() lists them)")
-      .def("save", &SkillModel::save, py::arg("path"))
+      .def(
+          "save", [](const SkillModel& m, const std::string& path) { m.save(path); }, py::arg("path"),
+          "write the model file: to a new name or over a model file (never over other files)")
       .def("predict", &predict, py::arg("images") = py::none(), py::arg("values") = py::none(),
            "the correction for one frame: an (H, W[, C]) array (a list for multi-image models) read in place")
       .def("predict_batch", &predict_batch, py::arg("images") = py::none(), py::arg("values") = py::none(),
@@ -451,7 +497,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def(
           "evaluate",
           [](const SkillModel& m, const std::string& data) {
-            const Dataset d = Dataset::open(data);
+                      const Dataset d = Dataset::open(data);
             EvaluationSummary r;
             {
               py::gil_scoped_release free;
@@ -467,12 +513,12 @@ PYBIND11_MODULE(_eigenskill, mod) {
                             py::arg("bad_frames") = r.bad);
           },
           py::arg("data"), "held-out RMS and max error per output on a dataset folder")
-      .def_property_readonly("outputs", &SkillModel::output_columns)
-      .def_property_readonly("units", &SkillModel::output_units)
-      .def_property_readonly("inputs", &SkillModel::input_columns)
-      .def_property_readonly("image_columns", &SkillModel::image_columns)
+      .def_property_readonly("outputs", [](const SkillModel& m) { return m.output_columns(); })
+      .def_property_readonly("units", [](const SkillModel& m) { return m.output_units(); })
+      .def_property_readonly("inputs", [](const SkillModel& m) { return m.input_columns(); })
+      .def_property_readonly("image_columns", [](const SkillModel& m) { return m.image_columns(); })
       .def_property_readonly("controller_kind", [](const SkillModel& m) { return to_string(m.controller().kind()); })
-      .def_property_readonly("components", &SkillModel::components,
+      .def_property_readonly("components", [](const SkillModel& m) { return m.components(); },
                              "n: the eigenvectors the controller uses (the eigenspace may hold more, for novelty)")
       .def_property_readonly(
           "novelty",
@@ -490,10 +536,10 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def_property_readonly("controller", [](const SkillModel& m) -> py::object {
         return m.bspline() ? py::cast(*m.bspline(), py::return_value_policy::copy) : py::none();
       })
-      .def_property_readonly("training_projections", &SkillModel::training_projections)
-      .def_property_readonly("training_outputs", &SkillModel::training_outputs)
+      .def_property_readonly("training_projections", [](const SkillModel& m) { return m.training_projections(); })
+      .def_property_readonly("training_outputs", [](const SkillModel& m) { return m.training_outputs(); })
       .def_property_readonly("fit_summary", &summary_dict)
-      .def_property_readonly("report", &SkillModel::training_report);
+      .def_property_readonly("report", [](const SkillModel& m) { return m.training_report(); });
 
   mod.def(
       "option_table",
@@ -580,7 +626,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
       "run_servo",
       [](const SkillModel& m, py::object cell, std::optional<Eigen::VectorXd> tolerance, int max_steps, double gain,
          double stop_fraction, bool confirm, bool keep_frames) {
-        ServoOptions o;
+              ServoOptions o;
         o.max_steps = max_steps, o.gain = gain, o.stop_fraction = stop_fraction, o.confirm = confirm, o.keep_frames = keep_frames;
         if (py::isinstance<sim::ScenarioCell>(cell)) {
           auto& c = cell.cast<sim::ScenarioCell&>();

@@ -587,6 +587,11 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   return m;
 }
 
+const Controller& SkillModel::controller() const {
+  if (!controller_) throw Error("SkillModel: no model here (make one with SkillModel::fit or SkillModel::load)");
+  return *controller_;
+}
+
 Prediction SkillModel::make_prediction() const {
   Prediction p;
   p.action.setZero(static_cast<Index>(options_.outputs.size()));
