@@ -17,6 +17,16 @@ using util::split;
 
 namespace {
 bool is_image_column(const std::string& name) { return name.rfind("image", 0) == 0; }
+
+// A column name or unit is written into comma lists (labels.csv, the model header): one with a
+// comma, a line break or a NUL byte would read back as other names (review 2: a model that its own
+// loader refused, written over a good one).
+void check_name(const std::string& name, const std::string& what) {
+  if (name.empty() || name.find_first_of(std::string(",\n\r\0", 4)) != std::string::npos || name.front() == ' ' ||
+      name.back() == ' ')
+    throw DatasetError("dataset (in memory): " + what + " '" + name.substr(0, 40) +
+                       "' is not a usable name (non-empty, no commas, line breaks, NUL bytes or edge blanks)");
+}
 }  // namespace
 
 Dataset Dataset::open(const std::string& path) {
@@ -157,6 +167,10 @@ Dataset Dataset::in_memory(std::vector<std::string> image_columns, std::vector<s
                        " values for " + std::to_string(d.rows_) + " frames and " + std::to_string(numeric_columns.size()) +
                        " numeric columns");
   if (!values.allFinite()) throw DatasetError("dataset (in memory): the values contain NaN or Inf");
+  for (const auto& c : image_columns) check_name(c, "image column");
+  for (const auto& c : numeric_columns) check_name(c, "column");
+  for (const auto& [c, u] : units)
+    if (!u.empty()) check_name(u, "unit of '" + c + "'");
   for (std::size_t j = 0; j < numeric_columns.size(); ++j)
     for (std::size_t i = 0; i < j; ++i)
       if (numeric_columns[i] == numeric_columns[j]) throw DatasetError("dataset (in memory): column '" + numeric_columns[j] + "' appears twice");

@@ -86,6 +86,13 @@ def test_save_never_replaces_a_file_that_is_not_a_model(tmp_path):
             assert es.SkillModel.load(path).outputs == m.outputs
     """)
     assert labels.read_text() == "image,dx\n"
+    # output names and units go into comma lists: one that would read back as two is refused at fit
+    child("""
+        imgs = np.stack([frame(x, y) for x, y in moves])
+        for names, units in ((["a,b", "c"], None), (["a\\nb", "c"], None), (["a", "c"], ["mm", "m,m"])):
+            refused(lambda: es.SkillModel.fit(images=imgs, outputs=-moves, output_names=names, units=units, components=3),
+                    "not a usable name")
+    """)
 
 
 def test_a_python_robots_nan_frame_stops_the_loop_without_a_move():
