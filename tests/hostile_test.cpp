@@ -172,7 +172,9 @@ TEST(HostileModel, BlobBitFlipsWithAValidChecksumNeverCrash) {
 }
 
 TEST(HostileModel, RegressionFilesAreRefusedOrLoad) {
-  for (const auto& f : files_in(kHostile / "model")) load_and_use(slurp(f));
+  const auto files = files_in(kHostile / "model");
+  ASSERT_GE(files.size(), 2u) << "the regression folder is empty: the loop would pass without a file";
+  for (const auto& f : files) load_and_use(slurp(f));
 }
 
 TEST(HostileImage, TruncatedOversizedAndOddFilesAreRefusedByName) {
