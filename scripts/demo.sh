@@ -19,7 +19,7 @@ step "grasp: record 343 hand-camera images on a 7×7×7 grid over x, y, θ, and 
 step "grasp: train PCA (5 eigenvectors) + B-spline fuzzy controller 11×7×7×5×5, and a local scenario near the goal"
 "$E" train --data "$OUT/grasp_data" --out "$OUT/grasp.esk" --components 5 --basis 11,7,7,5,5 --scenarios 0.25
 step "grasp: closed loop from 8 random displacements"
-"$E" servo --model "$OUT/grasp.esk" --scenario grasp --trials 8 --trace "$OUT/grasp_servo"
+"$E" servo --model "$OUT/grasp.esk" --scenario grasp --trials 8 --trace "$OUT/grasp_servo" || [ $? -eq 3 ]  # 3: a trial did not converge
 
 step "hole: record 400 region-of-interest images through the hole (20×20 grid over ±4 mm) with wrist F/T"
 "$E" sim collect --scenario hole --out "$OUT/hole_data"
@@ -27,7 +27,7 @@ step "hole: train with 7 eigenvectors, grid 11×7×7×5×5×3×3"
 "$E" train --data "$OUT/hole_data" --out "$OUT/hole.esk" --components 7 --basis 11,7,7,5,5,3,3
 "$E" inspect --model "$OUT/hole.esk" | head -16
 step "hole: closed loop from 8 random displacements (contact by force, insertion confirmed by force)"
-"$E" servo --model "$OUT/hole.esk" --scenario hole --trials 8 --trace "$OUT/hole_servo"
+"$E" servo --model "$OUT/hole.esk" --scenario hole --trials 8 --trace "$OUT/hole_servo" || [ $? -eq 3 ]
 
 step "Table 1: correction steps for 3, 5 and 7 eigenvectors (and knn, linear, image + force/torque)"
 "$E" experiment table1 --trials 4 --out "$OUT/table1"

@@ -47,7 +47,7 @@ endforeach()
 
 # The second hostile review's faults against the command (issue 31): serve, the robot adapter, files.
 foreach(case serve_utf8 serve_long_line serve_slow_client serve_memory serve_emfile robot_no_read robot_closed_stdin
-             robot_orphan files)
+             robot_orphan files servo_limits robot_session)
   add_test(NAME hostile_cli.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile_cli_test.py ${PROJECT_BINARY_DIR} ${case})
   set_tests_properties(hostile_cli.${case} PROPERTIES TIMEOUT 300)
 endforeach()

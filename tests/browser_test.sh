@@ -15,7 +15,7 @@ mkdir -p "$T/a" "$T/b"
 "$E" -q train --data "$T/d" --components 3 --basis 5,4,4 --out "$T/a/m.esk" >/dev/null || fail train
 "$E" -q train --data "$T/d" --components 4 --basis 5,4,4,3 --out "$T/b/m.esk" >/dev/null || fail train
 "$E" -q experiment fig3 --out "$T/f3" >/dev/null || fail fig3
-"$E" -q servo --model "$T/a/m.esk" --scenario grasp --trials 2 --trace "$T/servo" >/dev/null || fail servo
+"$E" -q servo --model "$T/a/m.esk" --scenario grasp --trials 2 --trace "$T/servo" >/dev/null || [ $? -eq 3 ] || fail servo
 mkdir -p "$T/empty"
 "$E" report --out "$T/r0" --model "$T/a/m.esk" --experiments "$T/empty" >/dev/null 2>"$T/err0" && fail "an empty experiments folder was accepted"
 grep -q "holds no results" "$T/err0" || fail "no reason for the refused folder: $(cat "$T/err0")"

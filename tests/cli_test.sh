@@ -14,6 +14,7 @@ expect_exit() {  # expect_exit CODE PATTERN command...
   [ -z "$pattern" ] || grep -q -- "$pattern" "$T/err" "$T/out" || fail "'$*': no '$pattern' in: $(cat "$T/err" "$T/out")"
 }
 py() { /usr/bin/python3 -c "$@"; }
+servo() { "$E" servo "$@"; local rc=$?; [ "$rc" -eq 0 ] || [ "$rc" -eq 3 ]; }  # 3: some trial did not converge
 
 numeric_csv() {
   py "
@@ -113,7 +114,7 @@ servo_grasp)
   "$E" inspect --model "$T/g.esk" --json >"$T/i.json" || fail "inspect"
   py "
 import json; j=json.load(open('$T/i.json')); assert len(j['scenarios']) == 1 and j['scenarios'][0]['frames'] >= 216, j['scenarios']"
-  "$E" servo --model "$T/g.esk" --scenario grasp --trials 8 --json >"$T/s.json" || fail "servo"
+  servo --model "$T/g.esk" --scenario grasp --trials 8 --json >"$T/s.json" || fail "servo"
   py "
 import json; j=json.load(open('$T/s.json'))
 assert j['success_rate'] >= 0.875 and j['false_stops'] == 0, j
@@ -125,7 +126,7 @@ servo_depth)
   "$E" -q sim collect --scenario grasp --dof x,y,z,theta --range 10,10,10,15 --grid 5,5,5,5 --out "$T/d" >/dev/null || fail "collect"
   head -3 "$T/d/labels.csv" | grep -q "^# outputs: dx,dy,dz,dth" || fail "labels: $(head -3 "$T/d/labels.csv")"
   "$E" -q train --data "$T/d" --components 7 --basis 7,5,5,3,3,3,3 --out "$T/d.esk" >/dev/null || fail "train"
-  "$E" servo --model "$T/d.esk" --range 10,10,10,15 --stop-fraction 0.5 --trials 8 --json >"$T/s.json" || fail "servo"
+  servo --model "$T/d.esk" --range 10,10,10,15 --stop-fraction 0.5 --trials 8 --json >"$T/s.json" || fail "servo"
   py "
 import json; j=json.load(open('$T/s.json'))
 assert j['outputs'] == ['dx', 'dy', 'dz', 'dth'] and j['units'] == ['mm', 'mm', 'mm', 'deg'], j
@@ -139,7 +140,7 @@ robot_adapter)
   "$E" -q sim collect --scenario grasp --grid 6,6,6 --range-scale 0.25 --out "$T/g" >/dev/null || fail "collect"
   "$E" -q train --data "$T/g" --basis 9,7,7,5,5 --out "$T/g.esk" >/dev/null || fail "train"
   ADAPTER="PYTHONPATH=$1/python /usr/bin/python3 $SRC/examples/05_robot_adapter.py grasp 0.2"
-  "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --trials 4 --robot "$ADAPTER" --trace "$T/tr" --json >"$T/r.json" ||
+  servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --trials 4 --robot "$ADAPTER" --trace "$T/tr" --json >"$T/r.json" ||
     fail "servo --robot: $(cat "$T/r.json")"
   py "
 import json; j=json.load(open('$T/r.json'))
@@ -150,13 +151,13 @@ for t in j['trials']:
 " || fail "robot trials: $(head -c 2000 "$T/r.json")"
   [ -f "$T/tr/trial_000.csv" ] && [ -f "$T/tr/trial_000_strip.png" ] && [ -f "$T/tr/servo.json" ] || fail "no robot traces"
   # a robot program that fails or says nothing is reported, not waited for forever
-  expect_exit 2 "answered 'nonsense' to hello" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "echo nonsense"
-  expect_exit 2 "ended without answering" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "true"
-  expect_exit 2 "no answer to 'hello" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "sleep 5" --robot-timeout 0.5
+  expect_exit 4 "answered 'nonsense' to hello" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "echo nonsense"
+  expect_exit 4 "ended without answering" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "true"
+  expect_exit 4 "no answer to 'hello" "$E" servo --model "$T/g.esk" --tolerance 0.5,0.5,0.5 --robot "sleep 5" --robot-timeout 0.5
   expect_exit 2 "give --tolerance" "$E" servo --model "$T/g.esk" --robot "$ADAPTER"
   # the same loop in a user's MJCF scene (here a copy of the built-in one under another name)
   cp "$SRC/data/scenes/grasp.xml" "$T/my_scene.xml"
-  "$E" servo --model "$T/g.esk" --scene "$T/my_scene.xml" --camera handcam --body hand --range-scale 0.2 --trials 3 --json \
+  servo --model "$T/g.esk" --scene "$T/my_scene.xml" --camera handcam --body hand --range-scale 0.2 --trials 3 --json \
     >"$T/s.json" || fail "servo --scene"
   py "
 import json; j=json.load(open('$T/s.json')); assert j['success_rate'] >= 0.66 and j['false_stops'] == 0, j" ||

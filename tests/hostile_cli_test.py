@@ -184,7 +184,7 @@ elif CASE == "serve_memory":
     adapter = f"printf 'hello\\nok\\nframe {' '.join([big] * 6)}\\n'; sleep 30"
     p = subprocess.run([E, "servo", "--model", m, "--tolerance", "0.5,0.5,0.5", "--trials", "1", "--robot", adapter,
                         "--robot-timeout", "5"], capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2 and "sent 6 image(s)" in p.stderr, p.stderr
+    assert p.returncode == 4 and "sent 6 image(s)" in p.stderr, p.stderr
     rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     assert rss < 300, f"servo --robot peaked at {rss:.0f} MB"
 
@@ -216,18 +216,18 @@ elif CASE == "robot_no_read":
     adapter = f"exec 3<&0 0</dev/null; printf 'hello\\nok\\n'; while :; do printf 'frame {frame}\\ndone\\n'; done"
     t = time.time()
     p = subprocess.run([E, "servo", "--model", m, "--tolerance", "1e-9,1e-9,1e-9", "--max-steps", "100000",
-                        "--trials", "1", "--robot", adapter, "--robot-timeout", "2"], capture_output=True, text=True,
+                        "--trials", "1", "--max-move", "none", "--workspace", "none", "--robot", adapter, "--robot-timeout", "2"], capture_output=True, text=True,
                        timeout=120)
-    assert p.returncode == 2 and "did not read" in p.stderr, (p.returncode, p.stderr[-500:])
+    assert p.returncode == 4 and "did not read" in p.stderr, (p.returncode, p.stderr[-500:])
     assert time.time() - t < 60
 
 elif CASE == "robot_closed_stdin":
     m, frame = model()
     adapter = f"exec 0<&-; printf 'hello\\nok\\n'; while :; do printf 'frame {frame}\\ndone\\n'; sleep 0.01; done"
-    p = subprocess.run([E, "servo", "--model", m, "--tolerance", "1e-9,1e-9,1e-9", "--max-steps", "50",
-                        "--trials", "1", "--robot", adapter, "--robot-timeout", "5"], capture_output=True, text=True,
+    p = subprocess.run([E, "servo", "--model", m, "--tolerance", "1e-9,1e-9,1e-9", "--max-steps", "50", "--max-move", "none",
+                        "--workspace", "none", "--trials", "1", "--robot", adapter, "--robot-timeout", "5"], capture_output=True, text=True,
                        timeout=120)
-    assert p.returncode == 2 and "input is closed" in p.stderr, (p.returncode, p.stderr[-500:])
+    assert p.returncode == 4 and "input is closed" in p.stderr, (p.returncode, p.stderr[-500:])
 
 elif CASE == "robot_orphan":
     m, frame = model()
@@ -274,6 +274,68 @@ elif CASE == "files":
     assert open(f"{T}/d/labels.csv").read() == labels, "an existing dataset was replaced"
     run("sim", "collect", "--scenario", "grasp", "--grid", "2,2,2", "--out", f"{T}/d", "--overwrite")
     assert open(f"{T}/d/labels.csv").read().count("\n") < labels.count("\n")
+elif CASE == "servo_limits":
+    # a deliberately wrong model (labels negated: every correction points away from the goal)
+    run("sim", "collect", "--scenario", "grasp", "--grid", "5,5,5", "--out", f"{T}/d")
+    lines = open(f"{T}/d/labels.csv").read().splitlines()
+    for i, line in enumerate(lines):
+        if not line.startswith(("#", "image,")):
+            f = line.split(",")
+            f[1:4] = [repr(-float(x)) for x in f[1:4]]
+            lines[i] = ",".join(f)
+    open(f"{T}/d/labels.csv", "w").write("\n".join(lines) + "\n")
+    run("train", "--data", f"{T}/d", "--components", "3", "--basis", "5,5,5", "--out", f"{T}/wrong.esk")
+    p = subprocess.run([E, "-q", "servo", "--model", f"{T}/wrong.esk", "--trials", "8", "--trace", f"{T}/tr", "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 3, (p.returncode, p.stderr)  # trials that did not converge
+    j = json.loads(p.stdout)
+    box, step_limit = j["workspace"], j["max_move"]
+    assert box == [22.5, 22.5, 30.0] and step_limit == [7.5, 7.5, 10.0], (box, step_limit)  # 1.5× and 0.5× ±15, ±15, ±20
+    stops = [t["stop"] for t in j["trials"]]
+    assert "workspace" in stops, stops
+    for i in range(8):  # the sum of the moves sent never leaves the box, no move is larger than the limit
+        rows = [r.split(",") for r in open(f"{T}/tr/trial_{i:03d}.csv").read().splitlines()]
+        head, rows = rows[0], rows[1:]
+        cols = [head.index(f"move_{n}") for n in ("dx", "dy", "dth")]
+        travelled = [0.0, 0.0, 0.0]
+        for r in rows:
+            if r[head.index("moved")] == "1":
+                for k, c in enumerate(cols):
+                    assert abs(float(r[c])) <= step_limit[k] + 1e-9, r
+                    travelled[k] += float(r[c])
+                    assert abs(travelled[k]) <= box[k] + 1e-9, (i, travelled)
+    # --dry-run: one prediction a trial, the move printed, nothing sent
+    p = subprocess.run([E, "-q", "servo", "--model", f"{T}/wrong.esk", "--trials", "2", "--dry-run", "--json"],
+                       capture_output=True, text=True, timeout=120)
+    j = json.loads(p.stdout)
+    assert p.returncode == 0 and all(t["steps"] == 0 and t["stop"] == "dry_run" and len(t["would_move"]) == 3
+                                     for t in j["trials"]), p.stdout
+    p = subprocess.run([E, "-q", "servo", "--model", f"{T}/wrong.esk", "--max-move", "1,2"], capture_output=True, text=True)
+    assert p.returncode == 2 and "--max-move needs 3 values" in p.stderr, p.stderr
+
+elif CASE == "robot_session":
+    m, frame = model()
+    # trial 0 converges (the frame's own correction is tiny against a generous tolerance); the
+    # program dies in trial 1: trial 0 is still reported, its trace written, the exit code says so
+    adapter = (f"read h; echo hello; read s; echo ok; read q; echo frame {frame}; read s; echo ok; "
+               f"read q; exit 1")
+    p = subprocess.run([E, "-q", "servo", "--model", m, "--tolerance", "1000,1000,1000", "--trials", "3", "--robot",
+                        adapter, "--trace", f"{T}/tr", "--json"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 4, (p.returncode, p.stderr)
+    j = json.loads(p.stdout)
+    assert len(j["trials"]) == 1 and j["trials"][0]["stop"] == "converged", j
+    assert "ended without answering" in j["session_error"], j
+    assert os.path.exists(f"{T}/tr/trial_000.csv") and os.path.exists(f"{T}/tr/servo.json")
+    # a frame of the wrong size: the trial stops bad_input with both sizes named
+    small = f"{T}/small.pgm"
+    open(small, "wb").write(b"P5\n40 30\n255\n" + bytes(range(200)) * 6)
+    adapter = f"read h; echo hello; read s; echo ok; read q; echo frame {small}; read q"
+    p = subprocess.run([E, "-q", "servo", "--model", m, "--tolerance", "0.5,0.5,0.5", "--robot", adapter, "--json"],
+                       capture_output=True, text=True, timeout=60)
+    j = json.loads(p.stdout)
+    assert p.returncode == 3 and j["trials"][0]["stop"] == "bad_input", (p.returncode, j)
+    assert "40x30 gray" in j["trials"][0]["reason"] and "192x144 gray" in j["trials"][0]["reason"], j["trials"][0]
+
 else:
     sys.exit(f"unknown case {CASE}")
 print(f"ok: hostile {CASE}")

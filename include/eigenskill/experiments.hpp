@@ -54,6 +54,12 @@ struct TrialSummary {
   bool success = false;      // stopped by the observable criterion with the true error in tolerance
   bool false_stop = false;   // stopped by the observable criterion with the true error out of tolerance
   std::string outcome;       // the stop reason, or "false_stop"
+  std::string reason;        // why a bad_input stop could not use the frame
+  int clamped_steps() const {  // moves limited to ServoOptions::max_move
+    int n = 0;
+    for (const auto& s : servo.trace) n += s.clamped ? 1 : 0;
+    return n;
+  }
 };
 // From `start`: hole — contact by force first, the force check confirms the stop.
 TrialSummary run_trial(const SkillModel& model, sim::ScenarioCell& cell, const Eigen::VectorXd& start,

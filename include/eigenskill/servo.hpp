@@ -24,6 +24,13 @@ struct ServoOptions {
   double gain = 1.0;          // fraction of the predicted correction executed per step
   bool confirm = true;        // ask the cell to confirm a stop (e.g. the hole's force check) when it can
   bool keep_frames = false;   // keep the sensed frames in the trace (Fig. 12 strips)
+  // Motion limits, per output [model units] (empty: none). A predicted correction beyond
+  // ±max_move is executed clamped to it (the step is marked `clamped`); a move that would take the
+  // sum of the trial's moves outside ±workspace — a box around the pose the trial started from —
+  // is not sent, and the trial stops (StopReason::workspace). A wrong model then cannot lunge, nor
+  // walk away further than the box.
+  Eigen::VectorXd max_move, workspace;
+  bool dry_run = false;       // sense and predict once, record the move it would make, never send it
   std::optional<OptionError> check(Eigen::Index outputs) const;
 };
 
@@ -32,15 +39,20 @@ enum class StopReason {
   step_limit,     // max_steps moves made without converging
   unfamiliar,     // a pattern unlike the training data: stopped without moving
   bad_input,      // a frame the model cannot use (wrong size, missing input, all-zero): stopped without moving
+  workspace,      // the next move would leave the workspace box: stopped without making it
+  dry_run,        // ServoOptions::dry_run: one prediction, no move
 };
 std::string to_string(StopReason r);
 
 struct ServoStep {
   PredictStatus status = PredictStatus::ok;
+  PatternStatus pattern = PatternStatus::ok;  // why, when the status is bad_input
   Eigen::VectorXd action;      // predicted correction (moved by gain × action unless the loop stopped here)
   Eigen::VectorXd components;  // principal components p_1..p_n
   double residual = 0;
   bool moved = false;
+  bool clamped = false;        // the move was limited to ±max_move
+  Eigen::VectorXd move;        // what was (or, on a dry run, would have been) sent to the cell
   std::optional<bool> confirmed;  // the cell's check, when the prediction was inside the tolerance
   Eigen::VectorXd true_error;     // before this step's move; empty unless a GroundTruth was given
   Frame frame;                    // only with keep_frames

@@ -22,9 +22,11 @@ class UsageError : public Error {
   using Error::Error;
 };
 
-// Exit codes (docs/cli.md): 0 success; 2 bad usage or bad input; 3 the command ran, but some frame
-// was refused (unfamiliar or bad input) or could not be read.
-inline constexpr int kExitOk = 0, kExitUsage = 2, kExitRefused = 3;
+// Exit codes: 0 success; 2 bad usage or bad input; 3 the command ran, but some frame was refused
+// (unfamiliar or bad input) or could not be read;
+// servo: 3 some trial did not converge; 4 the session failed (the robot program ended, timed out or
+// was interrupted) after the finished trials were reported.
+inline constexpr int kExitOk = 0, kExitUsage = 2, kExitRefused = 3, kExitSession = 4;
 
 bool& quiet();
 

@@ -16,11 +16,27 @@ namespace fs = std::filesystem;
 namespace {
 struct ServoArgs {
   CellArgs cell;
-  std::string model, start, tolerance, trace, robot;
+  std::string model, start, tolerance, trace, robot, max_move, workspace;
   int trials = 0, max_steps = 20, online_threads = 1;
   double range_scale = 0.8, gain = 1.0, stop_fraction = 1.0, robot_timeout = 30;
-  bool json = false, no_confirm = false;
+  bool json = false, no_confirm = false, dry_run = false;
 };
+
+// The training range per output: the largest |label| of the training frames (a grid over ±15 mm: 15).
+Eigen::VectorXd training_range(const SkillModel& m) {
+  const Eigen::MatrixXd& Y = m.training_outputs();
+  if (Y.rows() == 0) return Eigen::VectorXd();
+  return Y.cwiseAbs().colwise().maxCoeff().transpose();
+}
+
+// --max-move / --workspace: "none", a list (one per output), or the default: scale × the training range.
+Eigen::VectorXd motion_limit(const std::string& text, const SkillModel& m, double scale, const std::string& flag) {
+  if (text == "none") return Eigen::VectorXd();
+  if (!text.empty()) return parse_vector(text, static_cast<Eigen::Index>(m.output_columns().size()), flag);
+  const Eigen::VectorXd range = training_range(m);
+  if (range.size() && (range.array() > 0).all()) return scale * range;
+  return Eigen::VectorXd();  // a model without a spread of labels: no default limit
+}
 
 void check_model_fits(const SkillModel& m, const sim::ScenarioSpec& sp, const std::string& scenario) {
   if (m.output_columns() != sp.outputs)
@@ -29,8 +45,11 @@ void check_model_fits(const SkillModel& m, const sim::ScenarioSpec& sp, const st
                      "); train on a dataset collected with --scenario " + scenario);
 }
 
-ServoOptions servo_options(const ServoArgs& a, const Eigen::VectorXd& tolerance) {
+ServoOptions servo_options(const ServoArgs& a, const SkillModel& m, const Eigen::VectorXd& tolerance) {
   ServoOptions o;
+  o.max_move = motion_limit(a.max_move, m, 0.5, "--max-move");
+  o.workspace = motion_limit(a.workspace, m, 1.5, "--workspace");
+  o.dry_run = a.dry_run;
   o.max_steps = a.max_steps;
   o.gain = a.gain;
   o.confirm = !a.no_confirm;
@@ -53,7 +72,7 @@ std::vector<experiments::TrialSummary> in_simulation(ServoArgs a, const SkillMod
   const auto& sp = cell->spec();
   check_model_fits(m, sp, a.cell.scenario);
   experiments::TrialOptions to;
-  to.servo = servo_options(a, a.tolerance.empty() ? sp.tolerance : parse_vector(a.tolerance, sp.tolerance.size(), "--tolerance"));
+  to.servo = servo_options(a, m, a.tolerance.empty() ? sp.tolerance : parse_vector(a.tolerance, sp.tolerance.size(), "--tolerance"));
   so = to.servo;
   units = sp.units;
   rule = std::string("predicted correction inside the tolerance") +
@@ -74,29 +93,37 @@ std::vector<experiments::TrialSummary> in_simulation(ServoArgs a, const SkillMod
 
 // Trials around a robot program; it sets each trial up itself ("start N").
 std::vector<experiments::TrialSummary> with_robot(const ServoArgs& a, const SkillModel& m, ServoOptions& so,
-                                                  std::vector<std::string>& units, std::string& rule) {
+                                                  std::vector<std::string>& units, std::string& rule,
+                                                  std::string& session_error) {
   if (a.tolerance.empty())
     throw UsageError("servo --robot: give --tolerance, one value per output (" + fmt::format("{}", fmt::join(m.output_columns(), ",")) +
                      ")");
-  so = servo_options(a, parse_vector(a.tolerance, static_cast<Eigen::Index>(m.output_columns().size()), "--tolerance"));
+  so = servo_options(a, m, parse_vector(a.tolerance, static_cast<Eigen::Index>(m.output_columns().size()), "--tolerance"));
   units = m.output_units();
-  RobotAdapter robot(a.robot, m, a.robot_timeout);
   rule = "predicted correction inside the tolerance" + std::string(so.confirm ? " (confirmed where the robot can check)" : "");
   std::vector<experiments::TrialSummary> trials;
-  const int n = a.trials ? a.trials : 1;
-  for (int i = 0; i < n; ++i) {
-    robot.start(i);
-    experiments::TrialSummary t;
-    ServoOptions o = so;
-    o.keep_frames = !a.trace.empty();
-    const GroundTruth* truth = robot.knows_truth() ? &robot : nullptr;
-    if (truth) t.start = robot.pose_error();
-    t.servo = run_servo(m, robot, o, truth);
-    t.false_stop = t.servo.false_stop(so.tolerance);
-    t.success = t.servo.converged() && (!truth || t.servo.truly_within(so.tolerance));
-    t.outcome = t.false_stop ? "false_stop" : to_string(t.servo.reason);
-    if (!a.trace.empty()) write_trace(t.servo, m.output_columns(), trace_prefix(a, i));
-    trials.push_back(std::move(t));
+  // every finished trial is kept (and its trace written) whatever happens to the robot program later
+  try {
+    RobotAdapter robot(a.robot, m, a.robot_timeout);
+    const int n = a.trials ? a.trials : 1;
+    for (int i = 0; i < n; ++i) {
+      robot.start(i);
+      experiments::TrialSummary t;
+      ServoOptions o = so;
+      o.keep_frames = !a.trace.empty();
+      const GroundTruth* truth = robot.knows_truth() ? &robot : nullptr;
+      if (truth) t.start = robot.pose_error();
+      t.servo = run_servo(m, robot, o, truth);
+      t.false_stop = t.servo.false_stop(so.tolerance);
+      t.success = t.servo.converged() && (!truth || t.servo.truly_within(so.tolerance));
+      t.outcome = t.false_stop ? "false_stop" : to_string(t.servo.reason);
+      if (!t.servo.trace.empty() && t.servo.reason == StopReason::bad_input)
+        t.reason = robot.last_refusal().empty() ? to_string(t.servo.trace.back().pattern) : robot.last_refusal();
+      if (!a.trace.empty()) write_trace(t.servo, m.output_columns(), trace_prefix(a, i));
+      trials.push_back(std::move(t));
+    }
+  } catch (const Error& e) {
+    session_error = e.what();
   }
   return trials;
 }
@@ -113,7 +140,8 @@ void run(const ServoArgs& a) {
   ServoOptions so;
   std::vector<std::string> units;
   std::string rule;
-  const auto trials = a.robot.empty() ? in_simulation(a, m, so, units, rule) : with_robot(a, m, so, units, rule);
+  std::string session_error;
+  const auto trials = a.robot.empty() ? in_simulation(a, m, so, units, rule) : with_robot(a, m, so, units, rule, session_error);
   const auto st = experiments::stats(trials);
   nlohmann::json j{{"scenario", a.robot.empty() ? a.cell.scenario : "robot"},
                    {"model", a.model},
@@ -125,13 +153,20 @@ void run(const ServoArgs& a) {
                    {"success_rate", st.success_rate()},
                    {"mean_steps_successful", st.mean_steps},
                    {"converged", st.converged},
-                   {"false_stops", st.false_stops}};
+                   {"false_stops", st.false_stops},
+                   {"max_move", so.max_move.size() ? to_json(so.max_move) : nlohmann::json(nullptr)},
+                   {"workspace", so.workspace.size() ? to_json(so.workspace) : nlohmann::json(nullptr)}};
+  if (!session_error.empty()) j["session_error"] = session_error;  // the trials before it are kept
   for (std::size_t i = 0; i < trials.size(); ++i) {
     auto t = nlohmann::json::parse(experiments::to_json(trials[i]));
     if (!a.trace.empty()) t["trace"] = fmt::format("trial_{:03d}", i);
     j["trials"].push_back(t);
   }
   if (!a.trace.empty()) std::ofstream(fs::path(a.trace) / "servo.json") << util::json_text(j, 2) << "\n";
+  // 0 only when every trial converged (docs/robot-adapter.md)
+  exit_code() = !session_error.empty() ? kExitSession : st.converged < static_cast<int>(trials.size()) || trials.empty() ? kExitRefused : kExitOk;
+  if (a.dry_run) exit_code() = session_error.empty() ? kExitOk : kExitSession;
+  if (!session_error.empty()) fmt::print(stderr, "eigenskill servo: {} (the {} finished trial(s) are reported)\n", session_error, trials.size());
   if (a.json) {
     fmt::print("{}\n", util::json_text(j, 2));
     return;
@@ -142,8 +177,11 @@ void run(const ServoArgs& a) {
   fmt::print("  {:>5} {:>28} {:>6} {:>28} {}\n", "trial", "start", "steps", "true error at the stop", "outcome");
   for (std::size_t i = 0; i < trials.size(); ++i) {
     const auto& t = trials[i];
-    fmt::print("  {:>5} {:>28} {:>6} {:>28} {}\n", i, joined(t.start), t.servo.steps, joined(t.servo.true_error),
-               t.success ? "success" : t.outcome);
+    fmt::print("  {:>5} {:>28} {:>6} {:>28} {}{}{}\n", i, joined(t.start), t.servo.steps, joined(t.servo.true_error),
+               t.success ? "success" : t.outcome, t.reason.empty() ? "" : ": " + t.reason,
+               t.clamped_steps() ? fmt::format(" ({} step(s) clamped to --max-move)", t.clamped_steps()) : "");
+    if (a.dry_run && !t.servo.trace.empty())
+      fmt::print("         would move {} (not sent: --dry-run)\n", joined(t.servo.trace.back().move));
   }
   fmt::print("  success {}/{}, mean correction steps {}, false stops {}\n", st.successes, trials.size(),
              st.successes ? fmt::format("{:.2f}", st.mean_steps) : "– (none succeeded)",
@@ -170,6 +208,13 @@ void register_servo(CLI::App* s) {
   s->add_option("--max-steps", a->max_steps, "step limit")->capture_default_str();
   s->add_option("--gain", a->gain, "fraction of the predicted correction executed per step")->capture_default_str();
   s->add_flag("--no-confirm", a->no_confirm, "stop without the cell's own check (hole: the force check of the insertion)");
+  s->add_option("--max-move", a->max_move,
+                "the largest move per step, per output: a larger prediction is executed clamped to it and the clamp "
+                "reported (default: half the training range; 'none': no limit)");
+  s->add_option("--workspace", a->workspace,
+                "a box around each trial's start, per output: a move that would take the trial outside it is not sent "
+                "and the trial stops (default: 1.5 × the training range; 'none': no box)");
+  s->add_flag("--dry-run", a->dry_run, "sense and predict once per trial and print the move; never send one");
   s->add_option("--trace", a->trace, "folder for per-trial traces (CSV + image strips, Fig. 12) and servo.json");
   s->add_flag("--json", a->json, "JSON output");
   s->add_option("--online-threads", a->online_threads,

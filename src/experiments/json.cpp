@@ -25,6 +25,9 @@ json trial(const TrialSummary& t) {
          {"false_stop", t.false_stop},
          {"true_error", t.servo.true_error.size() ? vec(t.servo.true_error) : json(nullptr)}};
   if (t.contact_force > 0) j["contact_force"] = t.contact_force;
+  if (!t.reason.empty()) j["reason"] = t.reason;
+  if (t.clamped_steps()) j["clamped_steps"] = t.clamped_steps();
+  if (t.servo.reason == StopReason::dry_run && !t.servo.trace.empty()) j["would_move"] = vec(t.servo.trace.back().move);
   if (!t.servo.trace.empty() && t.servo.trace.back().confirmed) j["confirmed"] = *t.servo.trace.back().confirmed;
   return j;
 }

@@ -18,6 +18,7 @@ TrialSummary run_trial(const SkillModel& model, sim::ScenarioCell& cell, const E
   t.false_stop = t.servo.false_stop(so.tolerance);
   t.success = t.servo.converged() && t.servo.truly_within(so.tolerance);
   t.outcome = t.false_stop ? "false_stop" : to_string(t.servo.reason);
+  if (t.servo.reason == StopReason::bad_input && !t.servo.trace.empty()) t.reason = to_string(t.servo.trace.back().pattern);
   if (!o.trace.empty()) write_trace(t.servo, model.output_columns(), o.trace);
   return t;
 }
