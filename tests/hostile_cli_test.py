@@ -147,7 +147,7 @@ elif CASE == "serve_slow_client":
         t = time.time()
         other.sendall(frame.encode() + b"\n")
         assert lines(other, 1)[0]["status"] != "error"
-        assert time.time() - t < 2, "a client that never reads froze the server"
+        assert time.time() - t < 1, "a client that never reads held the server up"
     time.sleep(5)  # past --client-timeout: the hog is disconnected
     hog.setblocking(True)
     hog.settimeout(5)
@@ -201,6 +201,19 @@ elif CASE == "serve_emfile":
     time.sleep(2)
     spent = cpu_seconds(srv.pid) - c0
     assert spent < 0.5, f"at the open-file limit the server spun: {spent:.2f} s of CPU in 2 s"
+    # the clients it took are answered (descriptors stay free for the image files they name)
+    served = 0
+    for s in held:
+        try:
+            s.sendall(frame.encode() + b"\n")
+            a = lines(s, 1)[0]
+        except (OSError, AssertionError):
+            continue  # a refused client: told so and closed
+        if "too many clients" in a.get("error", ""):
+            continue
+        assert a["status"] != "error", a
+        served += 1
+    assert served >= 1, "no connected client was answered at the open-file limit"
     for s in held:
         s.close()
     time.sleep(0.5)

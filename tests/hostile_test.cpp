@@ -480,21 +480,23 @@ TEST(HostileFiles, ModelsAreSavedOnlyToANewNameOrOverAModel) {
   fs::remove_all(dir);
 }
 
-// A writer killed between its temporary and the rename leaves `.NAME.XXXXXX`; the next write to
+// A writer killed between its temporary and the rename leaves `.NAME.eigenskill-XXXXXX`; the next write to
 // the same target removes it — but never a temporary a live writer still holds.
 TEST(HostileFiles, StaleTemporariesAreRemovedByTheNextWrite) {
   const auto dir = temp_dir("hostile_stale");
   const SkillModel m = small_numeric_model(dir);
-  std::ofstream(dir / ".m.esk.Ab3dE9") << "left by a writer that was killed";
-  std::ofstream(dir / ".m.esk.live01") << "held by a live writer";
-  std::ofstream(dir / ".other.esk.Zz9yY8") << "another target's";
-  const int held = ::open((dir / ".m.esk.live01").c_str(), O_RDONLY);
+  std::ofstream(dir / ".m.esk.eigenskill-Ab3dE9") << "left by a writer that was killed";
+  std::ofstream(dir / ".m.esk.eigenskill-live01") << "held by a live writer";
+  std::ofstream(dir / ".other.esk.eigenskill-Zz9yY8") << "another target's";
+  std::ofstream(dir / ".m.esk.backup") << "the user's own file";
+  const int held = ::open((dir / ".m.esk.eigenskill-live01").c_str(), O_RDONLY);
   ASSERT_GE(held, 0);
   ASSERT_EQ(::flock(held, LOCK_EX), 0);
   m.save((dir / "m.esk").string());
-  EXPECT_FALSE(fs::exists(dir / ".m.esk.Ab3dE9"));
-  EXPECT_TRUE(fs::exists(dir / ".m.esk.live01"));
-  EXPECT_TRUE(fs::exists(dir / ".other.esk.Zz9yY8"));
+  EXPECT_FALSE(fs::exists(dir / ".m.esk.eigenskill-Ab3dE9"));
+  EXPECT_TRUE(fs::exists(dir / ".m.esk.eigenskill-live01"));
+  EXPECT_TRUE(fs::exists(dir / ".other.esk.eigenskill-Zz9yY8"));
+  EXPECT_TRUE(fs::exists(dir / ".m.esk.backup")) << "a file of the user's was taken for a temporary";
   ::close(held);
   fs::remove_all(dir);
 }

@@ -71,6 +71,18 @@ if CASE == "stdin":
     p3 = subprocess.run([E, "serve", "--model", m, "--online-threads", "3"], input="", capture_output=True, text=True,
                         timeout=60)
     assert p3.returncode != 0 and "online threads" in p3.stderr and "1 (" in p3.stderr, p3.stderr
+    # an image sent inline (the file's bytes, base64) is answered as its path is, bit for bit
+    import base64
+    inline = ['{"id": 1, "images_base64": ["%s"]}' % base64.b64encode(open(f, "rb").read()).decode() for f in frames]
+    inline += ['{"images_base64": ["not base64!"]}', '{"images_base64": []}']
+    p4 = subprocess.run([E, "serve", "--model", m], input="\n".join(inline) + "\n", capture_output=True, text=True, timeout=60)
+    got = [json.loads(x) for x in p4.stdout.splitlines()]
+    assert len(got) == len(inline), p4.stdout
+    for g in got[:4]:
+        assert g.pop("id") == 1
+    check_answers(got[:4], expected, "inline")
+    assert got[4]["status"] == "error" and "base64" in got[4]["error"], got[4]
+    assert got[5]["status"] == "error" and "1 image(s)" in got[5]["error"], got[5]
     # EOF ends the server cleanly, and a last line without a newline is still answered
     p = subprocess.run([E, "serve", "--model", m], input=frames[0], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and json.loads(p.stdout) == expected[0], p.stdout

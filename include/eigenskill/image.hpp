@@ -107,6 +107,8 @@ std::string to_string(const ImageShape& s);  // "192x144 gray"
 // in `found`, having decoded no pixel (a request naming a huge image costs its header, not its
 // pixels). The file may be at most a few times the size of such an image.
 std::optional<Image8> read_image(const std::string& path, const ImageShape& expected, ImageShape& found);
+std::optional<Image8> decode_image(std::span<const std::uint8_t> bytes, const std::string& name, const ImageShape& expected,
+                                   ImageShape& found);  // the same from memory
 // Writes by extension: .png (gray or RGB), .pgm (gray), .ppm (RGB), through a fresh temporary file
 // in the target's folder renamed into place; the target must be a regular file or absent.
 void write_image(const std::string& path, const Image8& image);

@@ -70,6 +70,9 @@ nlohmann::ordered_json prediction_json(const SkillModel& m, const Prediction& p)
 // colour than the model takes sets frame.status (the frame is bad_input) and returns the reason
 // naming both sizes; else "" with frame.images filled.
 std::string read_frame_images(const SkillModel& m, const std::vector<std::string>& paths, Frame& frame);
+// The same for image files held in memory (serve's inline images), named for messages.
+std::string decode_frame_images(const SkillModel& m, const std::vector<std::vector<std::uint8_t>>& files,
+                                const std::vector<std::string>& names, Frame& frame);
 // The answer for a frame that was not predicted because read_frame_images refused it.
 nlohmann::ordered_json refusal_json(const SkillModel& m, PatternStatus status, const std::string& reason);
 // The process exit code for a set of statuses: refusals give kExitRefused.

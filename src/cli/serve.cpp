@@ -7,6 +7,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -23,7 +24,10 @@
 namespace eigenskill::cli {
 namespace {
 using Clock = std::chrono::steady_clock;
-constexpr std::size_t kMaxLine = 1 << 16;      // a longer request is refused once and skipped to its newline
+constexpr std::size_t kMaxLine = 1 << 22;      // a longer request is refused once and skipped to its newline (4 MiB: an inline 1 Mpx RGB frame)
+constexpr std::size_t kMaxClients = 128;       // beyond (or nearer the open-file limit): a new connection is told so and closed
+constexpr std::size_t kBurst = 8;              // requests of one client answered before the next client's turn
+constexpr std::size_t kMaxUnread = 1 << 16;    // bytes read ahead of the requests being answered
 constexpr std::size_t kMaxPending = 1 << 20;   // unread answers beyond this: the client's requests wait
 
 volatile sig_atomic_t g_stop = 0;
@@ -53,13 +57,26 @@ class Answerer {
     try {
       Frame frame;
       std::vector<std::string> paths;
+      std::vector<std::vector<std::uint8_t>> inline_files;
       if (line.empty()) throw UsageError("empty request");
       if (line == "info") return util::json_text(info());
-      if (line.front() == '{') {  // {"id": …, "images": [paths], "values": [numbers]}
+      if (line.front() == '{') {  // {"id": …, "images": [paths] | "images_base64": [files], "values": [numbers]}
         const auto j = nlohmann::ordered_json::parse(line);
         if (!j.is_object()) throw UsageError("a JSON request is an object");
         if (j.contains("id")) id = j["id"];
         for (const auto& p : j.value("images", nlohmann::ordered_json::array())) paths.push_back(p.get<std::string>());
+        if (j.contains("images_base64")) {  // the image files themselves: no file system needed
+          if (!paths.empty()) throw UsageError("give images (paths) or images_base64 (files), not both");
+          const auto& files = j["images_base64"];
+          if (!files.is_array() || files.size() != m_.image_columns().size())  // the count before any decoding
+            throw UsageError("images_base64: the model takes " + std::to_string(m_.image_columns().size()) + " image(s) per frame");
+          for (std::size_t i = 0; i < files.size(); ++i) {
+            auto bytes = util::base64_decode(files[i].get<std::string>());
+            if (!bytes) throw UsageError("images_base64[" + std::to_string(i) + "] is not base64 (RFC 4648, with '=' padding)");
+            inline_files.push_back(std::move(*bytes));
+            paths.push_back("images_base64[" + std::to_string(i) + "]");
+          }
+        }
         for (const auto& v : j.value("values", nlohmann::ordered_json::array())) frame.values.push_back(v.get<double>());
       } else {  // PATH [PATH …] [values v1,v2,…]
         const auto words = util::split(line, ' ');
@@ -73,7 +90,8 @@ class Answerer {
           paths.push_back(words[i]);
         }
       }
-      const std::string mismatch = read_frame_images(m_, paths, frame);  // the count before any file is read
+      const std::string mismatch = inline_files.empty() ? read_frame_images(m_, paths, frame)  // the count before any file is read
+                                                        : decode_frame_images(m_, inline_files, paths, frame);
       nlohmann::ordered_json j;
       if (mismatch.empty()) {
         m_.predict(frame, p_);
@@ -114,6 +132,7 @@ class Answerer {
 struct Client {
   int in = -1, out = -1;
   bool socket = false;
+  std::string unread;        // bytes received, not yet looked at
   std::string input;         // the request being received
   bool discarding = false;   // inside a request over kMaxLine: skipped to its newline
   std::string output;        // answers not yet written, from `written` on
@@ -135,40 +154,52 @@ void queue(Client& c, const std::string& answer) {
   c.output += '\n';
 }
 
-// Splits bytes into request lines and answers each; a line over kMaxLine gets one error answer
-// and the rest of it, up to its newline, is skipped (never run as a request of its own).
-void take(Client& c, std::string_view bytes, Answerer& a) {
-  while (!bytes.empty()) {
-    const std::size_t nl = bytes.find('\n');
-    const std::string_view part = bytes.substr(0, nl);
+// Answers at most kBurst requests of what the client sent, the rest on its next turns: a client
+// that sends a thousand requests at once holds the others up for kBurst answers, not a thousand
+// (review 2: 1–2 s for everyone else). A line over kMaxLine gets one error answer and the rest of
+// it, up to its newline, is skipped (never run as a request of its own).
+void work(Client& c, Answerer& a) {
+  std::size_t answered = 0, at = 0;
+  while (answered < kBurst && c.pending() < kMaxPending && at < c.unread.size()) {
+    const std::size_t nl = c.unread.find('\n', at);
+    const std::string_view part = std::string_view(c.unread).substr(at, nl == std::string::npos ? std::string::npos : nl - at);
     if (!c.discarding) {
       c.input.append(part.substr(0, std::min(part.size(), kMaxLine + 1 - c.input.size())));
       if (c.input.size() > kMaxLine) {
         queue(c, Answerer::error("request longer than " + std::to_string(kMaxLine) + " bytes: skipped to its end"));
+        ++answered;
         c.input.clear();
         c.discarding = true;
       }
     }
-    if (nl == std::string_view::npos) return;
-    if (!c.discarding) queue(c, a.answer(c.input));
+    if (nl == std::string::npos) {
+      at = c.unread.size();
+      break;
+    }
+    if (!c.discarding) queue(c, a.answer(c.input)), ++answered;
     c.input.clear();
     c.discarding = false;
-    bytes.remove_prefix(nl + 1);
+    at = nl + 1;
+  }
+  c.unread.erase(0, at);
+  if (c.ended && c.unread.empty() && !c.input.empty() && answered < kBurst) {  // a last unterminated line is a request
+    if (!c.discarding) queue(c, a.answer(c.input));
+    c.input.clear();
   }
 }
 
+// A request waits to be answered (poll must not sleep).
+bool backlog(const Client& c) {
+  return c.pending() < kMaxPending && (c.unread.find('\n') != std::string::npos || (c.ended && !c.input.empty()));
+}
+
 // Reads what the client sent; false when the connection failed.
-bool receive(Client& c, Answerer& a) {
+bool receive(Client& c) {
   char chunk[16384];
   const ssize_t r = ::read(c.in, chunk, sizeof chunk);
   if (r < 0) return errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK;
-  if (r == 0) {  // EOF: a last unterminated line is still a request
-    if (!c.discarding && !c.input.empty()) queue(c, a.answer(c.input));
-    c.input.clear();
-    c.ended = true;
-    return true;
-  }
-  take(c, std::string_view(chunk, static_cast<std::size_t>(r)), a);
+  if (r == 0) c.ended = true;
+  else c.unread.append(chunk, static_cast<std::size_t>(r));
   return true;
 }
 
@@ -240,16 +271,24 @@ class Acceptor {
     if (spare_ >= 0) ::close(spare_);
   }
   bool paused() const { return Clock::now() < paused_until_; }
-  int accept() {
+  static void refuse(int fd, const std::string& why) {
+    const std::string line = Answerer::error(why) + "\n";
+    [[maybe_unused]] const ssize_t n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    ::close(fd);
+  }
+  // A new client, or -1 (none waiting, or refused: `full`, or the open-file limit).
+  int accept(bool full) {
     const int c = ::accept4(server_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
-    if (c >= 0 || (errno != EMFILE && errno != ENFILE)) return c;
+    if (c >= 0 && !full) return c;
+    if (c >= 0) {
+      refuse(c, "serve: too many clients at once (the limit keeps descriptors for image files); try again later");
+      return -1;
+    }
+    if (errno != EMFILE && errno != ENFILE) return -1;
     if (spare_ >= 0) {
       ::close(spare_);
-      if (const int refused = ::accept4(server_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK); refused >= 0) {
-        const std::string why = Answerer::error("serve: too many clients (the open-file limit); try again later") + "\n";
-        [[maybe_unused]] const ssize_t n = ::send(refused, why.data(), why.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-        ::close(refused);
-      }
+      if (const int r = ::accept4(server_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK); r >= 0)
+        refuse(r, "serve: too many clients (the open-file limit); try again later");
       spare_ = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
     }
     paused_until_ = Clock::now() + std::chrono::milliseconds(100);  // no spare: wait for a client to go
@@ -276,6 +315,13 @@ void run(const ServeArgs& a) {
   std::optional<Acceptor> acceptor;
   if (server >= 0) acceptor.emplace(server);
   std::list<Client> clients;
+  // descriptors kept for the image files the requests name: at the open-file limit the clients
+  // once took them all, and no request could be answered (review 2)
+  rlimit files{};
+  const std::size_t max_clients =
+      ::getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur != RLIM_INFINITY
+          ? std::clamp<std::size_t>(files.rlim_cur > 16 ? static_cast<std::size_t>(files.rlim_cur) - 16 : 1, 1, kMaxClients)
+          : kMaxClients;
   if (server < 0) clients.push_back(client(STDIN_FILENO, STDOUT_FILENO, false));
   const auto timeout = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(a.client_timeout));
   std::vector<pollfd> fds;
@@ -287,7 +333,9 @@ void run(const ServeArgs& a) {
     polled.clear();
     int wait_ms = server >= 0 && acceptor->paused() ? 100 : -1;
     for (Client& c : clients) {
-      const bool reading = !c.ended && c.pending() < kMaxPending;  // beyond: its requests wait in the kernel
+      // beyond these bounds its requests wait in the kernel
+      const bool reading = !c.ended && c.pending() < kMaxPending && c.unread.size() < kMaxUnread;
+      if (backlog(c)) wait_ms = 0;
       if (c.in == c.out) {
         fds.push_back({c.in, static_cast<short>((reading ? POLLIN : 0) | (c.pending() ? POLLOUT : 0)), 0});
       } else {  // stdin and stdout
@@ -302,19 +350,20 @@ void run(const ServeArgs& a) {
     }
     if (::poll(fds.data(), fds.size(), wait_ms) < 0 && errno != EINTR) break;
     if (server >= 0 && first > 1 && (fds[1].revents & POLLIN))
-      if (const int c = acceptor->accept(); c >= 0) clients.push_back(client(c, c, true));
+      if (const int c = acceptor->accept(clients.size() >= max_clients); c >= 0) clients.push_back(client(c, c, true));
     for (std::size_t i = 0, f = first; i < polled.size(); ++i) {
       Client& c = *polled[i];
       const short in_ev = fds[f].revents, out_ev = c.in == c.out ? fds[f].revents : fds[f + 1].revents;
       f += c.in == c.out ? 1 : 2;
       bool ok = true;
-      if (in_ev & (POLLIN | POLLHUP | POLLERR)) ok = receive(c, answerer);
-      if (ok && c.pending() && (out_ev & (POLLOUT | POLLERR | POLLHUP))) ok = send_some(c);
+      if (in_ev & (POLLIN | POLLHUP | POLLERR)) ok = receive(c);
+      if (ok) work(c, answerer);
+      if (ok && c.pending() && (out_ev & (POLLOUT | POLLERR | POLLHUP) || c.socket)) ok = send_some(c);
       // a client that has left answers unread for client_timeout is disconnected (sockets only:
       // stdin/stdout belong to whoever started the server)
       const bool stalled = c.socket && c.pending() && Clock::now() - c.stalled_since > timeout;
       if (stalled) info("serve: disconnected a client that read no answer for {} s\n", a.client_timeout);
-      if (!ok || stalled || (c.ended && !c.pending())) c.in = -1;  // removed below
+      if (!ok || stalled || (c.ended && !c.pending() && c.unread.empty() && c.input.empty())) c.in = -1;  // removed below
     }
     for (auto it = clients.begin(); it != clients.end();) {
       if (it->in >= 0) {
@@ -347,8 +396,8 @@ void register_serve(CLI::App* s) {
                 "seconds a socket client may leave answers unread before it is disconnected (the others are served "
                 "meanwhile; past 1 MiB of unread answers its further requests wait)")
       ->capture_default_str();
-  s->footer("Requests, one per line (at most 65536 bytes): IMAGE [IMAGE …] [values v1,v2,…] | values v1,v2,… | "
-            "{\"id\": …, \"images\": [..], \"values\": [..]} | info. Answers: one JSON line each, as predict --json "
+  s->footer("Requests, one per line (at most 4 MiB): IMAGE [IMAGE …] [values v1,v2,…] | values v1,v2,… | "
+            "{\"id\": …, \"images\": [paths] or \"images_base64\": [image files], \"values\": [..]} | info. Answers: one JSON line each, as predict --json "
             "(docs/serve.md). EOF or SIGTERM ends the server.");
   s->callback([a] { run(*a); });
 }

@@ -18,14 +18,14 @@ using util::split;
 namespace {
 bool is_image_column(const std::string& name) { return name.rfind("image", 0) == 0; }
 
-// A column name or unit is written into comma lists (labels.csv, the model header): one with a
-// comma, a line break or a NUL byte would read back as other names (review 2: a model that its own
+// A column name or unit is written into comma lists (labels.csv, the model header, where '-' is the
+// empty list): one with a comma, a line break or a NUL byte, or '-', would read back as other names (review 2: a model that its own
 // loader refused, written over a good one).
 void check_name(const std::string& name, const std::string& what) {
-  if (name.empty() || name.find_first_of(std::string(",\n\r\0", 4)) != std::string::npos || name.front() == ' ' ||
-      name.back() == ' ')
+  if (name.empty() || name == "-" || name.find_first_of(std::string(",\n\r\0", 4)) != std::string::npos ||
+      name.front() == ' ' || name.back() == ' ')
     throw DatasetError("dataset (in memory): " + what + " '" + name.substr(0, 40) +
-                       "' is not a usable name (non-empty, no commas, line breaks, NUL bytes or edge blanks)");
+                       "' is not a usable name (non-empty, not '-', no commas, line breaks, NUL bytes or edge blanks)");
 }
 }  // namespace
 

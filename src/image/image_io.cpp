@@ -237,10 +237,15 @@ std::optional<Image8> read_image(const std::string& path, const ImageShape& expe
   const std::uint64_t pixels = static_cast<std::uint64_t>(std::max(expected.width, 1)) * static_cast<std::uint64_t>(std::max(expected.height, 1)) *
                                static_cast<std::uint64_t>(std::max(expected.channels, 1));
   const std::vector<std::uint8_t> bytes = util::read_file<ImageError>(path, "image", 8 * pixels + (1u << 16));
-  found = image_shape(bytes, path);
+  return decode_image(bytes, path, expected, found);
+}
+
+std::optional<Image8> decode_image(std::span<const std::uint8_t> bytes, const std::string& name, const ImageShape& expected,
+                                   ImageShape& found) {
+  found = image_shape(bytes, name);
   if (found.width != expected.width || found.height != expected.height || found.channels != expected.channels)
     return std::nullopt;
-  return decode_image(bytes, path);
+  return decode_image(bytes, name);
 }
 
 void write_image(const std::string& path, const Image8& img) {

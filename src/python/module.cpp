@@ -329,6 +329,16 @@ py::dict summary_dict(const SkillModel& m) {
   return d;
 }
 
+// The simulated cell behind a Python Cell, checked to exist: Cell.__new__(Cell) without __init__
+// makes an instance whose C++ object was never built.
+sim::ScenarioCell& cell_of(py::handle self) {
+  if (!py::isinstance<sim::ScenarioCell>(self)) throw OptionError("cell", "not an eigenskill.Cell");
+  auto* inst = reinterpret_cast<py::detail::instance*>(self.ptr());
+  if (!inst->get_value_and_holder().holder_constructed())
+    throw Error("this Cell was never made: use eigenskill.Cell(scenario, ...)");
+  return self.cast<sim::ScenarioCell&>();
+}
+
 // ---- a robot written in Python: any object with sense() and move(correction)
 class PyCell final : public Cell, public GroundTruth {
  public:
@@ -397,7 +407,11 @@ PYBIND11_MODULE(_eigenskill, mod) {
   py::register_exception<NumericalError>(mod, "NumericalError", error.ptr());
   py::register_exception<SimError>(mod, "SimError", error.ptr());
 
+  // X.__new__(X) would make an instance with no C++ object behind it, and pybind11 hands its
+  // methods uninitialised memory (review 2: SIGSEGVs): the classes made only by the library refuse
+  // __new__; Cell, made by its constructor, checks that it was (cell_of).
   py::class_<PyPrediction>(mod, "Prediction", "The motion correction for one frame, with diagnostics.")
+      .def_static("__new__", [](const py::args&, const py::kwargs&) -> py::object { throw py::type_error("a Prediction is made by SkillModel.predict"); })
       .def_readonly("status", &PyPrediction::status,
                     "ok, outside_trained_region (clamped), unfamiliar_pattern (do not move) or bad_input")
       .def_readonly("reason", &PyPrediction::reason, "why, when the status is bad_input")
@@ -423,6 +437,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
       });
 
   py::class_<Eigenspace>(mod, "Eigenspace", "The eigenspace of the normed, mean-free patterns (§2.2).")
+      .def_static("__new__", [](const py::args&, const py::kwargs&) -> py::object { throw py::type_error("an Eigenspace comes from SkillModel.eigenspace"); })
       .def_property_readonly("mean", [](const Eigenspace& e) { return Eigen::VectorXf(e.mean()); })
       .def_property_readonly("eigenvectors", [](const Eigenspace& e) { return Eigen::MatrixXf(e.eigenvectors()); },
                              "m × n, columns a_i, orthonormal")
@@ -442,6 +457,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
           "residual", [](const Eigenspace& e, const Eigen::VectorXf& x) { return e.residual(x); }, py::arg("pattern"));
 
   py::class_<BsplineController>(mod, "BsplineController", "The B-spline fuzzy controller (§2.3, §4.3).")
+      .def_static("__new__", [](const py::args&, const py::kwargs&) -> py::object { throw py::type_error("a BsplineController comes from SkillModel.controller"); })
       .def_property_readonly("knots",
                              [](const BsplineController& c) {
                                std::vector<std::vector<double>> k;
@@ -475,8 +491,6 @@ PYBIND11_MODULE(_eigenskill, mod) {
           py::arg("max_rules") = 50, "the rules in the paper's form: IF p1 IS X1_i AND … THEN dx IS …");
 
   py::class_<SkillModel>(mod, "SkillModel", "The skill: preprocess → eigenspace → B-spline controller (§3, Fig. 4).")
-      // SkillModel.__new__(SkillModel) would make an instance with no C++ model behind it, and
-      // pybind11 hands its methods uninitialised memory (review 2: a SIGSEGV): only load and fit make one
       .def_static("__new__", [](const py::args&, const py::kwargs&) -> py::object {
         throw py::type_error("a SkillModel is made by SkillModel.load(path) or SkillModel.fit(...)");
       })
@@ -566,6 +580,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
 
   // ---- the simulated cell
   py::class_<Frame>(mod, "Frame", "One sensor pattern: the images and the sensor values of a time step.")
+      .def_static("__new__", [](const py::args&, const py::kwargs&) -> py::object { throw py::type_error("a Frame comes from Cell.sense"); })
       .def_property_readonly("images",
                              [](const Frame& f) {
                                py::list l;
@@ -592,27 +607,31 @@ PYBIND11_MODULE(_eigenskill, mod) {
            py::arg("noise") = 0.0, py::arg("light_jitter") = 0.0, py::arg("actuation_noise") = 0.0, py::arg("screw_turn") = 20.0,
            py::arg("rgb") = false, py::arg("seed") = 1, py::arg("dof") = std::vector<std::string>{},
            py::arg("range") = std::vector<double>{})
-      .def("sense", &sim::ScenarioCell::sense, "one frame at the current pose (image + wrist F/T)")
-      .def("move", &sim::ScenarioCell::move, py::arg("correction"), "a relative move in the scenario's units")
-      .def("confirm", &sim::ScenarioCell::confirm, "hole: the force check of the insertion; grasp: None")
-      .def("pose_error", &sim::ScenarioCell::pose_error, "the true displacement from the goal (simulation only)")
-      .def("set_displacement", &sim::ScenarioCell::set_displacement, py::arg("displacement"))
-      .def_property_readonly("displacement", &sim::ScenarioCell::displacement)
-      .def("establish_contact", &sim::ScenarioCell::establish_contact, "hole: raise the screw until the force rises (§5.4)")
-      .def("screw_in_hole", &sim::ScenarioCell::screw_in_hole)
-      .def("wrist", &sim::ScenarioCell::wrist, "wrist force/torque fx fy fz [N], tx ty tz [N m]")
-      .def_property_readonly("scenario", [](const sim::ScenarioCell& c) { return sim::to_string(c.scenario()); })
+      .def("sense", [](py::handle self) { return cell_of(self).sense(); }, "one frame at the current pose (image + wrist F/T)")
+      .def("move", [](py::handle self, const Eigen::VectorXd& c) { cell_of(self).move(c); }, py::arg("correction"),
+           "a relative move in the scenario's units")
+      .def("confirm", [](py::handle self) { return cell_of(self).confirm(); }, "hole: the force check of the insertion; grasp: None")
+      .def("pose_error", [](py::handle self) { return cell_of(self).pose_error(); }, "the true displacement from the goal (simulation only)")
+      .def("set_displacement", [](py::handle self, const Eigen::VectorXd& d) { cell_of(self).set_displacement(d); },
+           py::arg("displacement"))
+      .def_property_readonly("displacement", [](py::handle self) { return cell_of(self).displacement(); })
+      .def("establish_contact", [](py::handle self) { return cell_of(self).establish_contact(); },
+           "hole: raise the screw until the force rises (§5.4)")
+      .def("screw_in_hole", [](py::handle self) { return cell_of(self).screw_in_hole(); })
+      .def("wrist", [](py::handle self) { return cell_of(self).wrist(); }, "wrist force/torque fx fy fz [N], tx ty tz [N m]")
+      .def_property_readonly("scenario", [](py::handle self) { return sim::to_string(cell_of(self).scenario()); })
       .def_property_readonly("spec",
-                             [](const sim::ScenarioCell& c) {
-                               const auto& s = c.spec();
+                             [](py::handle self) {
+                               const auto& s = cell_of(self).spec();
                                return py::dict(py::arg("outputs") = s.outputs, py::arg("units") = s.units,
                                                py::arg("range") = s.range, py::arg("tolerance") = s.tolerance,
                                                py::arg("grid") = s.grid);
                              })
       .def(
           "collect",
-          [](sim::ScenarioCell& c, const std::string& folder, std::vector<int> grid, int samples, double range_scale,
+          [](py::handle self, const std::string& folder, std::vector<int> grid, int samples, double range_scale,
              bool with_ft, std::uint64_t seed, bool overwrite) {
+            sim::ScenarioCell& c = cell_of(self);
             sim::CollectOptions o;
             o.grid = std::move(grid), o.samples = samples, o.range_scale = range_scale, o.with_ft = with_ft, o.seed = seed;
             o.overwrite = overwrite;
@@ -629,7 +648,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
               ServoOptions o;
         o.max_steps = max_steps, o.gain = gain, o.stop_fraction = stop_fraction, o.confirm = confirm, o.keep_frames = keep_frames;
         if (py::isinstance<sim::ScenarioCell>(cell)) {
-          auto& c = cell.cast<sim::ScenarioCell&>();
+          auto& c = cell_of(cell);
           o.tolerance = tolerance.value_or(c.spec().tolerance);
           return servo_dict(run_servo(m, c, o, &c));
         }

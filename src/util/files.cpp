@@ -136,7 +136,7 @@ void check_writable_target(const std::string& path, const std::string& what) {
 }
 
 namespace {
-// Temporaries `.NAME.XXXXXX` that a killed writer left (review 2: 4–5 MB each after SIGKILL during
+// Temporaries `.NAME.eigenskill-XXXXXX` that a killed writer left (review 2: 4–5 MB each after SIGKILL during
 // train). A live writer holds an exclusive flock on its temporary; one nobody holds is stale.
 void remove_stale_temporaries(const std::filesystem::path& dir, const std::string& stem) {
   std::error_code ec;
@@ -158,7 +158,7 @@ void write_file_atomic(const std::string& path, const void* data, std::size_t si
   check_writable_target<E>(path, what);
   const std::filesystem::path target(path);
   const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
-  const std::string stem = "." + target.filename().string() + ".";
+  const std::string stem = "." + target.filename().string() + ".eigenskill-";  // never a user's own .NAME.backup
   remove_stale_temporaries(dir, stem);
   std::string tmpl = (dir / (stem + "XXXXXX")).string();
   Fd f;

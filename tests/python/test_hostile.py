@@ -63,6 +63,17 @@ def test_a_model_is_made_only_by_fit_or_load():
             else:
                 raise AssertionError("made a SkillModel without a model behind it")
         assert es.SkillModel.load.__doc__ and m.outputs == ["y1", "y2"]  # the models load and fit make still work
+        for cls in (es.Prediction, es.Eigenspace, es.BsplineController, es.Frame):
+            try:
+                cls.__new__(cls)
+            except TypeError:
+                pass
+            else:
+                raise AssertionError(f"{cls.__name__}.__new__ made an empty object")
+        c = es.Cell.__new__(es.Cell)  # never initialised: every use refuses
+        for use in (c.sense, lambda: c.move(np.zeros(3)), c.pose_error, lambda: c.spec, lambda: es.run_servo(m, c)):
+            refused(use, "never made")
+        assert m.eigenspace.components >= 3 and m.controller.rules > 0 and m.predict(frame(0, 0)).status
     """)
 
 
@@ -89,7 +100,7 @@ def test_save_never_replaces_a_file_that_is_not_a_model(tmp_path):
     # output names and units go into comma lists: one that would read back as two is refused at fit
     child("""
         imgs = np.stack([frame(x, y) for x, y in moves])
-        for names, units in ((["a,b", "c"], None), (["a\\nb", "c"], None), (["a", "c"], ["mm", "m,m"])):
+        for names, units in ((["a,b", "c"], None), (["a\\nb", "c"], None), (["-", "c"], None), (["a", "c"], ["mm", "m,m"])):
             refused(lambda: es.SkillModel.fit(images=imgs, outputs=-moves, output_names=names, units=units, components=3),
                     "not a usable name")
     """)
