@@ -325,6 +325,18 @@ elif CASE == "servo_limits":
                                      for t in j["trials"]), p.stdout
     p = subprocess.run([E, "-q", "servo", "--model", f"{T}/wrong.esk", "--max-move", "1,2"], capture_output=True, text=True)
     assert p.returncode == 2 and "--max-move needs 3 values" in p.stderr, p.stderr
+    # a tolerance the model cannot meet (below its validation RMS): a warning, or with --strict a refusal
+    p = subprocess.run([E, "servo", "--model", f"{T}/wrong.esk", "--trials", "1", "--tolerance", "0.01,0.01,0.01", "--strict"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "below the model's expected error" in p.stderr and "--stop-fraction" in p.stderr, p.stderr
+    p = subprocess.run([E, "servo", "--model", f"{T}/wrong.esk", "--trials", "1", "--tolerance", "0.01,0.01,0.01"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 3 and p.stderr.count("warning: the tolerance for") == 3, p.stderr
+    # evaluate states the model's own figures beside the measured ones: labels of the other sign are a gap
+    run("sim", "collect", "--scenario", "grasp", "--samples", "30", "--seed", "5", "--out", f"{T}/held")
+    j = json.loads(run("evaluate", "--model", f"{T}/wrong.esk", "--data", f"{T}/held", "--json"))
+    assert "stated_false_refusal" in j and all("stated_rms" in o for o in j["outputs"].values()), j
+    assert any("above the stated" in g for g in j["gaps"]), j["gaps"]
 
 elif CASE == "robot_session":
     m, frame = model()

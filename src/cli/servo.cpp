@@ -19,7 +19,7 @@ struct ServoArgs {
   std::string model, start, tolerance, trace, robot, max_move, workspace;
   int trials = 0, max_steps = 20, online_threads = 1;
   double range_scale = 0.8, gain = 1.0, stop_fraction = 1.0, robot_timeout = 30;
-  bool json = false, no_confirm = false, dry_run = false;
+  bool json = false, no_confirm = false, dry_run = false, strict = false;
 };
 
 // The training range per output: the largest |label| of the training frames (a grid over ±15 mm: 15).
@@ -45,7 +45,27 @@ void check_model_fits(const SkillModel& m, const sim::ScenarioSpec& sp, const st
                      "); train on a dataset collected with --scenario " + scenario);
 }
 
+// A tolerance below what the model expects to get wrong on new frames (its cross-validated RMS) is a
+// request it cannot meet: stops inside it are partly luck (issue 29: 7 false stops in 30 without a word).
+void check_tolerance(const ServoArgs& a, const SkillModel& m, const Eigen::VectorXd& tolerance) {
+  const Eigen::VectorXd& expected = m.fit_summary().validation_rms;
+  if (expected.size() != tolerance.size()) return;  // a model without cross-validation
+  for (Eigen::Index j = 0; j < tolerance.size(); ++j) {
+    if (!(tolerance[j] < expected[j])) continue;
+    const auto& name = m.output_columns()[static_cast<std::size_t>(j)];
+    const auto& unit = m.output_units()[static_cast<std::size_t>(j)];
+    const std::string why = fmt::format(
+        "the tolerance for {} ({:.3g} {}) is below the model's expected error for it ({:.3g} {}, its {}-fold validation "
+        "RMS): a stop inside it may be false; loosen --tolerance, lower --stop-fraction (now {:g}) so the loop stops only "
+        "on smaller predictions, or retrain with more frames",
+        name, tolerance[j], unit, expected[j], unit, m.fit_summary().validation_folds, a.stop_fraction);
+    if (a.strict) throw UsageError("servo --strict: " + why);
+    info("servo: warning: {}\n", why);
+  }
+}
+
 ServoOptions servo_options(const ServoArgs& a, const SkillModel& m, const Eigen::VectorXd& tolerance) {
+  check_tolerance(a, m, tolerance);
   ServoOptions o;
   o.max_move = motion_limit(a.max_move, m, 0.5, "--max-move");
   o.workspace = motion_limit(a.workspace, m, 1.5, "--workspace");
@@ -215,6 +235,8 @@ void register_servo(CLI::App* s) {
                 "a box around each trial's start, per output: a move that would take the trial outside it is not sent "
                 "and the trial stops (default: 1.5 × the training range; 'none': no box)");
   s->add_flag("--dry-run", a->dry_run, "sense and predict once per trial and print the move; never send one");
+  s->add_flag("--strict", a->strict,
+              "refuse a tolerance below the model's expected error (its validation RMS) instead of warning");
   s->add_option("--trace", a->trace, "folder for per-trial traces (CSV + image strips, Fig. 12) and servo.json");
   s->add_flag("--json", a->json, "JSON output");
   s->add_option("--online-threads", a->online_threads,
