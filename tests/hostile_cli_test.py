@@ -182,11 +182,14 @@ elif CASE == "serve_memory":
     assert srv.wait(10) == 0
     # a robot whose sense answer names six huge images: refused by count, nothing decoded
     adapter = f"printf 'hello\\nok\\nframe {' '.join([big] * 6)}\\n'; sleep 30"
-    p = subprocess.run([E, "servo", "--model", m, "--tolerance", "0.5,0.5,0.5", "--trials", "1", "--robot", adapter,
-                        "--robot-timeout", "5"], capture_output=True, text=True, timeout=60)
-    assert p.returncode == 4 and "sent 6 image(s)" in p.stderr, p.stderr
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    assert rss < 300, f"servo --robot peaked at {rss:.0f} MB"
+    args = [E, "servo", "--model", m, "--tolerance", "0.5,0.5,0.5", "--trials", "1", "--robot", adapter, "--robot-timeout", "5"]
+    # in an interpreter of its own, so the peak is servo's alone (not this test's collect and train)
+    probe = ("import resource, subprocess, sys; p = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
+             "print(p.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); print(p.stderr)")
+    out = subprocess.run([sys.executable, "-c", probe, *args], capture_output=True, text=True, timeout=60).stdout
+    code, rss_kb = map(int, out.split("\n", 1)[0].split())
+    assert code == 4 and "sent 6 image(s)" in out, out
+    assert rss_kb < 300 * 1024, f"servo --robot peaked at {rss_kb / 1024:.0f} MB"
 
 elif CASE == "serve_emfile":
     m, frame = model()
