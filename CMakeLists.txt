@@ -62,7 +62,7 @@ add_library(eigenskill_objects OBJECT
   src/bspline/knots.cpp src/bspline/controller.cpp src/bspline/fitting.cpp src/bspline/dual_solver.cpp
   src/bspline/knot_adaptation.cpp src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp src/skill/crc32.cpp
-  src/skill/options_table.cpp src/skill/novelty.cpp src/skill/projection.cpp src/skill/int8_dot.cpp
+  src/skill/options_table.cpp src/skill/novelty.cpp src/skill/nearest.cpp src/skill/projection.cpp src/skill/int8_dot.cpp
   src/servo/servo.cpp)
 target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

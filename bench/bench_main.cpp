@@ -12,6 +12,8 @@
 #include "eigenskill/eigenspace.hpp"
 #include "eigenskill/preprocess.hpp"
 #include "eigenskill/skill.hpp"
+#include "../src/skill/nearest.hpp"
+#include "../src/skill/novelty.hpp"
 #include "../src/skill/projection.hpp"
 
 using namespace eigenskill;
@@ -222,6 +224,53 @@ void BM_SkillTrain400Frames(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(SkillModel::fit(d, skill_options()).novelty().residual_threshold);
 }
 BENCHMARK(BM_SkillTrain400Frames)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The novelty calibration's nearest-projection search (issue 31): k projections in N = 20 near a
+// 3-DOF manifold (a pose seen by 20 smooth sensors, a little noise), 5 folds, each fold's frames
+// searched among the other folds' as calibrate_novelty does it (tree built, queries in leaf
+// order) — or by the scan it replaced (brute: 1, distance_rows + nearest_distance).
+void BM_NoveltySearch(benchmark::State& st) {
+  using Index = Eigen::Index;
+  const Index k = st.range(0), N = 20;
+  const bool brute = st.range(1) != 0;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd A(3, N), P(k, N);
+  for (Index i = 0; i < A.size(); ++i) A.data()[i] = g(rng);
+  for (Index i = 0; i < k; ++i) {
+    const Eigen::RowVectorXd a = Eigen::RowVector3d(u(rng), u(rng), u(rng)) * A;
+    for (Index j = 0; j < N; ++j) P(i, j) = std::sin(a[j] + j) + 0.3 * a[j] + 1e-3 * g(rng);
+  }
+  constexpr int folds = 5;
+  std::int64_t evaluations = 0;
+  for (auto _ : st) {
+    double sum = 0;
+    for (int f = 0; f < folds; ++f) {
+      const Index held = (k - f + folds - 1) / folds;
+      Eigen::MatrixXd Pf(k - held, N);
+      Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Q(held, N);
+      for (Index i = 0, t = 0; i < k; ++i)
+        if (i % folds != f) Pf.row(t++) = P.row(i);
+      for (Index t = 0; t < held; ++t) Q.row(t) = P.row(f + t * folds).cast<float>();
+      if (brute) {
+        const Eigen::MatrixXf R = detail::distance_rows(Pf);
+        for (Index t = 0; t < held; ++t) sum += detail::nearest_distance(R, N, Q.row(t).data());
+        continue;
+      }
+      const detail::NearestTree tree(Pf);
+      std::vector<std::pair<Index, Index>> order;
+      for (Index t = 0; t < held; ++t) order.emplace_back(tree.leaf_of(Q.row(t).data()), t);
+      std::sort(order.begin(), order.end());
+      for (const auto& [leaf, t] : order) sum += std::sqrt(tree.nearest2(Q.row(t).data(), evaluations));
+    }
+    benchmark::DoNotOptimize(sum);
+  }
+  if (!brute) st.counters["evaluations_per_frame"] = static_cast<double>(evaluations) / static_cast<double>(st.iterations() * k);
+}
+BENCHMARK(BM_NoveltySearch)->ArgNames({"k", "brute"})->Args({10000, 0})->Args({10000, 1})->Args({100000, 0})
+    ->Args({1000000, 0})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NoveltySearch)->ArgNames({"k", "brute"})->Args({100000, 1})->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // predict of one 8-bit frame: preprocess, project (float or fixed point), novelty tests, controller.
 void BM_SkillPredict(benchmark::State& st, Projection projection, int novelty_components = 20, int threads = 1) {

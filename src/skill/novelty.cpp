@@ -9,7 +9,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+
+#include "nearest.hpp"
 
 namespace eigenskill::detail {
 using Eigen::Index;
@@ -25,6 +28,51 @@ double quantile(std::vector<double> v, double q) {
 }
 
 constexpr double kQuantile = 0.99;  // thresholds: unfamiliar_factor × this quantile of held-out frames
+
+// The nearest-projection search's share of TrainingOptions::max_flops. Its work depends on how the
+// projections spread (near a pose manifold the tree skips most of them; spread over all N
+// directions it visits most), so it is refused up front only when even its least work is over
+// the cap, and stopped as soon as the work it has counted is.
+class SearchBudget {
+ public:
+  static constexpr double kFlopsPerCoordinate = 3;  // a difference, a square, a sum
+  SearchBudget(Index frames, Index N, int folds, double cap) : k_(frames), N_(N), cap_(cap) {
+    double least = folds ? 0 : NearestTree::least_evaluations(frames, frames);
+    for (int f = 0; f < folds; ++f) {  // a tree of the other folds' frames, searched for each of fold f's
+      const Index held_out = (frames - f + folds - 1) / folds;
+      least += NearestTree::least_evaluations(frames - held_out, held_out);
+    }
+    if (const double flops = flops_of(least); flops > cap_)
+      refuse("would take at least " + sci(flops) + " operations, over the cap of " + sci(cap_));
+  }
+  // Counts `evaluations` more, after `done` of the k frames' searches; throws once over the cap.
+  void spend(std::int64_t evaluations, Index done) {
+    used_ += evaluations;
+    const double flops = flops_of(static_cast<double>(used_));
+    if (flops <= cap_) return;
+    const double all = flops * static_cast<double>(k_) / static_cast<double>(std::max<Index>(done, 1));
+    refuse("passed the cap of " + sci(cap_) + " operations after " + std::to_string(done) + " of them" +
+           (done > 0 ? " (about " + sci(all) + " for all at that rate)" : ""));
+  }
+
+ private:
+  double flops_of(double evaluations) const { return kFlopsPerCoordinate * static_cast<double>(N_) * evaluations; }
+  static std::string sci(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1e", v);
+    return b;
+  }
+  [[noreturn]] void refuse(const std::string& why) const {
+    throw OptionError("TrainingOptions.max_flops",
+                      "the novelty calibration's nearest-projection search on " + std::to_string(k_) + " frames (" +
+                          std::to_string(N_) + " eigenvectors) " + why +
+                          "; use fewer novelty components (SkillOptions.novelty_components) or frames, or raise the "
+                          "cap");
+  }
+  Index k_, N_;
+  double cap_;
+  std::int64_t used_ = 0;
+};
 }  // namespace
 
 int novelty_components(const SkillOptions& opt, Index frames, Index dim) {
@@ -67,6 +115,8 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
                           const ProgressFn& progress) {
   Novelty nv;
   const Index N = full.components(), dim = full.dim();
+  const int folds = opt.novelty_folds >= 2 && k >= 2 * opt.novelty_folds ? opt.novelty_folds : 0;
+  SearchBudget budget(k, N, folds, opt.training.max_flops);  // refuses before any work
   nv.components = static_cast<int>(N);
   Eigen::VectorXf x(dim), p(N);
   // the training projections in the full eigenspace: what the distance test compares against online
@@ -76,17 +126,21 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
     full.project(x.data(), p.data());
     nv.projections.row(i) = p.cast<double>().transpose();
   }
-  const int folds = opt.novelty_folds >= 2 && k >= 2 * opt.novelty_folds ? opt.novelty_folds : 0;
   nv.folds = folds;
   nv.held_out.resize(k, 2);
+  Index done = 0;  // frames searched
   if (folds == 0) {  // no held-out frames: the frames' own residuals, the distance to their nearest other frame
     for (Index i = 0; i < k; ++i) {
       patterns(i, x.data());
       nv.held_out(i, 0) = full.project(x.data(), p.data());
-      double best = INFINITY;
-      for (Index t = 0; t < k; ++t)
-        if (t != i) best = std::min(best, (nv.projections.row(t) - nv.projections.row(i)).squaredNorm());
-      nv.held_out(i, 1) = std::sqrt(best);
+    }
+    const NearestTree tree(nv.projections, true);
+    budget.spend(tree.build_evaluations(), done);
+    nv.held_out.col(1).setConstant(INFINITY);  // a frame with NaN (left out of the tree) has none
+    for (const Index i : tree.tree_order()) {  // neighbours one after the other: their boxes and leaves stay cached
+      std::int64_t evaluations = 0;
+      nv.held_out(i, 1) = std::sqrt(tree.nearest_other2(i, evaluations));
+      budget.spend(evaluations, ++done);
     }
   }
   for (int f = 0; f < folds; ++f) {  // fold f holds out frames i ≡ f (mod folds)
@@ -94,17 +148,31 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
     for (Index i = 0; i < k; ++i)
       if (i % folds != f) rows.push_back(i);
     const Eigenspace ef = fit_fold(rows);
-    Eigen::MatrixXd Pf(static_cast<Index>(rows.size()), N);
-    for (std::size_t t = 0; t < rows.size(); ++t) {
-      patterns(rows[t], x.data());
-      ef.project(x.data(), p.data());
-      Pf.row(static_cast<Index>(t)) = p.cast<double>().transpose();
+    // the other folds' projections: the distances nearest_distance(distance_rows(Pf), N, p) gives, in k log k
+    const NearestTree tree = [&] {
+      Eigen::MatrixXd Pf(static_cast<Index>(rows.size()), N);
+      for (std::size_t t = 0; t < rows.size(); ++t) {
+        patterns(rows[t], x.data());
+        ef.project(x.data(), p.data());
+        Pf.row(static_cast<Index>(t)) = p.cast<double>().transpose();
+      }
+      return NearestTree(Pf);
+    }();
+    budget.spend(tree.build_evaluations(), done);
+    // the held-out frames f + t·folds projected first, then searched by the leaf they fall in
+    const Index held = (k - f + folds - 1) / folds;
+    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Q(held, N);
+    std::vector<std::pair<Index, Index>> order;  // (leaf, t)
+    for (Index t = 0; t < held; ++t) {
+      patterns(f + t * folds, x.data());
+      nv.held_out(f + t * folds, 0) = ef.project(x.data(), Q.row(t).data());
+      order.emplace_back(tree.leaf_of(Q.row(t).data()), t);
     }
-    const Eigen::MatrixXf rows_f = distance_rows(Pf);
-    for (Index i = f; i < k; i += folds) {
-      patterns(i, x.data());
-      nv.held_out(i, 0) = ef.project(x.data(), p.data());
-      nv.held_out(i, 1) = nearest_distance(rows_f, N, p.data());
+    std::sort(order.begin(), order.end());
+    for (const auto& [leaf, t] : order) {
+      std::int64_t evaluations = 0;
+      nv.held_out(f + t * folds, 1) = std::sqrt(tree.nearest2(Q.row(t).data(), evaluations));
+      budget.spend(evaluations, ++done);
     }
     if (progress) progress({"novelty calibration", static_cast<std::size_t>(f + 1), static_cast<std::size_t>(folds)});
   }
