@@ -154,6 +154,11 @@ TEST(NearestTree, NoRowsNanAndValuesBeyondFloat) {
   EXPECT_EQ(NearestTree(Eigen::MatrixXd(0, 2)).nearest2(p, evaluations), INFINITY);
   EXPECT_EQ(NearestTree(Eigen::MatrixXd::Ones(1, 2), true).nearest_other2(0, evaluations), INFINITY);  // no other row
   EXPECT_EQ(NearestTree(Eigen::MatrixXd::Ones(1, 2)).nearest2(p, evaluations), 1.0);
+  // no coordinates: every row is at 0, as the scans have it
+  const Eigen::MatrixXd none(70, 0);
+  EXPECT_EQ(NearestTree(none).nearest2(p, evaluations), detail::nearest_distance(detail::distance_rows(none), 0, p));
+  EXPECT_EQ(NearestTree(none, true).nearest_other2(3, evaluations), other2(none, 3));
+  EXPECT_EQ(NearestTree(Eigen::MatrixXd(1, 0), true).nearest_other2(0, evaluations), INFINITY);
   // a row with NaN is never the nearest (the scan's distance to it is NaN); a query with NaN has none
   Eigen::MatrixXd P = gaussian(200, 2, 4, 1);
   P(17, 1) = NAN;

@@ -48,7 +48,7 @@ NearestTree::NearestTree(const Eigen::MatrixXd& P, bool others) : N_(P.cols()) {
     for (Index j = 0; j < N_; ++j)
       for (Index r = r0; r < std::min(n, r0 + tile); ++r)
         rows_(r, j) = static_cast<float>(std::clamp(P(id_[at(r)], j), -top, top));
-  if (n > 0) {
+  if (n > 0 && N_ > 0) {  // (without coordinates every row is at 0: no tree)
     const auto nodes = at(2 * ((n + B - 1) / B) - 1);
     nodes_.reserve(nodes);
     box_.reserve(nodes * at(2 * N_));
@@ -164,12 +164,13 @@ double NearestTree::search(const float* q, std::int64_t& evaluations, const Leaf
 }
 
 double NearestTree::nearest2(const float* p, std::int64_t& evaluations) const noexcept {
+  if (N_ == 0) return id_.empty() ? INFINITY : 0.0;
   for (Index j = 0; j < N_; ++j)
     if (std::isnan(p[j])) return INFINITY;  // the scan's distances are all NaN: none is the nearest
   return search(p, evaluations, [&](const Node& nd, double& best) {
     // nearest_distance's block loop: the squares of one column at a time, a row's summed in order
     double d2[B] = {};
-    const float* c = blocks_.col(nd.begin / B * N_).data();
+    const float* c = blocks_.data() + nd.begin * N_;  // column begin / B · N: the leaf's block
     for (Index j = 0; j < N_; ++j, c += B) {
       const double pj = p[j];
       for (Index i = 0; i < B; ++i) d2[i] += (c[i] - pj) * (c[i] - pj);
@@ -180,6 +181,7 @@ double NearestTree::nearest2(const float* p, std::int64_t& evaluations) const no
 
 double NearestTree::nearest_other2(Index i, std::int64_t& evaluations) const noexcept {
   if (i < 0 || i >= static_cast<Index>(place_.size()) || place_[at(i)] < 0 || others_.rows() == 0) return INFINITY;
+  if (N_ == 0) return id_.size() > 1 ? 0.0 : INFINITY;
   const Index self = place_[at(i)];
   return search(rows_.row(self).data(), evaluations, [&](const Node& nd, double& best) {
     for (Index r = nd.begin; r < nd.begin + nd.rows; ++r)  // the expression of the calibration's scan
