@@ -55,7 +55,7 @@ set(EIGENSKILL_IMAGE_LIBRARIES PNG::PNG PkgConfig::TURBOJPEG)
 add_library(eigenskill_objects OBJECT
   src/util/files.cpp src/util/symmetric_eigen.cpp
   src/image/image.cpp src/image/image_io.cpp
-  src/dataset/dataset.cpp
+  src/dataset/dataset.cpp src/dataset/collect.cpp
   src/preprocess/preprocess.cpp
   src/eigenspace/eigenspace.cpp src/eigenspace/halves.cpp src/eigenspace/exact.cpp src/eigenspace/randomized.cpp src/eigenspace/gha.cpp
   src/eigenspace/streaming.cpp
@@ -132,7 +132,7 @@ target_link_libraries(eigenskill_report PUBLIC eigenskill)
 # ---- the command
 add_executable(eigenskill_cli
   src/cli/main.cpp src/cli/common.cpp src/cli/sim.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
-  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/robot.cpp)
+  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/robot.cpp src/cli/collect.cpp)
 # No RUNPATH at all: the command loads no shared library of ours. (CMake's computed build RUNPATH
 # for these targets held empty entries, i.e. the current folder: every start searched it first,
 # and a library planted there would have been loaded.)

@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   sim::CollectOptions c;
   c.grid = {6, 6, 6};
   c.range_scale = 0.25;  // ±3.75 mm, ±5° around the goal: 1.5 mm, 2° apart
-  std::printf("recorded %zu frames\n", sim::collect(cell, c, data));
+  std::printf("recorded %zu frames\n", sim::collect(cell, c, data).frames);
   SkillOptions o;
   o.eigenspace.components = 5;
   o.basis = {9, 7, 7, 5, 5};

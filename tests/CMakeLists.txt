@@ -79,3 +79,9 @@ if(EIGENSKILL_PYTHON)
   set_tests_properties(python.module PROPERTIES TIMEOUT 600
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;EIGENSKILL_BUILD=${PROJECT_BINARY_DIR}")
 endif()
+
+# collect --robot (issue 30): through the adapter equals sim collect; 20 interrupted collections resumed.
+foreach(case identity resume faults)
+  add_test(NAME collect.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/collect_test.py ${PROJECT_BINARY_DIR} ${case})
+  set_tests_properties(collect.${case} PROPERTIES TIMEOUT 600)
+endforeach()

@@ -68,7 +68,7 @@ TEST(Sim, LabelsAgreeWithTheCommandedPoses) {
   ScenarioCell cell(Scenario::grasp, {});
   CollectOptions c;
   c.grid = {2, 3, 2};
-  EXPECT_EQ(collect(cell, c, dir.string()), 12u);
+  EXPECT_EQ(collect(cell, c, dir.string()).frames, 12u);
   const Dataset d = Dataset::open(dir.string());
   EXPECT_EQ(d.default_outputs(), (std::vector<std::string>{"dx", "dy", "dth"}));
   const Eigen::MatrixXd y = d.numeric({"dx", "dy", "dth"});

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "eigenskill/cell.hpp"
+#include "eigenskill/collect.hpp"
 #include "eigenskill/error.hpp"
 #include "eigenskill/frame.hpp"
 #include "eigenskill/image.hpp"
@@ -106,27 +107,19 @@ class ScenarioCell : public Cell, public GroundTruth {
   Eigen::VectorXd displacement_;
 };
 
-struct CollectOptions {
-  std::vector<int> grid;  // points per axis over ±range (empty: the spec's grid)
-  int samples = 0;        // > 0: uniform random displacements instead of the grid
-  double range_scale = 1.0;
-  // More grids recorded after the first, each over ±range_scale × range: dense data near the
-  // goal for a local scenario (§6; train --scenarios), e.g. {{6, 6, 6}, 0.25}.
-  struct Grid {
-    std::vector<int> counts;
-    double range_scale = 1.0;
-  };
-  std::vector<Grid> more_grids;
-  bool with_ft = true;    // write the wrist F/T columns fx..tz
+// The design of a collection (collect.hpp: grid, random or Sobol; more grids near the goal) and
+// what the simulated cell records of each frame.
+struct CollectOptions : Design {
+  bool with_ft = true;     // write the wrist F/T columns fx..tz
   bool overwrite = false;  // replace a dataset already in the folder (else refused)
-  std::uint64_t seed = 1;
-  std::optional<OptionError> check(std::size_t axes) const;
+  bool resume = false;     // continue an interrupted collection in the folder
 };
 
-// §4.2: from the goal pose the gripper is moved systematically; each pose gives one frame and
-// its label, the move back to the goal. Writes a dataset folder (labels.csv + PNGs) and
-// returns the number of frames. progress(done, total) is called after each frame.
-std::size_t collect(ScenarioCell& cell, const CollectOptions& options, const std::string& folder,
-                    const std::function<void(std::size_t, std::size_t)>& progress = {});
+// §4.2 on the simulated cell: the cell is placed at the goal, then eigenskill::collect moves it
+// through the design exactly as it moves a robot through the adapter protocol (so both write
+// the same dataset for the same design, bit for bit). Writes a dataset folder (labels.csv +
+// PNGs). progress(done, total) is called after each frame.
+CollectReport collect(ScenarioCell& cell, const CollectOptions& options, const std::string& folder,
+                      const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 }  // namespace eigenskill::sim

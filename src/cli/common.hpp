@@ -86,6 +86,7 @@ std::string flag_for(const std::string& field);
 // callback to the subcommand main() made. Only the subcommand being run is registered, so a
 // one-shot command does not pay for building every other's options.
 void register_sim(CLI::App* s);
+void register_collect(CLI::App* s);
 void register_train(CLI::App* s);
 void register_predict(CLI::App* s);
 void register_evaluate(CLI::App* s);

@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
   };
   const Subcommand subcommands[] = {
       {"sim", "the simulated robot cell (MuJoCo, offscreen): collect a dataset, view a frame", cli::register_sim},
+      {"collect", "record a training dataset on your robot through the adapter protocol (§4.2, §7); resumable",
+       cli::register_collect},
       {"train", "fit the cascade preprocess → eigenspace → controller on a dataset", cli::register_train},
       {"predict", "motion correction for each frame, with diagnostics; exit 3 when a frame is refused", cli::register_predict},
       {"serve", "keep a model loaded: one request per line (stdin or a local socket), one JSON line per answer",

@@ -26,7 +26,7 @@ constexpr double kGraceSeconds = 2;  // after quit, and again after SIGTERM
 // the program's group is stopped (it no longer shares the terminal's group, so Ctrl-C alone
 // would not reach it).
 volatile sig_atomic_t g_interrupted = 0;
-void on_interrupt(int) { g_interrupted = 1; }
+void on_interrupt(int) { g_interrupted = g_interrupted + 1; }
 
 Clock::time_point after(double seconds) {
   return Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
@@ -49,8 +49,16 @@ bool group_alive(pid_t pgid) { return ::kill(-pgid, 0) == 0 || errno == EPERM; }
 }  // namespace
 
 RobotAdapter::RobotAdapter(const std::string& command, const SkillModel& model, double timeout)
-    : model_(model), timeout_(timeout), outputs_(model.output_columns().size()), images_(model.image_columns().size()),
-      command_(command) {
+    : RobotAdapter(command,
+                   RobotGreeting{"servo", model.output_columns(), model.output_units(), model.input_columns(),
+                                 model.image_columns().size()},
+                   timeout) {
+  model_ = &model;
+}
+
+RobotAdapter::RobotAdapter(const std::string& command, const RobotGreeting& greeting, double timeout)
+    : timeout_(timeout), graceful_(greeting.mode == "collect"), outputs_(greeting.outputs.size()),
+      images_(greeting.images), command_(command) {
   int in[2], out[2];
   if (::pipe2(in, O_CLOEXEC) != 0 || ::pipe2(out, O_CLOEXEC) != 0) throw Error("robot: cannot create pipes");
   posix_spawn_file_actions_t fa;
@@ -75,22 +83,53 @@ RobotAdapter::RobotAdapter(const std::string& command, const SkillModel& model, 
   }
   ::fcntl(to_, F_SETFL, O_NONBLOCK);  // writes wait in poll, with the deadline, never in write()
   ::signal(SIGPIPE, SIG_IGN);  // a robot program that died is an error answer, not a dead eigenskill
+  g_interrupted = 0;
   struct sigaction sa{};
   sa.sa_handler = on_interrupt;  // no SA_RESTART: poll returns EINTR and the session ends
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
   try {  // a constructor that throws runs no destructor: the program must not be left running
-    const std::string hello = ask("hello eigenskill-robot 1 outputs=" + util::join(model.output_columns()) +
-                                  " units=" + util::join(model.output_units()) + " images=" + std::to_string(images_) +
-                                  " inputs=" + util::join(model.input_columns()));
-    const auto words = util::split(hello, ' ');
-    if (words.empty() || words[0] != "hello") fail("answered '" + hello + "' to hello (docs/robot-adapter.md)");
-    for (const auto& w : words) confirm_ |= w == "confirm", truth_ |= w == "truth";
+    greet(greeting);
   } catch (...) {
     stop();
     throw;
   }
 }
+
+// hello eigenskill-robot 2 mode=M outputs=… units=… [images=N inputs=…] → hello [2] [abilities] [key=value …]
+void RobotAdapter::greet(const RobotGreeting& g) {
+  std::string request = "hello eigenskill-robot " + std::to_string(kProtocol) + " mode=" + g.mode +
+                        " outputs=" + util::join(g.outputs) + " units=" + util::join(g.units);
+  if (g.mode == "servo") request += " images=" + std::to_string(g.images) + " inputs=" + util::join(g.inputs);
+  const std::string hello = ask(request);
+  const auto words = util::split(hello, ' ');
+  if (words.empty() || words[0] != "hello") fail("answered '" + hello + "' to hello (docs/robot-adapter.md)");
+  for (std::size_t i = 1; i < words.size(); ++i) {
+    const auto& w = words[i];
+    const auto eq = w.find('=');
+    const std::string key = w.substr(0, eq), value = eq == std::string::npos ? "" : w.substr(eq + 1);
+    int v = 0;
+    if (i == 1 && util::parse_int(w, v)) version_ = v;
+    confirm_ |= w == "confirm", truth_ |= w == "truth";
+    if (g.mode != "collect" || eq == std::string::npos) continue;
+    if (key == "images" && (!util::parse_int(value, v) || v < 0 || v > kMaxFrameImages))
+      fail("said images=" + value + " in its hello; give the number of images each frame has (0.." +
+           std::to_string(kMaxFrameImages) + ")");
+    if (key == "images") images_ = static_cast<std::size_t>(v);
+    if (key == "inputs") inputs_ = split_names(value);
+    if (key == "input_units") input_units_ = util::split(value);
+  }
+  if (g.mode == "collect") {
+    if (version_ < 2)
+      fail("speaks protocol " + std::to_string(version_) + "; collect needs 2: answer 'hello 2 images=N [inputs=…]' "
+           "(docs/robot-adapter.md)");
+    if (!input_units_.empty() && input_units_.size() != inputs_.size())
+      fail("said " + std::to_string(input_units_.size()) + " input_units for " + std::to_string(inputs_.size()) + " inputs");
+    if (images_ == 0 && inputs_.empty()) fail("said it senses no image (images=0) and no inputs: nothing to record");
+  }
+}
+
+bool RobotAdapter::interrupted() { return g_interrupted > 0; }
 
 RobotAdapter::~RobotAdapter() { stop(); }
 
@@ -104,7 +143,7 @@ void RobotAdapter::stop() noexcept {
   if (from_ >= 0) ::close(from_);
   if (pid_ > 0) {
     // the shell may have exited while a program it started lives on in the group: stop the group
-    const bool exited = !g_interrupted && reaped(pid_, kGraceSeconds);
+    const bool exited = g_interrupted <= (graceful_ ? 1 : 0) && reaped(pid_, kGraceSeconds);
     if (group_alive(pid_)) {
       ::kill(-pid_, SIGTERM);
       const auto deadline = after(kGraceSeconds);
@@ -124,27 +163,32 @@ void RobotAdapter::stop() noexcept {
 }
 
 void RobotAdapter::fail(const std::string& why) const { throw Error("robot '" + command_ + "': " + why); }
+void RobotAdapter::lost(const std::string& why) const {
+  broken_ = true;
+  fail(why);
+}
 
 void RobotAdapter::send(const std::string& line, double seconds) const {
   const auto deadline = after(seconds);
   for (std::size_t done = 0; done < line.size();) {
-    if (g_interrupted) fail("interrupted (SIGINT or SIGTERM)");
+    if (g_interrupted > (graceful_ ? 1 : 0)) lost("interrupted (SIGINT or SIGTERM)");
     const ssize_t w = ::write(to_, line.data() + done, line.size() - done);
     if (w > 0) {
       done += static_cast<std::size_t>(w);
       continue;
     }
     if (w < 0 && errno == EPIPE)  // a failed write ends the session (review 2: it once went on for 50 steps)
-      fail("the program ended without answering '" + line.substr(0, line.size() - 1) + "' (its input is closed)");
-    if (w < 0 && errno != EAGAIN && errno != EINTR) fail(std::string("cannot write to the program (") + std::strerror(errno) + ")");
+      lost("the program ended without answering '" + line.substr(0, line.size() - 1) + "' (its input is closed)");
+    if (w < 0 && errno != EAGAIN && errno != EINTR) lost(std::string("cannot write to the program (") + std::strerror(errno) + ")");
     const double left = seconds_left(deadline);
     pollfd p{to_, POLLOUT, 0};
     if (left <= 0 || (::poll(&p, 1, static_cast<int>(left * 1000) + 1) == 0 && seconds_left(deadline) <= 0))
-      fail("did not read '" + line.substr(0, line.size() - 1) + "' within " + std::to_string(timeout_) + " s");
+      lost("did not read '" + line.substr(0, line.size() - 1) + "' within " + std::to_string(timeout_) + " s");
   }
 }
 
 std::string RobotAdapter::ask(const std::string& request) const {
+  if (broken_) fail("the session was lost by an earlier failure; '" + request + "' was not sent");
   const auto deadline = after(timeout_);
   send(request + "\n", timeout_);
   for (;;) {
@@ -156,17 +200,17 @@ std::string RobotAdapter::ask(const std::string& request) const {
       if (answer.rfind("error", 0) == 0) fail(answer + " (to '" + request + "')");
       return answer;
     }
-    if (buffer_.size() > (1u << 16)) fail("answered '" + request + "' with a line over 65536 bytes");
-    if (g_interrupted) fail("interrupted (SIGINT or SIGTERM)");
+    if (buffer_.size() > (1u << 16)) lost("answered '" + request + "' with a line over 65536 bytes");
+    if (g_interrupted > (graceful_ ? 1 : 0)) lost("interrupted (SIGINT or SIGTERM)");
     const double left = seconds_left(deadline);
     pollfd p{from_, POLLIN, 0};
     const int ready = left > 0 ? ::poll(&p, 1, static_cast<int>(left * 1000) + 1) : 0;
     if (ready < 0 && errno == EINTR) continue;
-    if (ready <= 0) fail("no answer to '" + request + "' within " + std::to_string(timeout_) + " s");
+    if (ready <= 0) lost("no answer to '" + request + "' within " + std::to_string(timeout_) + " s");
     char chunk[4096];
     const ssize_t r = ::read(from_, chunk, sizeof chunk);
     if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) fail("the program ended without answering '" + request + "'");
+    if (r <= 0) lost("the program ended without answering '" + request + "'");
     buffer_.append(chunk, static_cast<std::size_t>(r));
   }
 }
@@ -174,6 +218,11 @@ std::string RobotAdapter::ask(const std::string& request) const {
 void RobotAdapter::start(int trial) {
   const std::string a = ask("start " + std::to_string(trial));
   if (a != "ok") throw Error("robot '" + command_ + "': answered '" + a + "' to start (expected ok)");
+}
+
+void RobotAdapter::goal() {
+  const std::string a = ask("goal");
+  if (a != "ok") throw Error("robot '" + command_ + "': answered '" + a + "' to goal (expected ok)");
 }
 
 Frame RobotAdapter::sense() {
@@ -192,7 +241,23 @@ Frame RobotAdapter::sense() {
   }
   if (paths.size() != images_)
     fail("sent " + std::to_string(paths.size()) + " image(s), the model takes " + std::to_string(images_));
-  last_refusal_ = read_frame_images(model_, paths, f);  // headers checked before any pixel is decoded
+  if (model_) {
+    last_refusal_ = read_frame_images(*model_, paths, f);  // headers checked before any pixel is decoded
+    return f;
+  }
+  for (std::size_t i = 0; i < paths.size(); ++i) {  // collect: every frame has the first frame's shapes
+    if (shapes_.size() <= i) {
+      f.images.push_back(read_image(paths[i]));
+      shapes_.push_back({f.images[i].width, f.images[i].height, f.images[i].channels});
+      continue;
+    }
+    ImageShape found;
+    auto img = read_image(paths[i], shapes_[i], found);
+    if (!img)
+      fail("sent image '" + paths[i] + "' of " + to_string(found) + "; the collection's first frame was " +
+           to_string(shapes_[i]) + " (every frame of a dataset has one size)");
+    f.images.push_back(std::move(*img));
+  }
   return f;
 }
 

@@ -9,6 +9,7 @@
 
 #include "../util/files.hpp"
 #include "../util/text.hpp"
+#include "rows.hpp"
 
 namespace eigenskill {
 namespace fs = std::filesystem;
@@ -278,13 +279,7 @@ DatasetWriter::DatasetWriter(const std::string& folder, std::vector<std::string>
   if (ec) throw DatasetError("dataset '" + folder_ + "': cannot create folder (" + ec.message() + ")");
   for (const auto& c : image_columns_)
     if (!is_image_column(c)) throw DatasetError("dataset writer: image column '" + c + "' must start with 'image'");
-  if (!default_outputs.empty()) csv_ += "# outputs: " + util::join(default_outputs) + "\n";
-  std::vector<std::string> unit_items;
-  for (const auto& [column, unit] : units) unit_items.push_back(column + "=" + unit);
-  if (!unit_items.empty()) csv_ += "# units: " + util::join(unit_items) + "\n";
-  std::vector<std::string> header = image_columns_;
-  header.insert(header.end(), numeric_columns_.begin(), numeric_columns_.end());
-  csv_ += util::join(header) + "\n";
+  csv_ = detail::labels_header(image_columns_, numeric_columns_, default_outputs, units);
 }
 
 void DatasetWriter::add(const Frame& frame, const std::vector<double>& numeric) {
@@ -293,19 +288,12 @@ void DatasetWriter::add(const Frame& frame, const std::vector<double>& numeric) 
     throw DatasetError("dataset writer: frame has " + std::to_string(frame.images.size()) + " images and " +
                        std::to_string(numeric.size()) + " values, expected " + std::to_string(image_columns_.size()) +
                        " and " + std::to_string(numeric_columns_.size()));
-  std::string line;
-  char name[64];
+  std::vector<std::string> files;
   for (std::size_t c = 0; c < frame.images.size(); ++c) {
-    std::snprintf(name, sizeof name, "%s_%05zu.png", image_columns_[c].c_str(), rows_);
-    write_image((fs::path(folder_) / name).string(), frame.images[c]);
-    line += (line.empty() ? "" : ",") + std::string(name);
+    files.push_back(detail::image_file_name(image_columns_[c], rows_));
+    write_image((fs::path(folder_) / files.back()).string(), frame.images[c]);
   }
-  char num[40];
-  for (double v : numeric) {
-    std::snprintf(num, sizeof num, "%.17g", v);
-    line += (line.empty() ? "" : ",") + std::string(num);
-  }
-  csv_ += line + "\n";
+  csv_ += detail::labels_row(files, numeric);
   ++rows_;
 }
 
@@ -314,5 +302,37 @@ void DatasetWriter::finish() {
   util::write_file_atomic<DatasetError>((fs::path(folder_) / "labels.csv").string(), csv_.data(), csv_.size(), "dataset labels");
   finished_ = true;
 }
+
+namespace detail {
+std::string labels_header(const std::vector<std::string>& image_columns, const std::vector<std::string>& numeric_columns,
+                          const std::vector<std::string>& default_outputs, const std::map<std::string, std::string>& units,
+                          const std::vector<std::string>& comments) {
+  std::string text;
+  if (!default_outputs.empty()) text += "# outputs: " + util::join(default_outputs) + "\n";
+  std::vector<std::string> unit_items;
+  for (const auto& [column, unit] : units) unit_items.push_back(column + "=" + unit);
+  if (!unit_items.empty()) text += "# units: " + util::join(unit_items) + "\n";
+  for (const auto& c : comments) text += "# " + c + "\n";
+  std::vector<std::string> header = image_columns;
+  header.insert(header.end(), numeric_columns.begin(), numeric_columns.end());
+  return text + util::join(header) + "\n";
+}
+
+std::string image_file_name(const std::string& column, std::size_t row) {
+  char number[32];
+  std::snprintf(number, sizeof number, "_%05zu.png", row);
+  return column + number;
+}
+
+std::string labels_row(const std::vector<std::string>& files, const std::vector<double>& numeric) {
+  std::string line = util::join(files);
+  char num[40];
+  for (double v : numeric) {
+    std::snprintf(num, sizeof num, "%.17g", v);
+    line += (line.empty() ? "" : ",") + std::string(num);
+  }
+  return line + "\n";
+}
+}  // namespace detail
 
 }  // namespace eigenskill

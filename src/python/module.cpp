@@ -630,15 +630,17 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def(
           "collect",
           [](py::handle self, const std::string& folder, std::vector<int> grid, int samples, double range_scale,
-             bool with_ft, std::uint64_t seed, bool overwrite) {
+             bool with_ft, std::uint64_t seed, bool overwrite, const std::string& design, bool resume) {
             sim::ScenarioCell& c = cell_of(self);
             sim::CollectOptions o;
             o.grid = std::move(grid), o.samples = samples, o.range_scale = range_scale, o.with_ft = with_ft, o.seed = seed;
-            o.overwrite = overwrite;
-            return sim::collect(c, o, folder);
+            o.overwrite = overwrite, o.resume = resume;
+            o.kind = design_kind_from_string(design);
+            return sim::collect(c, o, folder).frames;
           },
           py::arg("folder"), py::kw_only(), py::arg("grid") = std::vector<int>(), py::arg("samples") = 0,
           py::arg("range_scale") = 1.0, py::arg("with_ft") = true, py::arg("seed") = 1, py::arg("overwrite") = false,
+          py::arg("design") = "auto", py::arg("resume") = false,
           "record a dataset by systematic perturbation around the goal (§4.2); returns the number of frames");
 
   mod.def(

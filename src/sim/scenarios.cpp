@@ -157,33 +157,6 @@ std::optional<OptionError> CellOptions::check() const {
   return std::nullopt;
 }
 
-std::optional<OptionError> CollectOptions::check(std::size_t axes) const {
-  if (!grid.empty() && grid.size() != axes)
-    return OptionError("CollectOptions.grid", std::to_string(grid.size()) + " counts; give one per axis (" +
-                                                  std::to_string(axes) + ")");
-  std::size_t total = 1;
-  for (int g : grid) {
-    if (g < 2 || g > 1000) return OptionError("CollectOptions.grid", "every count must be in 2..1000");
-    total *= static_cast<std::size_t>(g);
-  }
-  if (total > 10'000'000) return OptionError("CollectOptions.grid", "more than 10,000,000 poses");
-  for (const auto& m : more_grids) {
-    if (m.counts.size() != axes)
-      return OptionError("CollectOptions.grid", std::to_string(m.counts.size()) + " counts; give one per axis (" +
-                                                    std::to_string(axes) + ")");
-    std::size_t n = 1;
-    for (int g : m.counts) {
-      if (g < 2 || g > 1000) return OptionError("CollectOptions.grid", "every count must be in 2..1000");
-      n *= static_cast<std::size_t>(g);
-    }
-    if (n > 10'000'000) return OptionError("CollectOptions.grid", "more than 10,000,000 poses");
-    if (!(m.range_scale > 0) || !std::isfinite(m.range_scale)) return OptionError("CollectOptions.grid", "a grid's range scale must be > 0");
-  }
-  if (samples < 0 || samples > 10'000'000) return OptionError("CollectOptions.samples", "must be in 0..10000000");
-  if (!(range_scale > 0) || !std::isfinite(range_scale)) return OptionError("CollectOptions.range_scale", "must be > 0");
-  return std::nullopt;
-}
-
 std::optional<bool> ScenarioCell::confirm() {
   if (scenario_ != Scenario::hole) return std::nullopt;
   return screw_in_hole();
@@ -320,60 +293,42 @@ Roi ScenarioCell::hole_roi(int width, int height) {
   return I.roi;
 }
 
-std::size_t collect(ScenarioCell& cell, const CollectOptions& o, const std::string& folder,
-                    const std::function<void(std::size_t, std::size_t)>& progress) {
+namespace {
+// The cell as a robot that senses no F/T (collect --no-ft).
+class ImagesOnly final : public Cell {
+ public:
+  explicit ImagesOnly(Cell& c) : c_(c) {}
+  Frame sense() override {
+    Frame f = c_.sense();
+    f.values.clear();
+    return f;
+  }
+  void move(const Eigen::VectorXd& d) override { c_.move(d); }
+
+ private:
+  Cell& c_;
+};
+}  // namespace
+
+CollectReport collect(ScenarioCell& cell, const CollectOptions& o, const std::string& folder,
+                      const std::function<void(std::size_t, std::size_t)>& progress) {
   const auto& sp = cell.spec();
-  const auto axes = static_cast<Eigen::Index>(sp.outputs.size());
-  if (auto bad = o.check(static_cast<std::size_t>(axes))) throw *bad;
-  std::vector<Eigen::VectorXd> poses;
-  // §4.2: a regular grid over ±r, the last axis varying fastest
-  auto add_grid = [&](const std::vector<int>& grid, const Eigen::VectorXd& r) {
-    std::size_t total = 1;
-    for (int g : grid) total *= static_cast<std::size_t>(g);
-    for (std::size_t i = 0; i < total; ++i) {
-      Eigen::VectorXd d(axes);
-      std::size_t rest = i;
-      for (Eigen::Index a = axes - 1; a >= 0; --a) {
-        const int g = grid[static_cast<std::size_t>(a)];
-        d[a] = -r[a] + 2 * r[a] * static_cast<double>(rest % static_cast<std::size_t>(g)) / (g - 1);
-        rest /= static_cast<std::size_t>(g);
-      }
-      poses.push_back(d);
-    }
-  };
-  if (o.samples > 0) {
-    const Eigen::VectorXd r = sp.range * o.range_scale;
-    std::mt19937_64 rng(o.seed);
-    std::uniform_real_distribution<double> u(-1, 1);
-    for (int i = 0; i < o.samples; ++i) {
-      Eigen::VectorXd d(axes);
-      for (Eigen::Index a = 0; a < axes; ++a) d[a] = r[a] * u(rng);
-      poses.push_back(d);
-    }
-  } else {
-    add_grid(o.grid.empty() ? sp.grid : o.grid, sp.range * o.range_scale);
+  CollectPlan plan;
+  plan.outputs = sp.outputs;
+  plan.units = sp.units;
+  plan.range = sp.range;
+  plan.design = o;
+  plan.default_grid = sp.grid;
+  if (o.with_ft) {
+    plan.inputs = {"fx", "fy", "fz", "tx", "ty", "tz"};
+    for (const auto& c : plan.inputs) plan.input_units[c] = c[0] == 'f' ? "N" : "N·m";
   }
-  for (const auto& m : o.more_grids) add_grid(m.counts, sp.range * m.range_scale);
-  std::vector<std::string> cols = sp.outputs;
-  const std::vector<std::string> ft = {"fx", "fy", "fz", "tx", "ty", "tz"};
-  if (o.with_ft) cols.insert(cols.end(), ft.begin(), ft.end());
-  std::map<std::string, std::string> units;
-  for (std::size_t a = 0; a < sp.outputs.size(); ++a) units[sp.outputs[a]] = sp.units[a];
-  if (o.with_ft)
-    for (const auto& c : ft) units[c] = c[0] == 'f' ? "N" : "N m";
-  DatasetWriter w(folder, {"image"}, cols, sp.outputs, units, o.overwrite);
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    cell.set_displacement(poses[i]);
-    const Frame f = cell.sense();
-    std::vector<double> row(poses[i].size());
-    for (Eigen::Index a = 0; a < axes; ++a) row[static_cast<std::size_t>(a)] = -poses[i][a];  // the move back to the goal
-    if (o.with_ft) row.insert(row.end(), f.values.begin(), f.values.end());
-    w.add(Frame{{f.images[0]}, {}}, row);
-    if (progress) progress(i + 1, poses.size());
-  }
-  w.finish();
-  cell.set_displacement(Eigen::VectorXd::Zero(axes));
-  return poses.size();
+  plan.overwrite = o.overwrite;
+  plan.resume = o.resume;
+  if (auto bad = plan.check()) throw *bad;
+  cell.set_displacement(Eigen::VectorXd::Zero(sp.range.size()));  // the operator's part: the hand at the goal
+  ImagesOnly images_only(cell);
+  return eigenskill::collect(o.with_ft ? static_cast<Cell&>(cell) : images_only, plan, folder, progress);
 }
 
 }  // namespace eigenskill::sim

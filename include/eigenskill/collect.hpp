@@ -1,0 +1,99 @@
+// eigenskill/collect.hpp — the offline phase on any robot (§4.2, §7): "training motion can be
+// programmed so that representative images can be generated automatically; the only work for
+// the user is to place the object or robot so that the grasping or inserting pose is correct".
+// From the goal pose the robot is moved through a design of displacements by relative moves;
+// each pose gives one frame and its label, the move back to the goal. Every frame is on disk
+// before the next move, so an interrupted collection continues where it stopped (resume).
+#pragma once
+
+#include "eigenskill/eigen.hpp"
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "eigenskill/cell.hpp"
+#include "eigenskill/error.hpp"
+
+namespace eigenskill {
+
+// One axis a hand can be displaced along, in the goal pose's hand frame (x right, y forward,
+// z up [mm]; roll, pitch, theta = yaw [deg]): its name, the output column of its label and unit.
+struct PoseAxis {
+  std::string name, output, unit;
+  int pose = 0;  // its place in (x y z roll pitch yaw)
+};
+// The axes named (x, y, z, roll, pitch, theta or yaw), in that order; throws OptionError naming
+// `field` for an unknown or repeated name.
+std::vector<PoseAxis> pose_axes(const std::vector<std::string>& names, const std::string& field = "dof");
+
+// Where the frames are taken: displacements from the goal within ±range per axis.
+enum class DesignKind {
+  automatic,  // grid, or random when samples > 0
+  grid,       // §4.2's regular grid, the last axis fastest (with samples: about that many points)
+  random,     // uniform in the box
+  sobol,      // a Sobol low-discrepancy sequence (Joe & Kuo's direction numbers), digitally shifted by the seed
+};
+std::string to_string(DesignKind k);
+DesignKind design_kind_from_string(const std::string& s);  // throws OptionError
+
+struct Design {
+  DesignKind kind = DesignKind::automatic;
+  std::vector<int> grid;  // points per axis (empty: the caller's default)
+  int samples = 0;        // random and sobol: the number of poses; grid: about this many
+  std::uint64_t seed = 1;
+  double range_scale = 1.0;
+  // More grids recorded after the first, each over ±range_scale × range: dense data near the
+  // goal for a local scenario (§6; train --scenarios), e.g. {{6, 6, 6}, 0.25}.
+  struct Grid {
+    std::vector<int> counts;
+    double range_scale = 1.0;
+  };
+  std::vector<Grid> more_grids;
+  std::optional<OptionError> check(std::size_t axes) const;
+  // The displacements, in order (deterministic for a seed). Throws OptionError as check does.
+  std::vector<Eigen::VectorXd> poses(const Eigen::VectorXd& range, const std::vector<int>& default_grid = {}) const;
+  std::string str() const;  // "grid 7,7,7 seed 1 ..." — stored in the dataset, compared on resume
+};
+
+// A Sobol point set: n points in [0, 1)^dims, dims ≤ 12 (throws OptionError beyond).
+Eigen::MatrixXd sobol_points(std::size_t n, std::size_t dims, std::uint64_t seed);
+
+struct CollectPlan {
+  std::vector<std::string> outputs, units;  // the label columns (the move back to the goal) and their units
+  Eigen::VectorXd range;                    // ±range per output
+  Design design;
+  std::vector<int> default_grid;            // the grid when the design names none
+  std::vector<std::string> image_columns{"image"};
+  std::vector<std::string> inputs;          // names of the frame's numeric values, kept as columns
+  std::map<std::string, std::string> input_units;
+  bool overwrite = false;  // replace a dataset already in the folder
+  bool resume = false;     // continue an interrupted collection in the folder
+  std::optional<OptionError> check() const;
+};
+
+struct CollectReport {
+  std::size_t frames = 0;        // frames in the dataset now
+  std::size_t taken = 0;         // of them taken by this call
+  std::size_t resumed_from = 0;  // frames already there when it resumed
+  bool interrupted = false;      // stop() asked for an end before the design was done
+  // Root-mean-square difference [gray levels] between the goal frame taken at the start and
+  // the one after the return to the goal: a robot that lost a step or a scene that changed shows here.
+  double goal_change = 0;
+  double goal_change_at_resume = -1;  // the same for the goal placed again by the operator (−1: not resumed)
+};
+
+// Moves `cell`, which stands at the goal, through plan.design: one relative move to each pose
+// (a straight segment between two poses of the box, so a path that interpolates linearly never
+// leaves it), a frame at each, appended to labels.csv and synced before the next move. Returns
+// to the goal at the end, on stop() and when a frame cannot be taken; after a move that failed
+// the pose is unknown and no return is tried — the message says where the robot may be.
+// Frames' images must keep the size of the goal frame's. progress(done, total) after each frame;
+// stop() is asked between frames. Throws DatasetError, OptionError or the cell's errors.
+CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& folder,
+                      const std::function<void(std::size_t, std::size_t)>& progress = {},
+                      const std::function<bool()>& stop = {});
+
+}  // namespace eigenskill

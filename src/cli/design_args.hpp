@@ -1,0 +1,65 @@
+// Internal to the command: the options of a collection's design, shared by `collect --robot`
+// and `sim collect` (one code path, collect.hpp).
+#pragma once
+
+#include "common.hpp"
+#include "eigenskill/collect.hpp"
+
+namespace eigenskill::cli {
+
+struct DesignArgs {
+  std::vector<std::string> grids;
+  int samples = 0;
+  std::string design = "auto";
+  double range_scale = 1;
+  std::uint64_t seed = 1;
+  bool resume = false, overwrite = false;
+
+  void add_to(CLI::App* s, bool seed_flag = true) {
+    s->add_option("--grid", grids,
+                  "points per axis, e.g. 7,7,7; again with @SCALE for a denser grid near the goal (a local scenario, "
+                  "§6), e.g. --grid 7,7,7 --grid 6,6,6@0.25");
+    s->add_option("--samples", samples, "the number of poses of a random or Sobol design (grid: about this many)");
+    s->add_option("--design", design,
+                  "where the poses are: grid (§4.2), random (uniform in the box), sobol (low-discrepancy; fewest "
+                  "frames for ≥ 4 axes), auto (grid, random with --samples)")
+        ->capture_default_str();
+    s->add_option("--range-scale", range_scale, "scale of the displacement range")->capture_default_str();
+    if (seed_flag) s->add_option("--seed", seed, "seed of the random and Sobol designs")->capture_default_str();
+    s->add_flag("--resume", resume,
+                "continue an interrupted collection in --out from its last complete frame (same design options)");
+    s->add_flag("--overwrite", overwrite, "replace a dataset already in --out (else refused)");
+  }
+  Design make() const {
+    Design d;
+    d.kind = design_kind_from_string(design);
+    d.samples = samples;
+    d.seed = seed;
+    d.range_scale = range_scale;
+    for (std::size_t i = 0; i < grids.size(); ++i) {  // COUNTS[@SCALE]
+      const auto at = grids[i].find('@');
+      Design::Grid g{split_ints(grids[i].substr(0, at), "--grid"), range_scale};
+      if (at != std::string::npos) {
+        const auto v = split_numbers(grids[i].substr(at + 1), "--grid");
+        if (v.size() != 1) throw UsageError("--grid " + grids[i] + ": expected COUNTS@SCALE, e.g. 6,6,6@0.25");
+        g.range_scale = v[0];
+      }
+      if (i == 0)
+        d.grid = g.counts, d.range_scale = g.range_scale;
+      else
+        d.more_grids.push_back(g);
+    }
+    return d;
+  }
+  // The report's lines: frames, the resume, the goal check.
+  static void print(const CollectReport& r, const std::string& out) {
+    if (r.resumed_from) fmt::print("resumed at frame {}; ", r.resumed_from);
+    fmt::print("{} frames in {} ({} taken now)\n", r.frames, out, r.taken);
+    if (r.goal_change_at_resume >= 0)
+      fmt::print("the goal placed again differs from the first by {:.2f} gray levels RMS\n", r.goal_change_at_resume);
+    fmt::print("back at the goal: the frame differs from the first goal frame by {:.2f} gray levels RMS{}\n", r.goal_change,
+               r.goal_change > 8 ? " — more than noise: did the robot lose a step, or the scene change?" : "");
+  }
+};
+
+}  // namespace eigenskill::cli
