@@ -19,6 +19,7 @@ endfunction()
 
 eigenskill_test(image_test)
 eigenskill_test(dataset_test)
+eigenskill_test(collect_test)
 eigenskill_test(preprocess_test)
 eigenskill_test(eigenspace_test)
 eigenskill_test(bspline_test)
