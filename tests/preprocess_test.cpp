@@ -135,3 +135,80 @@ TEST(Preprocess, ViewsOfStridedAndFloatBuffersGiveTheSamePattern) {
   std::fill(f.begin(), f.end(), 0.0f);
   EXPECT_EQ(p.apply(FrameView{std::span<const ImageView>(&fv, 1), {}}, got), PatternStatus::no_energy);
 }
+
+namespace {
+// The pattern a preprocessor with one image modality m makes of frame f (fitted on f).
+Eigen::VectorXf pattern_of(const ImageModality& m, const Frame& f) {
+  PreprocessOptions o;
+  o.images = {m};
+  Preprocessor p(o);
+  p.fit(f, Eigen::MatrixXd(1, 0));
+  return p.apply(f);
+}
+Eigen::VectorXf normed(std::vector<float> v) {
+  std::vector<float> g(v.size());
+  EXPECT_TRUE(normalise_energy(v, 1.0f, g));
+  return Eigen::Map<Eigen::VectorXf>(g.data(), static_cast<Eigen::Index>(g.size()));
+}
+}  // namespace
+
+TEST(Preprocess, ResizeIsTheAreaMeanOverEachFootprint) {
+  // 2x shrink: the mean of each 2×2 block
+  Image8 img(4, 2, 1);
+  img.pixels = {10, 20, 30, 40, 50, 60, 70, 90};
+  ImageModality m;
+  m.resize_width = 2, m.resize_height = 1;
+  const Eigen::VectorXf p = pattern_of(m, Frame{{img}, {}});
+  ASSERT_EQ(p.size(), 2);
+  EXPECT_TRUE(p.isApprox(normed({(10 + 20 + 50 + 60) / 4.0f, (30 + 40 + 70 + 90) / 4.0f}), 1e-6f));
+  // 3 → 2: the middle pixel is split in halves between the two footprints of 1.5 pixels
+  Image8 row(3, 1, 1);
+  row.pixels = {30, 60, 120};
+  m.resize_width = 2, m.resize_height = 1;
+  EXPECT_TRUE(pattern_of(m, Frame{{row}, {}}).isApprox(normed({(30 + 0.5f * 60) / 1.5f, (0.5f * 60 + 120) / 1.5f}), 1e-6f));
+  // the crop comes first (in the frame's pixels), then the shrink
+  Image8 big(6, 4, 1, 0);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 6; ++x) big.pixels[static_cast<std::size_t>(y * 6 + x)] = static_cast<std::uint8_t>(1 + x + 10 * y);
+  m.roi = Roi{2, 0, 4, 2};
+  m.resize_width = 2, m.resize_height = 1;
+  EXPECT_TRUE(pattern_of(m, Frame{{big}, {}}).isApprox(normed({(3 + 4 + 13 + 14) / 4.0f, (5 + 6 + 15 + 16) / 4.0f}), 1e-6f));
+  // colour → gray commutes with the (linear) average: gray of the means = mean of the grays
+  Image8 rgb(4, 2, 3);
+  for (std::size_t i = 0; i < rgb.pixels.size(); ++i) rgb.pixels[i] = static_cast<std::uint8_t>(17 * i % 251);
+  ImageModality c;
+  c.resize_width = 2, c.resize_height = 1;
+  const Eigen::VectorXf gray = pattern_of(c, Frame{{rgb}, {}});
+  std::vector<float> lumas;
+  for (int bx = 0; bx < 2; ++bx) {
+    float s = 0;
+    for (int y = 0; y < 2; ++y)
+      for (int x = 2 * bx; x < 2 * bx + 2; ++x) {
+        const auto* q = &rgb.pixels[static_cast<std::size_t>((y * 4 + x) * 3)];
+        s += luma(q[0], q[1], q[2]);
+      }
+    lumas.push_back(s / 4);
+  }
+  EXPECT_TRUE(gray.isApprox(normed(lumas), 1e-5f));
+  c.colour = true;  // colour kept: three values per element
+  EXPECT_EQ(pattern_of(c, Frame{{rgb}, {}}).size(), 6);
+  // an identity resize changes nothing; a filter is computed at full resolution, then averaged
+  ImageModality same;
+  same.resize_width = 6, same.resize_height = 4;
+  EXPECT_TRUE(pattern_of(same, Frame{{big}, {}}).isApprox(pattern_of(ImageModality{}, Frame{{big}, {}}), 1e-6f));
+  ImageModality g;
+  g.filter = ImageFilter::gradient;
+  const Eigen::VectorXf full = pattern_of(g, Frame{{big}, {}});  // 6×4 normed gradient magnitudes
+  g.resize_width = 3, g.resize_height = 2;
+  std::vector<float> means;
+  for (int by = 0; by < 2; ++by)
+    for (int bx = 0; bx < 3; ++bx)
+      means.push_back((full[by * 12 + 2 * bx] + full[by * 12 + 2 * bx + 1] + full[by * 12 + 6 + 2 * bx] + full[by * 12 + 7 + 2 * bx]) / 4);
+  EXPECT_TRUE(pattern_of(g, Frame{{big}, {}}).isApprox(normed(means), 1e-5f));
+  // sizes are checked
+  PreprocessOptions bad;
+  bad.images[0].resize_width = 10;  // no height
+  EXPECT_TRUE(bad.check().has_value());
+  bad.images[0].resize_height = 5000;
+  EXPECT_TRUE(bad.check().has_value());
+}

@@ -2,6 +2,7 @@
 #include "eigenskill/skill.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <numeric>
@@ -703,4 +704,38 @@ TEST(SkillFit, WarnsOfControllerComponentsWithoutVariance) {
   EXPECT_EQ(varied.fit_summary().flat_components, 0);
   EXPECT_EQ(varied.fit_summary().full().find("carry no variance"), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+TEST_F(Fixture, AModelCarriesItsResizeAndTakesTheCamerasFrame) {
+  // train on 48×36 frames shrunk to 24×18 (the area mean itself: preprocess_test); the model
+  // states both sizes, saves as format 4 and, loaded again, predicts the raw frame bit for bit
+  const Dataset train = Dataset::open((*dir / "train").string());
+  SkillOptions o = options(ControllerKind::bspline);
+  set_skill_option(o, "resize", "24x18");
+  const SkillModel m = SkillModel::fit(train, o);
+  EXPECT_EQ(m.preprocessor().input_shapes()[0], (std::array<int, 3>{W, H, 1}));
+  EXPECT_EQ(m.eigenspace().dim(), 24 * 18);
+  const auto path = (*dir / "resized.esk").string();
+  m.save(path);
+  std::ifstream f(path, std::ios::binary);
+  char head[12];
+  f.read(head, 12);
+  std::uint32_t version = 0;
+  std::memcpy(&version, head + 8, 4);
+  EXPECT_EQ(version, 4u);  // only a model that uses the new field needs the new format
+  const SkillModel back = SkillModel::load(path);
+  EXPECT_EQ(back.preprocessor().options().images[0].resize_width, 24);
+  const Frame raw = train.load_frame(17, {});
+  Prediction a = m.make_prediction(), b = back.make_prediction();
+  EXPECT_EQ(m.predict(raw, a), back.predict(raw, b));
+  EXPECT_EQ(a.action, b.action);
+  // a frame of another size is refused, not resized on the fly
+  EXPECT_EQ(m.predict(Frame{{Image8(24, 18, 1, 100)}, {}}, a), PredictStatus::bad_input);
+  SkillOptions plain = options(ControllerKind::bspline);
+  const auto plain_path = (*dir / "plain.esk").string();
+  SkillModel::fit(train, plain).save(plain_path);
+  std::ifstream g(plain_path, std::ios::binary);
+  g.read(head, 12);
+  std::memcpy(&version, head + 8, 4);
+  EXPECT_EQ(version, 3u);
 }

@@ -29,10 +29,16 @@ enum class ImageFilter {
 std::string to_string(ImageFilter f);
 ImageFilter image_filter_from_string(const std::string& s);  // throws OptionError
 
-// One image modality: which image of the frame, which part of it, how it is represented.
+// One image modality: which image of the frame, which part of it, how it is represented. The
+// steps run in this order on the camera's frame as it comes: crop (roi, in the frame's pixels),
+// shrink (resize, area averaging), gray or colour, filter — so an adapter sends its raw frame.
 struct ImageModality {
   int source = 0;                // index into Frame::images
   std::optional<Roi> roi;        // §5.1 region of interest (crop) before anything else
+  // Area averaging to resize_width × resize_height (0: none): each pattern element is the mean
+  // over its footprint in the (cropped) frame, partial pixels weighted by their covered area;
+  // a filter is computed at the frame's resolution first, then averaged the same way.
+  int resize_width = 0, resize_height = 0;
   bool colour = false;           // keep R, G, B as separate inputs (Fig. 13) instead of gray
   ImageFilter filter = ImageFilter::none;
   float weight = 1.0f;

@@ -18,6 +18,24 @@ void run(const InspectArgs& a) {
   j["units"] = m.output_units();
   j["inputs"] = m.input_columns();
   j["images"] = m.image_columns();
+  // what each image column takes from the camera and what the model makes of it (the steps it applies itself)
+  j["image_inputs"] = nlohmann::json::array();
+  const auto& pre = m.preprocessor();
+  for (std::size_t i = 0; i < pre.input_shapes().size(); ++i) {
+    const auto& sh = pre.input_shapes()[i];
+    j["image_inputs"].push_back({{"column", i < m.image_columns().size() ? m.image_columns()[i] : ""},
+                                 {"width", sh[0]}, {"height", sh[1]}, {"channels", sh[2]}});
+  }
+  j["image_modalities"] = nlohmann::json::array();
+  for (std::size_t k = 0; k < pre.options().images.size() && k < pre.blocks().size(); ++k) {
+    const auto& im = pre.options().images[k];
+    const auto& b = pre.blocks()[k];
+    j["image_modalities"].push_back(
+        {{"source", im.source}, {"roi", im.roi ? im.roi->str() : ""},
+         {"resize", im.resize_width ? fmt::format("{}x{}", im.resize_width, im.resize_height) : ""},
+         {"colour", im.colour}, {"filter", to_string(im.filter)}, {"pattern_width", b.width}, {"pattern_height", b.height},
+         {"pattern_channels", b.channels}, {"pattern_size", b.size}});
+  }
   j["fingerprint"] = fmt::format("{:016x}", m.data_fingerprint());
   j["training_rms"] = to_json(s.training_rms);
   if (s.validation_rms.size()) j["validation_rms"] = to_json(s.validation_rms);
@@ -75,6 +93,17 @@ void run(const InspectArgs& a) {
   }
   fmt::print("model {}: {} controller, outputs {}\n", a.model, j["controller"].get<std::string>(),
              fmt::join(m.output_columns(), ","));
+  for (const auto& in : j["image_inputs"])
+    fmt::print("input: column '{}' takes {}x{} {} frames as the camera gives them\n", in["column"].get<std::string>(),
+               in["width"].get<int>(), in["height"].get<int>(), in["channels"].get<int>() == 3 ? "colour" : "gray");
+  for (const auto& md : j["image_modalities"])
+    fmt::print("  image {}: {}{}{}{} → a {}x{}{} pattern of {} values\n", md["source"].get<int>(),
+               md["roi"].get<std::string>().empty() ? "" : "crop " + md["roi"].get<std::string>() + ", ",
+               md["resize"].get<std::string>().empty() ? "" : "area-average to " + md["resize"].get<std::string>() + ", ",
+               md["colour"].get<bool>() ? "colour" : "gray",
+               md["filter"].get<std::string>() == "none" ? "" : ", " + md["filter"].get<std::string>() + " filter",
+               md["pattern_width"].get<int>(), md["pattern_height"].get<int>(),
+               md["pattern_channels"].get<int>() == 3 ? "x3" : "", md["pattern_size"].get<long>());
   if (m.has_eigenspace()) {
     const auto& e = m.eigenspace();
     fmt::print("eigenspace: {} eigenvectors of {} values from {} patterns ({}); the controller uses the first {}\n",

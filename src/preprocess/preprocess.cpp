@@ -51,6 +51,10 @@ std::optional<OptionError> PreprocessOptions::check() const {
     if (!(m.weight > 0) || !std::isfinite(m.weight))
       return OptionError("ImageModality.weight", "must be a positive finite number");
     if (m.source < 0) return OptionError("ImageModality.source", "must be >= 0");
+    if ((m.resize_width == 0) != (m.resize_height == 0) || m.resize_width < 0 || m.resize_height < 0 ||
+        m.resize_width > 4096 || m.resize_height > 4096)
+      return OptionError("ImageModality.resize", std::to_string(m.resize_width) + "x" + std::to_string(m.resize_height) +
+                                                    " is not a size WxH with W, H in 1..4096");
   }
   if (!numeric.indices.empty() && (!(numeric.weight > 0) || !std::isfinite(numeric.weight)))
     return OptionError("NumericModality.weight", "must be a positive finite number");
@@ -114,7 +118,8 @@ void Preprocessor::layout() {
   Eigen::Index off = 0;
   for (const auto& m : options_.images) {
     const auto& s = shapes_[static_cast<std::size_t>(m.source)];
-    const int w = m.roi ? m.roi->width : s[0], h = m.roi ? m.roi->height : s[1];
+    const int w = m.resize_width ? m.resize_width : m.roi ? m.roi->width : s[0];
+    const int h = m.resize_height ? m.resize_height : m.roi ? m.roi->height : s[1];
     const int c = m.colour ? s[2] : 1;
     blocks_.push_back({off, static_cast<Eigen::Index>(w) * h * c, w, h, c});
     off += blocks_.back().size;
@@ -163,17 +168,64 @@ float gray_at(const ImageView& img, int x, int y) {
                            : luma(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
 }
 
-// Sobel gradient magnitude of the gray image over the region (borders replicated).
+// Sobel gradient magnitude of the gray image at (x, y) (borders replicated).
+template <typename S>
+float sobel_at(const ImageView& img, int x, int y) {
+  const float a = gray_at<S>(img, x - 1, y - 1), b = gray_at<S>(img, x, y - 1), c = gray_at<S>(img, x + 1, y - 1);
+  const float d = gray_at<S>(img, x - 1, y), f = gray_at<S>(img, x + 1, y);
+  const float g = gray_at<S>(img, x - 1, y + 1), hh = gray_at<S>(img, x, y + 1), i = gray_at<S>(img, x + 1, y + 1);
+  const float gx = (c + 2 * f + i) - (a + 2 * d + g), gy = (g + 2 * hh + i) - (a + 2 * b + c);
+  return std::sqrt(gx * gx + gy * gy);
+}
+
 template <typename S>
 void gradient(const ImageView& img, int x0, int y0, int w, int h, float* out) {
   for (int y = y0; y < y0 + h; ++y)
-    for (int x = x0; x < x0 + w; ++x) {
-      const float a = gray_at<S>(img, x - 1, y - 1), b = gray_at<S>(img, x, y - 1), c = gray_at<S>(img, x + 1, y - 1);
-      const float d = gray_at<S>(img, x - 1, y), f = gray_at<S>(img, x + 1, y);
-      const float g = gray_at<S>(img, x - 1, y + 1), hh = gray_at<S>(img, x, y + 1), i = gray_at<S>(img, x + 1, y + 1);
-      const float gx = (c + 2 * f + i) - (a + 2 * d + g), gy = (g + 2 * hh + i) - (a + 2 * b + c);
-      *out++ = std::sqrt(gx * gx + gy * gy);
+    for (int x = x0; x < x0 + w; ++x) *out++ = sobel_at<S>(img, x, y);
+}
+
+// The w×h region at (x0, y0) shrunk (or grown) to W×H by area averaging: each output element is
+// the mean of value(x, y, k) over its footprint, a partly covered pixel weighted by the covered
+// part. Allocation-free; the footprints of a 2× shrink are exactly 2×2 pixels.
+template <typename Value>
+void area_average(int x0, int y0, int w, int h, int W, int H, int channels, Value value, float* out) {
+  const double sx = static_cast<double>(w) / W, sy = static_cast<double>(h) / H;
+  const float norm = static_cast<float>(1.0 / (sx * sy));
+  for (int oy = 0; oy < H; ++oy) {
+    const double fy0 = oy * sy, fy1 = (oy + 1) * sy;
+    const int iy0 = static_cast<int>(fy0), iy1 = std::min(h, static_cast<int>(std::ceil(fy1)));
+    for (int ox = 0; ox < W; ++ox) {
+      const double fx0 = ox * sx, fx1 = (ox + 1) * sx;
+      const int ix0 = static_cast<int>(fx0), ix1 = std::min(w, static_cast<int>(std::ceil(fx1)));
+      for (int k = 0; k < channels; ++k) {
+        float sum = 0;
+        for (int iy = iy0; iy < iy1; ++iy) {
+          const float wy = static_cast<float>(std::min(fy1, iy + 1.0) - std::max(fy0, static_cast<double>(iy)));
+          float row = 0;
+          for (int ix = ix0; ix < ix1; ++ix) {
+            const float wx = static_cast<float>(std::min(fx1, ix + 1.0) - std::max(fx0, static_cast<double>(ix)));
+            row += wx * value(x0 + ix, y0 + iy, k);
+          }
+          sum += wy * row;
+        }
+        *out++ = sum * norm;
+      }
     }
+  }
+}
+
+// The modality's crop, shrunk to its resize, in its representation (gray, colour or gradient).
+template <typename S>
+void resized(const ImageView& img, const ImageModality& m, int W, int H, int channels, float* out) {
+  const int x0 = m.roi ? m.roi->x : 0, y0 = m.roi ? m.roi->y : 0;
+  const int w = m.roi ? m.roi->width : img.width, h = m.roi ? m.roi->height : img.height;
+  if (m.filter == ImageFilter::gradient)
+    area_average(x0, y0, w, h, W, H, 1, [&](int x, int y, int) { return sobel_at<S>(img, x, y); }, out);
+  else if (channels > 1 || img.channels == 1)
+    area_average(x0, y0, w, h, W, H, channels, [&](int x, int y, int k) { return static_cast<float>(pixel<S>(img, x, y)[k]); },
+                 out);
+  else
+    area_average(x0, y0, w, h, W, H, 1, [&](int x, int y, int) { return gray_at<S>(img, x, y); }, out);
 }
 }  // namespace
 
@@ -217,7 +269,9 @@ PatternStatus Preprocessor::apply(const FrameView& frame, std::span<float> out) 
     const int x0 = m.roi ? m.roi->x : 0, y0 = m.roi ? m.roi->y : 0;
     float* dst = out.data() + b.offset;
     const bool f32 = img.sample == ImageView::Sample::f32;
-    if (m.filter == ImageFilter::gradient)
+    if (m.resize_width)
+      f32 ? resized<float>(img, m, b.width, b.height, b.channels, dst) : resized<std::uint8_t>(img, m, b.width, b.height, b.channels, dst);
+    else if (m.filter == ImageFilter::gradient)
       f32 ? gradient<float>(img, x0, y0, b.width, b.height, dst) : gradient<std::uint8_t>(img, x0, y0, b.width, b.height, dst);
     else
       f32 ? extract<float>(img, x0, y0, b.width, b.height, m.colour, dst)

@@ -27,7 +27,9 @@ static_assert(std::endian::native == std::endian::little, "eigenskill model file
 
 namespace {
 constexpr char kMagic[8] = {'E', 'S', 'K', 'M', 'O', 'D', 'E', 'L'};
-constexpr std::uint32_t kVersion = 3;  // 3: the novelty tests (N eigenvectors, two thresholds)
+// 3: the novelty tests (N eigenvectors, two thresholds); 4: an image modality with resize (written
+// only by models that use it, so every other model stays readable by a version-3 reader)
+constexpr std::uint32_t kVersion = 4;
 constexpr std::uint32_t kEndianTag = 0x01020304;
 constexpr std::size_t kPrefix = 8 + 4 + 4 + 8;  // magic, version, endian tag, header length
 constexpr std::uint64_t kMaxFileBytes = std::uint64_t{1} << 34;  // 16 GiB
@@ -56,6 +58,7 @@ std::vector<std::string> unlist(const std::string& s) {
 
 class Writer {
  public:
+  std::uint32_t version = 3;  // raised to the oldest format that holds what was written
   void kv(const std::string& k, const std::string& v) { header_ += k + " " + v + "\n"; }
   void kv(const std::string& k, double v) { kv(k, num(v)); }
   void kv(const std::string& k, int v) { kv(k, std::to_string(v)); }
@@ -83,7 +86,7 @@ class Writer {
       const auto* b = static_cast<const std::uint8_t*>(p);
       out.insert(out.end(), b, b + n);
     };
-    put(&kVersion, 4);
+    put(&version, 4);
     put(&kEndianTag, 4);
     std::string h = header_;
     while ((kPrefix + h.size()) % 8) h += '\n';
@@ -284,6 +287,10 @@ class ModelFile {
       w.kv(p + "source", im.source);
       w.kv(p + "roi", im.roi ? im.roi->str() : "-");
       w.kv(p + "colour", im.colour ? 1 : 0);
+      if (im.resize_width) {
+        w.kv(p + "resize", std::to_string(im.resize_width) + "x" + std::to_string(im.resize_height));
+        w.version = 4;
+      }
       w.kv(p + "filter", to_string(im.filter));
       w.kv(p + "weight", static_cast<double>(im.weight));
     }
@@ -465,6 +472,12 @@ class ModelFile {
                  std::to_string(sh[1]) + " image");
       }
       im.colour = r.integer(p + "colour", 0, 1) != 0;
+      if (r.has(p + "resize")) {
+        const auto f = util::split(r.str(p + "resize"), 'x');
+        if (f.size() != 2 || !util::parse_int(f[0], im.resize_width) || !util::parse_int(f[1], im.resize_height) ||
+            im.resize_width < 1 || im.resize_height < 1 || im.resize_width > 4096 || im.resize_height > 4096)
+          r.fail("field '" + p + "resize' is not 'WxH' with W, H in 1..4096");
+      }
       im.filter = image_filter_from_string(r.str(p + "filter"));
       im.weight = static_cast<float>(r.number_in(p + "weight", 1e-30, 1e30));
       po.images.push_back(im);

@@ -136,6 +136,25 @@ const std::vector<Entry>& entries() {
          else
            o.preprocess.images[0].roi = Roi::parse(v);
        }},
+      {{"resize", "text", "",
+        "shrink each (cropped) frame to WxH by area averaging, e.g. 192x144: the model keeps the step, so an adapter "
+        "sends the camera's frame as it comes"},
+       [](const O& o) {
+         if (o.preprocess.images.empty() || !o.preprocess.images[0].resize_width) return std::string();
+         return std::to_string(o.preprocess.images[0].resize_width) + "x" + std::to_string(o.preprocess.images[0].resize_height);
+       },
+       [](O& o, const std::string& v) {
+         if (o.preprocess.images.empty()) o.preprocess.images.emplace_back();
+         auto& im = o.preprocess.images[0];
+         im.resize_width = im.resize_height = 0;
+         if (v.empty() || v == "none") return;
+         const auto x = v.find('x');
+         if (x == std::string::npos) bad("resize", v, "a size WxH, e.g. 192x144");
+         im.resize_width = to_int("resize", v.substr(0, x));
+         im.resize_height = to_int("resize", v.substr(x + 1));
+         if (im.resize_width < 1 || im.resize_height < 1 || im.resize_width > 4096 || im.resize_height > 4096)
+           bad("resize", v, "a size WxH with W, H in 1..4096");
+       }},
       {{"filter", "text", "", "image representation: none (brightness) or gradient (Sobel)"},
        [](const O& o) { return o.preprocess.images.empty() ? "none" : to_string(o.preprocess.images[0].filter); },
        [](O& o, const std::string& v) {

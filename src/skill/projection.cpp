@@ -22,7 +22,7 @@ QuantizedProjection::QuantizedProjection(const Eigenspace& e, int controller_com
   for (std::size_t k = 0; k < opt.images.size(); ++k) {
     const auto& im = opt.images[k];
     const auto& shape = pre.input_shapes()[static_cast<std::size_t>(im.source)];
-    if (im.filter != ImageFilter::none || (!im.colour && shape[2] != 1)) return;  // not a plain copy of the bytes
+    if (im.filter != ImageFilter::none || im.resize_width || (!im.colour && shape[2] != 1)) return;  // not a plain copy of the bytes
     const auto& b = pre.blocks()[k];
     modalities_.push_back({im.source, im.roi ? im.roi->x : 0, im.roi ? im.roi->y : 0, b.width, b.height,
                            im.colour ? shape[2] : 1, b.offset, b.size, pre.block_scale(k)});
