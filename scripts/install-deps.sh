@@ -5,7 +5,7 @@ set -euo pipefail
 build=(cmake g++ make pkg-config libeigen3-dev libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libturbojpeg0-dev
        libmujoco-dev libosmesa6-dev libgtest-dev libgmock-dev libbenchmark-dev
        pybind11-dev python3-dev python3-numpy)
-test=(python3-scipy python3-sklearn python3-matplotlib python3-pytest libopenblas0-pthread)
+test=(python3-scipy python3-sklearn python3-matplotlib python3-pytest libopenblas0-pthread python3-opencv)
 browser=(chromium)
 fuzz=(clang-16 libfuzzer-16-dev libclang-rt-16-dev)
 want=("${build[@]}")

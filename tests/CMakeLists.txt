@@ -86,3 +86,7 @@ foreach(case identity resume faults)
   add_test(NAME collect.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/collect_test.py ${PROJECT_BINARY_DIR} ${case})
   set_tests_properties(collect.${case} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# examples/06_camera_adapter.py: a video as the camera, an operator as the arm (python3-opencv).
+add_test(NAME examples.camera_adapter COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/camera_adapter_test.py ${PROJECT_BINARY_DIR})
+set_tests_properties(examples.camera_adapter PROPERTIES TIMEOUT 300)
