@@ -90,3 +90,7 @@ endforeach()
 # examples/06_camera_adapter.py: a video as the camera, an operator as the arm (python3-opencv).
 add_test(NAME examples.camera_adapter COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/camera_adapter_test.py ${PROJECT_BINARY_DIR})
 set_tests_properties(examples.camera_adapter PROPERTIES TIMEOUT 300)
+
+# docs/robot-adapter.md's five commands as written: collect → train → inspect → servo --dry-run → servo.
+add_test(NAME docs.robot_guide COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/guide_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.robot_guide PROPERTIES TIMEOUT 600)

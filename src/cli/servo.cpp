@@ -47,18 +47,25 @@ void check_model_fits(const SkillModel& m, const sim::ScenarioSpec& sp, const st
 
 // A tolerance below what the model expects to get wrong on new frames (its cross-validated RMS) is a
 // request it cannot meet: stops inside it are partly luck (issue 29: 7 false stops in 30 without a word).
+// Near the goal, where a stop is decided, the finest local scenario (§6) answers: its error is the one that counts.
 void check_tolerance(const ServoArgs& a, const SkillModel& m, const Eigen::VectorXd& tolerance) {
-  const Eigen::VectorXd& expected = m.fit_summary().validation_rms;
+  const SkillModel* near = &m;
+  std::string where;
+  double finest = 1;
+  for (const auto& sc : m.scenarios())
+    if (sc.model && sc.model->fit_summary().validation_rms.size() == tolerance.size() && sc.fraction < finest)
+      near = sc.model.get(), finest = sc.fraction, where = fmt::format(" near the goal (its local scenario {:g})", sc.fraction);
+  const Eigen::VectorXd& expected = near->fit_summary().validation_rms;
   if (expected.size() != tolerance.size()) return;  // a model without cross-validation
   for (Eigen::Index j = 0; j < tolerance.size(); ++j) {
     if (!(tolerance[j] < expected[j])) continue;
     const auto& name = m.output_columns()[static_cast<std::size_t>(j)];
     const auto& unit = m.output_units()[static_cast<std::size_t>(j)];
     const std::string why = fmt::format(
-        "the tolerance for {} ({:.3g} {}) is below the model's expected error for it ({:.3g} {}, its {}-fold validation "
-        "RMS): a stop inside it may be false; loosen --tolerance, lower --stop-fraction (now {:g}) so the loop stops only "
-        "on smaller predictions, or retrain with more frames",
-        name, tolerance[j], unit, expected[j], unit, m.fit_summary().validation_folds, a.stop_fraction);
+        "the tolerance for {} ({:.3g} {}) is below the model's expected error for it{} ({:.3g} {}, its {}-fold "
+        "validation RMS): a stop inside it may be false; loosen --tolerance, lower --stop-fraction (now {:g}) so the loop "
+        "stops only on smaller predictions, or retrain with more frames",
+        name, tolerance[j], unit, where, expected[j], unit, near->fit_summary().validation_folds, a.stop_fraction);
     if (a.strict) throw UsageError("servo --strict: " + why);
     info("servo: warning: {}\n", why);
   }
