@@ -20,7 +20,7 @@ for f in "$T"/cpp_*.cpp; do
       -Wl,-rpath,"$BUILD"  # by hand, default flags
 done
 "$T/cpp_0" "$T/data" "$T/m.esk" | grep -q "validation RMS" || { echo "FAIL: train snippet"; exit 1; }
-"$T/cpp_1" "$T/m.esk" "$T/data/$(sed -n 4p "$T/data/labels.csv" | cut -d, -f1)" || [ $? -eq 3 ] ||
+"$T/cpp_1" "$T/m.esk" "$T/data/$(grep -m1 "^image_" "$T/data/labels.csv" | cut -d, -f1)" || [ $? -eq 3 ] ||
   { echo "FAIL: loop snippet"; exit 1; }
 "$T/cpp_2" "$T/m.esk" | grep -q "IF p1" || { echo "FAIL: rules snippet"; exit 1; }
 for f in "$T"/python_*.py; do

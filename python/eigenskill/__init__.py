@@ -19,6 +19,7 @@ The simulated cell (MuJoCo, loaded on first use) reproduces the paper's experime
 from ._eigenskill import (  # noqa: F401
     BsplineController,
     Cell,
+    collect,
     DatasetError,
     Eigenspace,
     Error,

@@ -88,6 +88,7 @@ class SkillModel:
         folds: int = 5,
         input_weight: float = 1,
         roi: str = "",
+        resize: str = "",
         filter: str = "none",
         colour: bool = False,
         balance: bool = False,
@@ -160,8 +161,26 @@ class Cell:
     scenario: str
     spec: dict[str, Any]
     def collect(
-        self, folder: str, *, grid: Sequence[int] = (), samples: int = 0, range_scale: float = 1.0, with_ft: bool = True, seed: int = 1
+        self, folder: str, *, grid: Sequence[int] = (), samples: int = 0, range_scale: float = 1.0, with_ft: bool = True, seed: int = 1,
+        overwrite: bool = False, design: str = "auto", resume: bool = False
     ) -> int: ...
+
+def collect(
+    robot: Any,
+    folder: str,
+    *,
+    dof: Sequence[str],
+    range: Sequence[float],
+    grid: Sequence[int] = (),
+    samples: int = 0,
+    design: str = "auto",
+    seed: int = 1,
+    units: Sequence[str] = (),
+    inputs: Sequence[str] = (),
+    images: int = 1,
+    overwrite: bool = False,
+    resume: bool = False,
+) -> dict[str, Any]: ...
 
 def run_servo(
     model: SkillModel,

@@ -644,6 +644,36 @@ PYBIND11_MODULE(_eigenskill, mod) {
           "record a dataset by systematic perturbation around the goal (§4.2); returns the number of frames");
 
   mod.def(
+      "collect",
+      [](py::object robot, const std::string& folder, const std::vector<std::string>& dof, const std::vector<double>& range,
+         std::vector<int> grid, int samples, const std::string& design, std::uint64_t seed, std::vector<std::string> units,
+         std::vector<std::string> inputs, int images, bool overwrite, bool resume) {
+        CollectPlan plan;
+        for (const auto& a : pose_axes(dof)) plan.outputs.push_back(a.output), plan.units.push_back(a.unit);
+        if (!units.empty()) plan.units = std::move(units);
+        plan.range = Eigen::Map<const Eigen::VectorXd>(range.data(), static_cast<Eigen::Index>(range.size()));
+        plan.design.kind = design_kind_from_string(design);
+        plan.design.grid = std::move(grid), plan.design.samples = samples, plan.design.seed = seed;
+        plan.default_grid.assign(dof.size(), 7);
+        plan.image_columns.clear();
+        for (int i = 0; i < images; ++i) plan.image_columns.push_back(i ? "image" + std::to_string(i + 1) : "image");
+        plan.inputs = std::move(inputs);
+        plan.overwrite = overwrite, plan.resume = resume;
+        PyCell cell(robot);
+        const CollectReport r = collect(cell, plan, folder);
+        return py::dict(py::arg("frames") = r.frames, py::arg("taken") = r.taken, py::arg("resumed_from") = r.resumed_from,
+                        py::arg("goal_change") = r.goal_change);
+      },
+      py::arg("robot"), py::arg("folder"), py::kw_only(), py::arg("dof"), py::arg("range"),
+      py::arg("grid") = std::vector<int>(), py::arg("samples") = 0, py::arg("design") = "auto", py::arg("seed") = 1,
+      py::arg("units") = std::vector<std::string>(), py::arg("inputs") = std::vector<std::string>(), py::arg("images") = 1,
+      py::arg("overwrite") = false, py::arg("resume") = false,
+      "§4.2 on your robot (any object with sense() and move(correction), standing at the goal): moves it through "
+      "the design, records a frame and its label (the move back) at each pose, each synced before the next move; "
+      "returns it to the goal. resume=True continues an interrupted collection. Returns frames, taken, resumed_from, "
+      "goal_change (gray levels RMS between the goal frames before and after).");
+
+  mod.def(
       "run_servo",
       [](const SkillModel& m, py::object cell, std::optional<Eigen::VectorXd> tolerance, int max_steps, double gain,
          double stop_fraction, bool confirm, bool keep_frames) {

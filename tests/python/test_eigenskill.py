@@ -215,3 +215,37 @@ def test_the_cell_takes_more_axes_and_ranges():
         es.Cell("grasp", dof=["x", "q"])
     with pytest.raises(es.OptionError, match="one per axis"):
         es.Cell("grasp", dof=["x", "y"], range=[1])
+
+
+class PatternRobot:
+    """A robot in Python: its camera sees a pattern shifted by its pose; it logs its moves."""
+
+    def __init__(self):
+        self.at = np.zeros(2)
+        self.moves = []
+
+    def sense(self):
+        x, y = np.meshgrid(np.arange(32), np.arange(24))
+        img = 128 + 80 * np.sin(0.4 * x + 0.3 * self.at[0]) * np.cos(0.3 * y + 0.2 * self.at[1])
+        return {"images": [np.round(img).astype(np.uint8)]}["images"]
+
+    def move(self, c):
+        self.moves.append(np.array(c))
+        self.at = self.at + c
+
+
+def test_collect_drives_a_python_robot_and_labels_are_the_moves_back(tmp_path):
+    robot = PatternRobot()
+    r = es.collect(robot, str(tmp_path / "d"), dof=["x", "y"], range=[4, 2], design="sobol", samples=16, seed=3)
+    assert r["frames"] == 16 and r["taken"] == 16 and r["goal_change"] == 0
+    assert np.allclose(robot.at, 0)  # back at the goal
+    labels = [l for l in open(tmp_path / "d" / "labels.csv") if l.startswith("image_")]
+    poses = np.cumsum(robot.moves[:-1], axis=0)  # where the robot was at each frame
+    got = np.array([[float(v) for v in l.split(",")[1:3]] for l in labels])
+    assert np.allclose(got, -poses, atol=1e-12)
+    assert np.all(np.abs(poses) <= [4, 2])
+    again = es.collect(PatternRobot(), str(tmp_path / "d"), dof=["x", "y"], range=[4, 2], design="sobol", samples=16,
+                       seed=3, resume=True)
+    assert again["resumed_from"] == 16 and again["taken"] == 0
+    with pytest.raises(Exception, match="--resume"):
+        es.collect(PatternRobot(), str(tmp_path / "d"), dof=["x", "y"], range=[4, 2], samples=16)
