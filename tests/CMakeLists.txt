@@ -82,7 +82,11 @@ if(EIGENSKILL_PYTHON)
 endif()
 
 # collect --robot (issue 30): through the adapter equals sim collect; 20 interrupted collections resumed.
-foreach(case identity resume faults)
+set(collect_cases resume faults)
+if(EIGENSKILL_PYTHON)
+  list(APPEND collect_cases identity)  # the simulated cell behind the adapter is a Python program
+endif()
+foreach(case ${collect_cases})
   add_test(NAME collect.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/collect_test.py ${PROJECT_BINARY_DIR} ${case})
   set_tests_properties(collect.${case} PROPERTIES TIMEOUT 600)
 endforeach()
@@ -92,5 +96,7 @@ add_test(NAME examples.camera_adapter COMMAND /usr/bin/python3 ${CMAKE_CURRENT_S
 set_tests_properties(examples.camera_adapter PROPERTIES TIMEOUT 300)
 
 # docs/robot-adapter.md's five commands as written: collect → train → inspect → servo --dry-run → servo.
-add_test(NAME docs.robot_guide COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/guide_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-set_tests_properties(docs.robot_guide PROPERTIES TIMEOUT 600)
+if(EIGENSKILL_PYTHON)
+  add_test(NAME docs.robot_guide COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/guide_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(docs.robot_guide PROPERTIES TIMEOUT 600)
+endif()

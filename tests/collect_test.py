@@ -157,8 +157,9 @@ elif CASE == "resume":
         check(p.returncode != 0, f"rep {rep} ({fault}): an interrupted collection exited 0")
         # resume until done (a resume itself runs without faults)
         env = dict(ENV, FAKE_LOG=log, FAKE_DIR=T)
-        for _ in range(3):
-            r = collect(out, *design, "--resume", env=env, check=False)
+        for _ in range(3):  # (a signal that came before the first line was written leaves nothing to resume)
+            resume = ["--resume"] if os.path.exists(f"{out}/labels.csv") else []
+            r = collect(out, *design, *resume, env=env, check=False)
             if r.returncode == 0:
                 break
         check(r.returncode == 0, f"rep {rep} ({fault}): the resume failed: {r.stderr}")
