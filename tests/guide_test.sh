@@ -25,4 +25,6 @@ grep -q "would move" out.txt || { echo "FAIL: dry run"; exit 1; }
 line=$(grep "success .*/30" out.txt)
 ok=$(echo "$line" | sed -E 's/.*success ([0-9]+)\/30.*/\1/')
 [ "$ok" -ge 29 ] || { echo "FAIL: $line"; exit 1; }
+grep -q "^60 frames of grasp_check" out.txt || { echo "FAIL: the check set"; exit 1; }
+! grep -q "gap:" out.txt || { echo "FAIL: the model's stated figures do not hold on random poses: $(grep gap: out.txt)"; exit 1; }
 echo "ok: the five commands of docs/robot-adapter.md: $line (${SECONDS} s)"
