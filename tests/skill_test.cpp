@@ -739,3 +739,40 @@ TEST_F(Fixture, AModelCarriesItsResizeAndTakesTheCamerasFrame) {
   std::memcpy(&version, head + 8, 4);
   EXPECT_EQ(version, 3u);
 }
+
+TEST_F(Fixture, ACheckSetStatesTheFiguresTheModelKeepsOnIt) {
+  // trained on the grid, its figures stated from 60 frames at random poses it never saw: the
+  // validation RMS is the RMS of its predictions there, the false-refusal rate the share it refuses
+  const Dataset train = Dataset::open((*dir / "train").string());
+  make_dataset(*dir / "check", 60, 3, false);
+  const Dataset check = Dataset::open((*dir / "check").string());
+  SkillOptions o = options(ControllerKind::bspline);
+  set_skill_option(o, "projection", "float");
+  const SkillModel m = SkillModel::fit(train, check, o);
+  EXPECT_EQ(m.fit_summary().validation_frames, 60u);
+  EXPECT_EQ(m.fit_summary().validation_folds, 0);
+  EXPECT_EQ(m.novelty().check_frames, 60u);
+  Eigen::Vector3d sum2 = Eigen::Vector3d::Zero();
+  int refused = 0;
+  Prediction p = m.make_prediction();
+  const Eigen::MatrixXd y = check.numeric({"dx", "dy", "dth"});
+  for (std::size_t i = 0; i < check.size(); ++i) {
+    const PredictStatus s = m.predict(check.load_frame(i, {}), p);
+    refused += s == PredictStatus::unfamiliar_pattern;
+    sum2 += (p.action - y.row(static_cast<Eigen::Index>(i)).transpose()).cwiseAbs2();  // (a refused frame's action is still computed)
+  }
+  const Eigen::Vector3d rms = (sum2 / 60.0).cwiseSqrt();
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(m.fit_summary().validation_rms[j], rms[j], 1e-6 * rms[j]) << j;
+  EXPECT_DOUBLE_EQ(m.novelty().false_refusal, refused / 60.0);
+  EXPECT_LE(refused, 2);  // the 99th percentiles: at most one frame per test beyond its threshold
+  // kept by the model file (format 4), and a check set of other columns is refused
+  const auto path = (*dir / "checked.esk").string();
+  m.save(path);
+  const SkillModel back = SkillModel::load(path);
+  EXPECT_EQ(back.fit_summary().validation_frames, 60u);
+  EXPECT_EQ(back.novelty().check_frames, 60u);
+  EXPECT_EQ(back.fit_summary().validation_rms, m.fit_summary().validation_rms);
+  EXPECT_EQ(back.novelty().distance_threshold, m.novelty().distance_threshold);
+  make_dataset(*dir / "tiny", 5, 4, false);
+  EXPECT_THROW(SkillModel::fit(train, Dataset::open((*dir / "tiny").string()), o), DatasetError);
+}

@@ -140,6 +140,7 @@ struct Novelty {
   double distance_threshold = 0;  // … or the distance to the nearest training projection in it (0: test off)
   double false_refusal = 0;       // held-out training frames refused at these thresholds: the rate to expect on genuine frames
   int folds = 0;                  // cross-validation folds of the calibration (0: on the training frames themselves)
+  std::size_t check_frames = 0;   // > 0: the thresholds and false_refusal come from this many check frames instead
   Eigen::MatrixXd projections;    // k × N training projections (the distance test)
   Eigen::MatrixXd held_out;       // k × 2: each training frame's residual and distance with its fold held out
 };
@@ -204,6 +205,10 @@ struct FitSummary {
   Eigen::VectorXd training_rms;  // per output, on the training frames
   Eigen::VectorXd validation_rms;  // per output, k-fold cross-validation of the controller (empty: none)
   int validation_folds = 0;
+  // > 0: validation_rms was measured on this many check frames (poses off the training design, not
+  // trained on), the honest figure for new poses between the training poses (issue 29)
+  std::size_t validation_frames = 0;
+  std::string validation_source() const;  // "5-fold validation" or "validation on 150 check frames"
   // fixed-point projection measured against the float path on up to 200 training frames (-1: not
   // measured): the largest action change as a fraction of the output's range and of its validation
   // RMS, and the largest change of a novelty distance as a fraction of its threshold
@@ -238,6 +243,13 @@ class SkillModel {
   // Offline: trains the cascade from a dataset. Throws OptionError / DatasetError / Error with a
   // message naming the input and the fix.
   static SkillModel fit(const Dataset& data, const SkillOptions& options, const ProgressFn& progress = {});
+  // The same, stating its figures from `check`: frames at poses off the training design (e.g. a
+  // random design beside the grid), never trained on. The validation RMS is measured on them and
+  // the novelty thresholds calibrated on them (99th percentiles × unfamiliar_factor), so both
+  // describe new poses between the training poses — a grid's k-fold validation holds out grid
+  // points whose neighbours along a weakly seen axis stay in the fit, and says too little.
+  static SkillModel fit(const Dataset& data, const Dataset& check, const SkillOptions& options,
+                        const ProgressFn& progress = {});
 
   // Online: never throws, never allocates (after make_prediction()). A FrameView reads the
   // caller's buffers in place.
@@ -287,6 +299,8 @@ class SkillModel {
 
  private:
   friend class ModelFile;
+  static SkillModel fit_with(const Dataset& data, const Dataset* check, const SkillOptions& options,
+                             const ProgressFn& progress);
   SkillOptions options_;
   std::vector<std::string> image_columns_, output_units_;
   Preprocessor pre_;

@@ -67,6 +67,7 @@ class SkillModel:
         output_names: Optional[Sequence[str]] = None,
         input_names: Optional[Sequence[str]] = None,
         units: Optional[Sequence[str]] = None,
+        check: Optional[str] = None,  # a dataset of frames off the training design: states the figures (train --check)
         # the train command's options (eigenskill.option_table()), with its defaults:
         components: int = 5,
         controller: str = "bspline",

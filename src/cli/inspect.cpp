@@ -52,6 +52,7 @@ void run(const InspectArgs& a) {
     const auto& nv = m.novelty();
     j["novelty"] = {{"components", nv.components},
                     {"folds", nv.folds},
+                    {"check_frames", nv.check_frames},
                     {"residual_threshold", nv.residual_threshold},
                     {"distance_threshold", nv.distance_threshold},
                     {"false_refusal", nv.false_refusal},
@@ -119,7 +120,11 @@ void run(const InspectArgs& a) {
     fmt::print("novelty: refuse a frame farther than {:.4g} from the {}-eigenvector space or {:.4g} from every training "
                "projection in it\n",
                nv.residual_threshold, nv.components, nv.distance_threshold);
-    if (nv.folds)
+    if (nv.check_frames)
+      fmt::print("  calibrated on {} check frames off the training design ({} × their 99th percentile): {:.2f}% of them "
+                 "refused — the false-refusal rate to expect on genuine frames\n",
+                 nv.check_frames, m.options().unfamiliar_factor, 100 * nv.false_refusal);
+    else if (nv.folds)
       fmt::print("  calibrated on training frames held out by {}-fold cross-validation ({} × their 99th percentile): "
                  "{:.2f}% of them refused — the false-refusal rate to expect on genuine frames\n",
                  nv.folds, m.options().unfamiliar_factor, 100 * nv.false_refusal);

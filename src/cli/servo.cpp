@@ -62,10 +62,10 @@ void check_tolerance(const ServoArgs& a, const SkillModel& m, const Eigen::Vecto
     const auto& name = m.output_columns()[static_cast<std::size_t>(j)];
     const auto& unit = m.output_units()[static_cast<std::size_t>(j)];
     const std::string why = fmt::format(
-        "the tolerance for {} ({:.3g} {}) is below the model's expected error for it{} ({:.3g} {}, its {}-fold "
-        "validation RMS): a stop inside it may be false; loosen --tolerance, lower --stop-fraction (now {:g}) so the loop "
+        "the tolerance for {} ({:.3g} {}) is below the model's expected error for it{} ({:.3g} {}, its {} "
+        "RMS): a stop inside it may be false; loosen --tolerance, lower --stop-fraction (now {:g}) so the loop "
         "stops only on smaller predictions, or retrain with more frames",
-        name, tolerance[j], unit, where, expected[j], unit, near->fit_summary().validation_folds, a.stop_fraction);
+        name, tolerance[j], unit, where, expected[j], unit, near->fit_summary().validation_source(), a.stop_fraction);
     if (a.strict) throw UsageError("servo --strict: " + why);
     info("servo: warning: {}\n", why);
   }

@@ -10,7 +10,7 @@ namespace {
 // Every option of SkillModel::fit, from the library's table (the same names and defaults as
 // Python's SkillModel.fit): --components, --rate-decay, …
 struct TrainArgs {
-  std::string data, out;
+  std::string data, out, check;
   bool json_out = false;
   std::vector<std::pair<std::string, std::string>> given;  // (table name, text) as typed
   std::map<std::string, std::string> text;                 // storage CLI11 writes into
@@ -20,6 +20,10 @@ struct TrainArgs {
 void add_options(CLI::App* s, TrainArgs& a) {
   s->add_option("--data", a.data, "dataset folder (labels.csv + images) or a numeric CSV file")->required();
   s->add_option("--out", a.out, "model file to write")->required();
+  s->add_option("--check", a.check,
+                "a dataset of frames at poses off the training design, never trained on (e.g. collect --design random "
+                "--samples 100): the validation RMS is measured and the novelty thresholds calibrated on it, so the "
+                "model's figures hold between its training poses");
   for (const auto& o : skill_option_table()) {
     std::string flag = "--" + o.name;
     std::replace(flag.begin(), flag.end(), '_', '-');
@@ -51,7 +55,8 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
   // (the training data, its images)
   SkillModel::check_save_target(a.out);
   Progress bar("train");
-  const SkillModel m = SkillModel::fit(data, skill_options(a, cmd), bar.fn());
+  const SkillModel m = a.check.empty() ? SkillModel::fit(data, skill_options(a, cmd), bar.fn())
+                                        : SkillModel::fit(data, Dataset::open(a.check), skill_options(a, cmd), bar.fn());
   bar.done();
   m.save(a.out);
   const auto& s = m.fit_summary();
@@ -69,7 +74,8 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
                     {"residual_threshold", m.novelty().residual_threshold},
                     {"distance_threshold", m.novelty().distance_threshold},
                     {"false_refusal", m.novelty().false_refusal},
-                    {"folds", m.novelty().folds}};
+                    {"folds", m.novelty().folds},
+                    {"check_frames", m.novelty().check_frames}};
     j["pattern_size"] = m.eigenspace().dim();
     j["eigenspace_termination"] = to_string(s.eigenspace.termination);
     j["flat_components"] = s.flat_components;
@@ -80,6 +86,8 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
   if (s.validation_rms.size()) {
     j["validation_rms"] = to_json(s.validation_rms);
     j["validation_folds"] = s.validation_folds;
+    j["validation_frames"] = s.validation_frames;
+    j["validation_source"] = s.validation_source();
   }
   if (!s.candidates.empty()) {
     j["auto"] = nlohmann::json::array();
@@ -106,10 +114,12 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
   if (m.has_eigenspace()) {
     fmt::print("  eigenspace: {} of {} values, {}; explained variance {:.1f}%\n", m.components(),
                m.eigenspace().dim(), s.eigenspace.brief(), 100 * m.explained_variance());
-    fmt::print("  novelty: {} eigenvectors, calibrated on {}; {:.2f}% of held-out frames refused\n",
-               m.novelty().components,
-               m.novelty().folds ? std::to_string(m.novelty().folds) + "-fold held-out frames" : "the training frames",
-               100 * m.novelty().false_refusal);
+    const auto& nv = m.novelty();
+    fmt::print("  novelty: {} eigenvectors, calibrated on {}; {:.2f}% of them refused\n", nv.components,
+               nv.check_frames ? std::to_string(nv.check_frames) + " check frames"
+               : nv.folds      ? std::to_string(nv.folds) + "-fold held-out frames"
+                               : "the training frames",
+               100 * nv.false_refusal);
   }
   if (!s.candidates.empty()) {
     fmt::print("  auto: {} candidates by {}-fold validation error (Σ (RMS / output std)²):\n", s.candidates.size(),
@@ -124,7 +134,8 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
     const auto k = static_cast<Eigen::Index>(i);
     const std::string unit = m.output_units()[i].empty() ? "" : " " + m.output_units()[i];
     fmt::print("  {:<6} training RMS {:.4g}{}", m.output_columns()[i], s.training_rms[k], unit);
-    if (s.validation_rms.size()) fmt::print(", {}-fold validation RMS {:.4g}{} (expected on new frames)", s.validation_folds, s.validation_rms[k], unit);
+    if (s.validation_rms.size())
+      fmt::print(", {} RMS {:.4g}{} (expected on new frames)", s.validation_source(), s.validation_rms[k], unit);
     fmt::print("\n");
   }
   for (const auto& sc : m.scenarios()) {

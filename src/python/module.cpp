@@ -223,8 +223,13 @@ py::dict predict_batch(const SkillModel& m, py::handle images, const std::option
 SkillModel fit(py::object data, py::object images, py::object outputs, py::object inputs, py::object output_names,
                py::object input_names, py::object units, py::kwargs options) {
   SkillOptions o;
+  std::string check;  // a dataset folder of check frames (SkillModel::fit with check)
   for (auto [k, v] : options) {
     const std::string name = k.cast<std::string>();
+    if (name == "check") {
+      if (!v.is_none()) check = py::str(v).cast<std::string>();
+      continue;
+    }
     std::string text;
     if (py::isinstance<py::bool_>(v))
       text = v.cast<bool>() ? "true" : "false";
@@ -248,9 +253,15 @@ SkillModel fit(py::object data, py::object images, py::object outputs, py::objec
     if (!inputs.is_none()) o.inputs = inputs.cast<std::vector<std::string>>();
     if (!outputs.is_none()) o.outputs = outputs.cast<std::vector<std::string>>();
     const Dataset d = Dataset::open(py::str(data).cast<std::string>());
+    if (!check.empty()) {
+      const Dataset c = Dataset::open(check);
+      py::gil_scoped_release free;
+      return SkillModel::fit(d, c, o);
+    }
     py::gil_scoped_release free;
     return SkillModel::fit(d, o);
   }
+  if (!check.empty()) throw OptionError("check", "a check dataset goes with data= (a dataset folder), not with arrays");
   if (outputs.is_none()) throw OptionError("outputs", "give the motion values: an (N, q) array or a dict name → (N,) array");
   // outputs: (N, q) array or {name: (N,)}
   Eigen::MatrixXd Y;
@@ -321,6 +332,7 @@ py::dict summary_dict(const SkillModel& m) {
   d["training_rms"] = s.training_rms;
   d["validation_rms"] = s.validation_rms;
   d["validation_folds"] = s.validation_folds;
+  d["validation_frames"] = s.validation_frames;
   d["method"] = s.controller.method;
   d["termination"] = to_string(s.controller.termination);
   d["message"] = s.controller.message;

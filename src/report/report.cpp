@@ -117,6 +117,7 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
          {"training_rms", vec(s.training_rms)},
          {"validation_rms", vec(s.validation_rms)},
          {"validation_folds", s.validation_folds},
+         {"validation_frames", s.validation_frames},
          {"fit", s.controller.method + ": " + to_string(s.controller.termination) + " (" + s.controller.message + ")"}};
   if (m.has_eigenspace()) {
     const auto& e = m.eigenspace();
@@ -126,6 +127,7 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
     const auto& nv = m.novelty();
     j["novelty"] = {{"components", nv.components},
                     {"folds", nv.folds},
+                    {"check_frames", nv.check_frames},
                     {"residual_threshold", nv.residual_threshold},
                     {"distance_threshold", nv.distance_threshold},
                     {"false_refusal", nv.false_refusal}};

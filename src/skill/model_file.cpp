@@ -345,6 +345,10 @@ class ModelFile {
     w.kv("fit.iterations", s.controller.cg_iterations + s.controller.epochs);
     w.kv("fit.knots_moved", s.controller.knots_moved);
     w.kv("fit.validation_folds", s.validation_folds);
+    if (s.validation_frames) {  // format 4: the figures were measured on check frames
+      w.kv("fit.validation_frames", s.validation_frames);
+      w.version = 4;
+    }
     w.matrix("training_rms", s.training_rms);
     w.matrix("validation_rms", s.validation_rms);
     w.matrix("training_projections", m.train_P_);
@@ -353,6 +357,7 @@ class ModelFile {
     const auto& nv = m.novelty_;
     w.kv("novelty.components", nv.components);
     w.kv("novelty.folds", nv.folds);
+    if (nv.check_frames) w.kv("novelty.check_frames", nv.check_frames), w.version = 4;
     w.kv("novelty.residual_threshold", nv.residual_threshold);
     w.kv("novelty.distance_threshold", nv.distance_threshold);
     w.kv("novelty.false_refusal", nv.false_refusal);
@@ -503,6 +508,8 @@ class ModelFile {
       return;
     }
     nv.folds = static_cast<int>(r.integer("novelty.folds", 0, 100));
+    if (r.has("novelty.check_frames"))
+      nv.check_frames = static_cast<std::size_t>(r.integer("novelty.check_frames", 1, 1LL << 40));
     nv.residual_threshold = r.number_in("novelty.residual_threshold", 1e-300, 1e300);
     nv.distance_threshold = r.number_in("novelty.distance_threshold", 0, 1e300);
     nv.false_refusal = r.number_in("novelty.false_refusal", 0, 1);
@@ -602,7 +609,9 @@ class ModelFile {
     s.controller.knots_moved = static_cast<int>(r.integer("fit.knots_moved", 0, 1LL << 30));
     s.validation_folds = static_cast<int>(r.integer("fit.validation_folds", 0, 100));
     s.training_rms = r.vector<double>("training_rms", q);
-    s.validation_rms = r.vector<double>("validation_rms", s.validation_folds ? q : 0);
+    if (r.has("fit.validation_frames"))
+      s.validation_frames = static_cast<std::size_t>(r.integer("fit.validation_frames", 1, 1LL << 40));
+    s.validation_rms = r.vector<double>("validation_rms", s.validation_folds || s.validation_frames ? q : 0);
   }
 };
 

@@ -187,4 +187,25 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
   return nv;
 }
 
+void calibrate_novelty_on_check(Novelty& nv, const Eigen::VectorXd& r, const Eigen::MatrixXd& Pc, Index dim,
+                                const SkillOptions& opt) {
+  const Index m = Pc.rows();
+  if (m == 0) return;
+  const NearestTree tree(nv.projections);
+  Eigen::VectorXd d(m);
+  const Eigen::MatrixXf Q = Pc.cast<float>();
+  for (Index i = 0; i < m; ++i) {
+    const Eigen::VectorXf q = Q.row(i).transpose();
+    std::int64_t evaluations = 0;
+    d[i] = std::sqrt(tree.nearest2(q.data(), evaluations));
+  }
+  const double floor = 1e-3 * opt.preprocess.c * std::sqrt(static_cast<double>(dim));  // as calibrate_novelty's
+  nv.residual_threshold = opt.unfamiliar_factor * std::max(quantile({r.data(), r.data() + m}, kQuantile), floor);
+  nv.distance_threshold = opt.unfamiliar_factor * std::max(quantile({d.data(), d.data() + m}, kQuantile), floor);
+  Index refused = 0;
+  for (Index i = 0; i < m; ++i) refused += (r[i] > nv.residual_threshold || d[i] > nv.distance_threshold) ? 1 : 0;
+  nv.false_refusal = static_cast<double>(refused) / static_cast<double>(m);
+  nv.check_frames = static_cast<std::size_t>(m);
+}
+
 }  // namespace eigenskill::detail

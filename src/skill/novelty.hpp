@@ -24,6 +24,12 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
                           const std::function<Eigenspace(const std::vector<Eigen::Index>&)>& fit_fold,
                           const ProgressFn& progress);
 
+// Thresholds from check frames (poses off the training design, not trained on): their residuals and
+// projections (rows × N) against the training projections in nv; sets the thresholds, the false-
+// refusal rate measured on them and nv.check_frames. The 99th percentiles, as for held-out frames.
+void calibrate_novelty_on_check(Novelty& nv, const Eigen::VectorXd& residuals, const Eigen::MatrixXd& projections,
+                                Eigen::Index dim, const SkillOptions& opt);
+
 // The training projections as the distance test reads them: float (the online projection is
 // float already; beyond the float range they saturate), in blocks of kDistanceRows rows, each
 // block's N columns one after the other (column b·N + j: rows b·kDistanceRows … of column j), the

@@ -76,6 +76,11 @@ std::optional<OptionError> SkillOptions::check() const {
   return std::nullopt;
 }
 
+std::string FitSummary::validation_source() const {
+  if (validation_frames) return "validation on " + std::to_string(validation_frames) + " check frames";
+  return std::to_string(validation_folds) + "-fold validation";
+}
+
 std::string FitSummary::full() const {
   std::ostringstream o;
   o.precision(6);
@@ -86,7 +91,7 @@ std::string FitSummary::full() const {
   for (Index i = 0; i < training_rms.size(); ++i) o << " " << training_rms[i];
   o << "\n";
   if (validation_rms.size()) {
-    o << validation_folds << "-fold validation RMS";
+    o << validation_source() << " RMS";
     for (Index i = 0; i < validation_rms.size(); ++i) o << " " << validation_rms[i];
     o << "\n";
   }
@@ -464,6 +469,16 @@ void SkillModel::choose_projection(SkillModel& m, const Dataset& data, const Eig
 }
 
 SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, const ProgressFn& progress) {
+  return fit_with(data, nullptr, options, progress);
+}
+
+SkillModel SkillModel::fit(const Dataset& data, const Dataset& check, const SkillOptions& options,
+                           const ProgressFn& progress) {
+  return fit_with(data, &check, options, progress);
+}
+
+SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const SkillOptions& options,
+                                const ProgressFn& progress) {
   if (auto bad = options.check()) throw *bad;
   SkillModel m;
   m.options_ = options;
@@ -478,7 +493,16 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   std::uint64_t fp = fnv1a(1469598103934665603ull, Y.data(), static_cast<std::size_t>(Y.size()) * sizeof(double));
   fp = fnv1a(fp, values.data(), static_cast<std::size_t>(values.size()) * sizeof(double));
 
-  Eigen::MatrixXd P;
+  Eigen::MatrixXd P, Pc;  // the training frames' and the check frames' controller inputs
+  if (check) {
+    if (check->size() < 10)
+      throw DatasetError(check->root() + ": " + std::to_string(check->size()) +
+                         " check frames; a check set needs at least 10 (better 50-200) frames at poses off the design");
+    if (check->image_columns() != data.image_columns())
+      throw DatasetError(check->root() + ": the check frames' image columns differ from the training data's");
+  }
+  const Eigen::MatrixXd Yc = check ? check->numeric(opt.outputs) : Eigen::MatrixXd();
+  if (n == 0 && check) Pc = check->numeric(opt.inputs);
   if (n == 0) {  // no PCA: the numeric inputs are the controller's inputs
     if (!m.image_columns_.empty())
       throw OptionError("EigenspaceOptions.components",
@@ -536,6 +560,23 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
       return Eigenspace::fit_rows(X, rows, eo, gram);
     };
     m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, opt, fit_fold, progress);
+    if (check) {  // the check frames' projections and residuals; the thresholds from them
+      Pc.resize(static_cast<Index>(check->size()), m.eigenspace_.components());
+      Eigen::VectorXd residual(Pc.rows());
+      Eigen::VectorXf x(m.pre_.dim()), p(m.eigenspace_.components());
+      const Eigen::MatrixXd check_values = check->numeric(opt.inputs);
+      for (Index i = 0; i < Pc.rows(); ++i) {
+        PatternStatus s = PatternStatus::ok;
+        check->with_frame(static_cast<std::size_t>(i), opt.inputs, [&](const FrameView& f) {
+          s = m.pre_.apply(f, std::span<float>(x.data(), static_cast<std::size_t>(x.size())));
+        });
+        if (s != PatternStatus::ok)
+          throw DatasetError(check->root() + ": check row " + std::to_string(i + 1) + ": " + to_string(s));
+        residual[i] = m.eigenspace_.project(x.data(), p.data());
+        Pc.row(i) = p.cast<double>().transpose();
+      }
+      detail::calibrate_novelty_on_check(m.novelty_, residual, Pc, m.pre_.dim(), opt);
+    }
     m.novelty_rows_ = detail::distance_rows(m.novelty_.projections);
     P = m.novelty_.projections;  // all N columns: the controller takes the first n (auto_select may choose n)
     m.summary_.eigenspace = m.eigenspace_.summary();
@@ -545,17 +586,20 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
   ControllerFit fit;
   if (opt.auto_select) fit = auto_select(opt, P, Y, m.summary_, progress);
   if (n > 0) P = P.leftCols(opt.eigenspace.components).eval();
+  if (n > 0 && check) Pc = Pc.leftCols(opt.eigenspace.components).eval();
   if (!fit.controller) {
     if (progress) progress({"controller", 0, 1});
     fit.controller = fit_controller(opt, P, Y, fit.summary);
-    fit.validation_rms = cross_validate(opt, P, Y, *fit.controller, progress);
+    if (!check) fit.validation_rms = cross_validate(opt, P, Y, *fit.controller, progress);
   }
+  if (check) fit.validation_rms = rms_on(*fit.controller, Pc, Yc);  // measured where the promise is kept or not
   m.controller_ = std::move(fit.controller);
   m.summary_.controller = std::move(fit.summary);
   m.summary_.frames = static_cast<std::size_t>(k);
   m.summary_.training_rms = rms_on(*m.controller_, P, Y);
   m.summary_.validation_rms = std::move(fit.validation_rms);
-  m.summary_.validation_folds = m.summary_.validation_rms.size() ? opt.validation_folds : 0;
+  m.summary_.validation_folds = m.summary_.validation_rms.size() && !check ? opt.validation_folds : 0;
+  m.summary_.validation_frames = check ? check->size() : 0;
   m.summary_.flat_components = m.flat_components();
   choose_projection(m, data, Y);
   m.training_report_ = m.summary_.full();
@@ -579,7 +623,13 @@ SkillModel SkillModel::fit(const Dataset& data, const SkillOptions& options, con
     Scenario sc;
     sc.fraction = f;
     sc.half_width = f * extent;
-    sc.model = std::make_shared<const SkillModel>(SkillModel::fit(data.subset(rows), local));
+    std::vector<std::size_t> check_rows;  // the check frames in the scenario's range state its figures too
+    for (Index i = 0; i < Yc.rows(); ++i)
+      if ((Yc.row(i).transpose().cwiseAbs().array() <= f * extent.array() * (1 + 1e-9)).all())
+        check_rows.push_back(static_cast<std::size_t>(i));
+    const Dataset local_check = check_rows.size() >= 10 ? check->subset(check_rows) : Dataset();
+    sc.model = std::make_shared<const SkillModel>(
+        fit_with(data.subset(rows), check_rows.size() >= 10 ? &local_check : nullptr, local, {}));
     m.training_report_ += "scenario " + std::to_string(f) + ": " + std::to_string(rows.size()) + " frames\n" +
                           sc.model->training_report();
     m.scenarios_.push_back(std::move(sc));
