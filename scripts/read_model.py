@@ -15,7 +15,7 @@ def read_model(path):
     if data[:8] != b"ESKMODEL":
         raise ValueError("not an eigenskill model")
     version, tag, header_len = struct.unpack_from("<IIQ", data, 8)
-    if tag != 0x01020304 or version not in (1, 2, 3):
+    if tag != 0x01020304 or version not in (1, 2, 3, 4):
         raise ValueError(f"unsupported version {version} or byte order")
     (crc,) = struct.unpack_from("<I", data, len(data) - 4)
     if zlib.crc32(data[:-4]) & 0xFFFFFFFF != crc:
