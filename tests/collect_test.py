@@ -174,8 +174,9 @@ elif CASE == "resume":
             time.sleep(0.05)
         check(not any(alive(q) for q in pids), f"rep {rep} ({fault}): an adapter outlived its session: {pids}")
         # an orderly stop (Ctrl-C, an error answer) returns the robot to the goal before it ends
-        if fault in ("sigint", "error"):
-            first = lines[:lines.index(next(l for l in lines[1:] if l.startswith("pid ")))]
+        starts = [i for i, l in enumerate(lines) if l.startswith("pid ")]
+        if fault in ("sigint", "error") and len(starts) > 1:  # (a signal before the adapter started moved nothing)
+            first = lines[:starts[1]]
             poses = [l for l in first if l.startswith("pose ")]
             check(poses and all(abs(float(v)) < 1e-9 for v in poses[-1].split()[1:]),
                   f"rep {rep} ({fault}): the robot was not moved back to the goal: {poses[-1:] or 'no move'}")

@@ -773,6 +773,17 @@ TEST_F(Fixture, ACheckSetStatesTheFiguresTheModelKeepsOnIt) {
   EXPECT_EQ(back.novelty().check_frames, 60u);
   EXPECT_EQ(back.fit_summary().validation_rms, m.fit_summary().validation_rms);
   EXPECT_EQ(back.novelty().distance_threshold, m.novelty().distance_threshold);
+  // --auto with a check set chooses by the error on it: the chosen candidate's is the least score
+  SkillOptions a = o;
+  a.auto_select = true;
+  const SkillModel chosen = SkillModel::fit(train, check, a);
+  const auto& cands = chosen.fit_summary().candidates;
+  ASSERT_FALSE(cands.empty());
+  for (const auto& c : cands) {
+    if (!c.chosen) continue;
+    for (const auto& other : cands) EXPECT_LE(c.score, other.score);
+    EXPECT_EQ(c.validation_rms, chosen.fit_summary().validation_rms);  // measured on the check frames
+  }
   make_dataset(*dir / "tiny", 5, 4, false);
   EXPECT_THROW(SkillModel::fit(train, Dataset::open((*dir / "tiny").string()), o), DatasetError);
 }
