@@ -63,7 +63,7 @@ add_library(eigenskill_objects OBJECT
   src/bspline/knot_adaptation.cpp src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp src/skill/crc32.cpp
   src/skill/options_table.cpp src/skill/novelty.cpp src/skill/nearest.cpp src/skill/projection.cpp src/skill/int8_dot.cpp
-  src/servo/servo.cpp)
+  src/servo/servo.cpp src/servo/frame_files.cpp src/servo/robot_program.cpp)
 target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(eigenskill_objects PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES})
@@ -132,7 +132,7 @@ target_link_libraries(eigenskill_report PUBLIC eigenskill)
 # ---- the command
 add_executable(eigenskill_cli
   src/cli/main.cpp src/cli/common.cpp src/cli/sim.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
-  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/robot.cpp src/cli/collect.cpp)
+  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/collect.cpp)
 # No RUNPATH at all: the command loads no shared library of ours. (CMake's computed build RUNPATH
 # for these targets held empty entries, i.e. the current folder: every start searched it first,
 # and a library planted there would have been loaded.)

@@ -115,7 +115,7 @@ TEST(Collect, LabelsAreTheMovesBackAndTheRobotEndsAtTheGoal) {
   CollectPlan plan;
   plan.outputs = {"dx", "dy"};
   plan.units = {"mm", "mm"};
-  plan.range = Eigen::Vector2d(4, 2);
+  plan.range = (Eigen::VectorXd(2) << 4, 2).finished();  // not a Vector2d: GCC 12 warns falsely (-Warray-bounds) with AVX-512
   plan.design.grid = {3, 2};
   plan.inputs = {"s"};
   Recorder robot;

@@ -29,6 +29,7 @@ from ._eigenskill import (  # noqa: F401
     NumericalError,
     OptionError,
     Prediction,
+    RobotProgram,
     SimError,
     SkillModel,
     __version__,

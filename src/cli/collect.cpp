@@ -1,7 +1,7 @@
 // eigenskill collect --robot CMD: the offline phase on a real robot (§4.2, §7) through the line
 // protocol of docs/robot-adapter.md — the code path `sim collect` takes with the simulated cell.
 #include "design_args.hpp"
-#include "robot.hpp"
+#include "eigenskill/robot_program.hpp"
 
 namespace eigenskill::cli {
 namespace {
@@ -32,7 +32,7 @@ void run(const CollectArgs& a) {
   Progress bar("collect");
   CollectReport r;
   try {  // from here on a failure is the session's (exit 4): the frames taken are kept for --resume
-    RobotAdapter robot(a.robot, RobotGreeting{"collect", plan.outputs, plan.units, {}, 0}, a.robot_timeout);
+    RobotProgram robot(a.robot, RobotGreeting{"collect", plan.outputs, plan.units, {}, 0}, a.robot_timeout);
     plan.image_columns.clear();
     for (std::size_t i = 0; i < robot.images(); ++i) plan.image_columns.push_back(i ? "image" + std::to_string(i + 1) : "image");
     plan.inputs = robot.inputs();
@@ -48,7 +48,7 @@ void run(const CollectArgs& a) {
           if (!first) first = done;  // the time left counts this run's frames only
           bar.update(done - first + 1, all - first + 1, fmt::format("frame {}/{}", done, all));
         },
-        RobotAdapter::interrupted);
+        RobotProgram::interrupted);
   } catch (const Error& e) {
     bar.done();
     fmt::print(stderr, "eigenskill collect: {}\n", e.what());

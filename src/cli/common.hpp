@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "../util/json_text.hpp"
+#include "eigenskill/frame_files.hpp"
 #include "eigenskill/skill.hpp"
 
 namespace eigenskill::cli {
@@ -63,16 +64,6 @@ inline nlohmann::json to_json(const Eigen::VectorXd& v) { return std::vector<dou
 // One frame's prediction as `predict --json` and `serve` print it.
 nlohmann::ordered_json prediction_json(const SkillModel& m, const Prediction& p);  // outputs in the model's order
 
-// The image files of one frame, read for model m: the count is checked before any file is opened
-// and each header against the size the model takes before a pixel is decoded (review 2: eight
-// paths to an 8192×8192 PNG once took 1.6 GB before the count was checked). A wrong count throws
-// UsageError; a file that cannot be read or decoded, ImageError. A header of another size or
-// colour than the model takes sets frame.status (the frame is bad_input) and returns the reason
-// naming both sizes; else "" with frame.images filled.
-std::string read_frame_images(const SkillModel& m, const std::vector<std::string>& paths, Frame& frame);
-// The same for image files held in memory (serve's inline images), named for messages.
-std::string decode_frame_images(const SkillModel& m, const std::vector<std::vector<std::uint8_t>>& files,
-                                const std::vector<std::string>& names, Frame& frame);
 // The answer for a frame that was not predicted because read_frame_images refused it.
 nlohmann::ordered_json refusal_json(const SkillModel& m, PatternStatus status, const std::string& reason);
 // The process exit code for a set of statuses: refusals give kExitRefused.

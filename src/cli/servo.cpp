@@ -9,7 +9,7 @@
 
 #include "cell_args.hpp"
 #include "eigenskill/experiments.hpp"
-#include "robot.hpp"
+#include "eigenskill/robot_program.hpp"
 
 namespace eigenskill::cli {
 namespace fs = std::filesystem;
@@ -131,7 +131,7 @@ std::vector<experiments::TrialSummary> with_robot(const ServoArgs& a, const Skil
   std::vector<experiments::TrialSummary> trials;
   // every finished trial is kept (and its trace written) whatever happens to the robot program later
   try {
-    RobotAdapter robot(a.robot, m, a.robot_timeout);
+    RobotProgram robot(a.robot, m, a.robot_timeout);
     const int n = a.trials ? a.trials : 1;
     for (int i = 0; i < n; ++i) {
       robot.start(i);

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "eigenskill/robot_program.hpp"
 #include "eigenskill/servo.hpp"
 #include "eigenskill/sim.hpp"
 #include "eigenskill/skill.hpp"
@@ -351,6 +352,15 @@ sim::ScenarioCell& cell_of(py::handle self) {
   return self.cast<sim::ScenarioCell&>();
 }
 
+// A robot program behind a Python RobotProgram, checked to exist as Cell is (cell_of).
+RobotProgram& program_of(py::handle self) {
+  if (!py::isinstance<RobotProgram>(self)) throw OptionError("robot", "not an eigenskill.RobotProgram");
+  auto* inst = reinterpret_cast<py::detail::instance*>(self.ptr());
+  if (!inst->get_value_and_holder().holder_constructed())
+    throw Error("this RobotProgram was never started: use eigenskill.RobotProgram(command, ...)");
+  return self.cast<RobotProgram&>();
+}
+
 // ---- a robot written in Python: any object with sense() and move(correction)
 class PyCell final : public Cell, public GroundTruth {
  public:
@@ -655,6 +665,33 @@ PYBIND11_MODULE(_eigenskill, mod) {
           py::arg("design") = "auto", py::arg("resume") = false,
           "record a dataset by systematic perturbation around the goal (§4.2); returns the number of frames");
 
+  py::class_<RobotProgram>(mod, "RobotProgram",
+                           "a robot behind the line protocol of docs/robot-adapter.md: the program is started through "
+                           "/bin/sh -c, greeted, asked to sense and move; it runs in a process group of its own and is "
+                           "stopped (SIGTERM, then SIGKILL) when this object goes or close() is called")
+      .def(py::init([](const std::string& command, const SkillModel* model, std::vector<std::string> dof,
+                       std::vector<std::string> units, double timeout) {
+             if (model) return std::make_unique<RobotProgram>(command, *model, timeout);
+             RobotGreeting g;
+             g.mode = "collect";
+             for (const auto& a : pose_axes(dof)) g.outputs.push_back(a.output), g.units.push_back(a.unit);
+             if (!units.empty()) g.units = std::move(units);
+             return std::make_unique<RobotProgram>(command, g, timeout);
+           }),
+           py::arg("command"), py::kw_only(), py::arg("model") = nullptr, py::arg("dof") = std::vector<std::string>(),
+           py::arg("units") = std::vector<std::string>(), py::arg("timeout") = 30.0, py::keep_alive<1, 3>(),
+           "model=: a servo session for that model (its frames checked against it); dof=: a collect session")
+      .def("close", [](py::handle self) { program_of(self).close(); }, "quit the program and stop its process group")
+      .def("start", [](py::handle self, int trial) { program_of(self).start(trial); }, py::arg("trial"),
+           "servo: the robot sets up trial N ('start N' → 'ok')")
+      .def("goal", [](py::handle self) { program_of(self).goal(); }, "the robot stands at the goal ('goal' → 'ok')")
+      .def("sense", [](py::handle self) { return program_of(self).sense(); })
+      .def("move", [](py::handle self, const Eigen::VectorXd& c) { program_of(self).move(c); }, py::arg("correction"))
+      .def_property_readonly("version", [](py::handle self) { return program_of(self).version(); })
+      .def_property_readonly("images", [](py::handle self) { return program_of(self).images(); })
+      .def_property_readonly("inputs", [](py::handle self) { return program_of(self).inputs(); })
+      .def_property_readonly("knows_truth", [](py::handle self) { return program_of(self).knows_truth(); });
+
   mod.def(
       "collect",
       [](py::object robot, const std::string& folder, const std::vector<std::string>& dof, const std::vector<double>& range,
@@ -671,8 +708,20 @@ PYBIND11_MODULE(_eigenskill, mod) {
         for (int i = 0; i < images; ++i) plan.image_columns.push_back(i ? "image" + std::to_string(i + 1) : "image");
         plan.inputs = std::move(inputs);
         plan.overwrite = overwrite, plan.resume = resume;
-        PyCell cell(robot);
-        const CollectReport r = collect(cell, plan, folder);
+        PyCell py_robot(robot);
+        Cell* cell = &py_robot;
+        if (py::isinstance<RobotProgram>(robot)) {  // its hello said what each frame holds
+          auto& program = program_of(robot);
+          plan.image_columns.clear();
+          for (std::size_t i = 0; i < program.images(); ++i)
+            plan.image_columns.push_back(i ? "image" + std::to_string(i + 1) : "image");
+          plan.inputs = program.inputs();
+          for (std::size_t i = 0; i < program.input_units().size(); ++i)
+            plan.input_units[plan.inputs[i]] = program.input_units()[i];
+          program.goal();
+          cell = &program;
+        }
+        const CollectReport r = collect(*cell, plan, folder);
         return py::dict(py::arg("frames") = r.frames, py::arg("taken") = r.taken, py::arg("resumed_from") = r.resumed_from,
                         py::arg("goal_change") = r.goal_change);
       },
@@ -695,6 +744,12 @@ PYBIND11_MODULE(_eigenskill, mod) {
           auto& c = cell_of(cell);
           o.tolerance = tolerance.value_or(c.spec().tolerance);
           return servo_dict(run_servo(m, c, o, &c));
+        }
+        if (py::isinstance<RobotProgram>(cell)) {  // a program of the line protocol: its frames checked against m
+          auto& r = program_of(cell);
+          if (!tolerance) throw OptionError("tolerance", "give the tolerance per output for a robot");
+          o.tolerance = *tolerance;
+          return servo_dict(run_servo(m, r, o, r.knows_truth() ? &r : nullptr));
         }
         PyCell c(cell);
         if (!tolerance) throw OptionError("tolerance", "give the tolerance per output for a robot of your own");

@@ -249,3 +249,52 @@ def test_collect_drives_a_python_robot_and_labels_are_the_moves_back(tmp_path):
     assert again["resumed_from"] == 16 and again["taken"] == 0
     with pytest.raises(Exception, match="--resume"):
         es.collect(PatternRobot(), str(tmp_path / "d"), dof=["x", "y"], range=[4, 2], samples=16)
+
+
+FAKE_ROBOT = r'''
+import os, sys
+import numpy as np
+d = None; n = 0; folder = sys.argv[1]
+def reply(s):
+    sys.stdout.write(s + "\n"); sys.stdout.flush()
+for line in sys.stdin:
+    w = line.split()
+    if not w: continue
+    if w[0] == "hello":
+        d = np.zeros(len(dict(x.split("=", 1) for x in w[3:] if "=" in x)["outputs"].split(",")))
+        reply("hello 2 images=1 truth")
+    elif w[0] in ("goal", "start"):
+        d[:] = 0 if w[0] == "goal" else [1.5, -1.0]; reply("ok")
+    elif w[0] == "move":
+        d += np.array([float(v) for v in w[1:]]); reply("done")
+    elif w[0] == "truth":
+        reply("truth " + " ".join(repr(float(v)) for v in d))
+    elif w[0] == "sense":
+        n += 1
+        x, y = np.meshgrid(np.arange(32), np.arange(24))
+        img = np.round(128 + 80 * np.sin(0.4 * x + 0.3 * d[0]) * np.cos(0.3 * y + 0.2 * d[1])).astype(np.uint8)
+        path = os.path.join(folder, f"f{n % 3}.pgm")
+        open(path, "wb").write(b"P5\n32 24\n255\n" + img.tobytes())
+        reply("frame " + path)
+    elif w[0] == "quit":
+        break
+'''
+
+
+def test_a_robot_program_collects_and_servos_from_python(tmp_path):
+    script = tmp_path / "robot.py"
+    script.write_text(FAKE_ROBOT)
+    cmd = f"/usr/bin/python3 {script} {tmp_path}"
+    robot = es.RobotProgram(cmd, dof=["x", "y"])
+    assert robot.version == 2 and robot.images == 1 and robot.inputs == []
+    r = es.collect(robot, str(tmp_path / "d"), dof=["x", "y"], range=[4, 3], grid=[7, 7])
+    robot.close()
+    assert r["frames"] == 49 and r["goal_change"] == 0
+    model = es.SkillModel.fit(str(tmp_path / "d"), components=3, basis=[7, 7, 5], controller="knn")
+    program = es.RobotProgram(cmd, model=model)
+    assert program.knows_truth
+    program.start(0)  # the fake robot starts 1.5, -1.0 away
+    out = es.run_servo(model, program, tolerance=[0.5, 0.5], max_steps=8)
+    assert out["converged"] and np.all(np.abs(out["true_error"]) <= 0.5), out
+    with pytest.raises(Exception, match="never started"):
+        es.RobotProgram.__new__(es.RobotProgram).sense()

@@ -1,4 +1,5 @@
-#include "robot.hpp"
+// The robot program (robot_program.hpp, docs/robot-adapter.md).
+#include "eigenskill/robot_program.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -13,11 +14,11 @@
 #include <cstring>
 
 #include "../util/text.hpp"
-#include "common.hpp"
+#include "eigenskill/frame_files.hpp"
 
 extern char** environ;
 
-namespace eigenskill::cli {
+namespace eigenskill {
 namespace {
 using Clock = std::chrono::steady_clock;
 constexpr double kGraceSeconds = 2;  // after quit, and again after SIGTERM
@@ -48,15 +49,15 @@ bool reaped(pid_t pid, double seconds) {
 bool group_alive(pid_t pgid) { return ::kill(-pgid, 0) == 0 || errno == EPERM; }
 }  // namespace
 
-RobotAdapter::RobotAdapter(const std::string& command, const SkillModel& model, double timeout)
-    : RobotAdapter(command,
+RobotProgram::RobotProgram(const std::string& command, const SkillModel& model, double timeout)
+    : RobotProgram(command,
                    RobotGreeting{"servo", model.output_columns(), model.output_units(), model.input_columns(),
                                  model.image_columns().size()},
                    timeout) {
   model_ = &model;
 }
 
-RobotAdapter::RobotAdapter(const std::string& command, const RobotGreeting& greeting, double timeout)
+RobotProgram::RobotProgram(const std::string& command, const RobotGreeting& greeting, double timeout)
     : timeout_(timeout), graceful_(greeting.mode == "collect"), outputs_(greeting.outputs.size()),
       images_(greeting.images), command_(command) {
   int in[2], out[2];
@@ -86,8 +87,9 @@ RobotAdapter::RobotAdapter(const std::string& command, const RobotGreeting& gree
   g_interrupted = 0;
   struct sigaction sa{};
   sa.sa_handler = on_interrupt;  // no SA_RESTART: poll returns EINTR and the session ends
-  ::sigaction(SIGINT, &sa, nullptr);
-  ::sigaction(SIGTERM, &sa, nullptr);
+  ::sigaction(SIGINT, &sa, &saved_int_);
+  ::sigaction(SIGTERM, &sa, &saved_term_);
+  handlers_ = true;
   try {  // a constructor that throws runs no destructor: the program must not be left running
     greet(greeting);
   } catch (...) {
@@ -97,7 +99,7 @@ RobotAdapter::RobotAdapter(const std::string& command, const RobotGreeting& gree
 }
 
 // hello eigenskill-robot 2 mode=M outputs=… units=… [images=N inputs=…] → hello [2] [abilities] [key=value …]
-void RobotAdapter::greet(const RobotGreeting& g) {
+void RobotProgram::greet(const RobotGreeting& g) {
   std::string request = "hello eigenskill-robot " + std::to_string(kProtocol) + " mode=" + g.mode +
                         " outputs=" + util::join(g.outputs) + " units=" + util::join(g.units);
   if (g.mode == "servo") request += " images=" + std::to_string(g.images) + " inputs=" + util::join(g.inputs);
@@ -116,7 +118,9 @@ void RobotAdapter::greet(const RobotGreeting& g) {
       fail("said images=" + value + " in its hello; give the number of images each frame has (0.." +
            std::to_string(kMaxFrameImages) + ")");
     if (key == "images") images_ = static_cast<std::size_t>(v);
-    if (key == "inputs") inputs_ = split_names(value);
+    if (key == "inputs")
+      for (auto& name : util::split(value))
+        if (!name.empty()) inputs_.push_back(std::move(name));
     if (key == "input_units") input_units_ = util::split(value);
   }
   if (g.mode == "collect") {
@@ -129,12 +133,12 @@ void RobotAdapter::greet(const RobotGreeting& g) {
   }
 }
 
-bool RobotAdapter::interrupted() { return g_interrupted > 0; }
+bool RobotProgram::interrupted() { return g_interrupted > 0; }
 
-RobotAdapter::~RobotAdapter() { stop(); }
+RobotProgram::~RobotProgram() { stop(); }
 
 // quit, then the group's grace period, SIGTERM, another, SIGKILL.
-void RobotAdapter::stop() noexcept {
+void RobotProgram::stop() noexcept {
   if (to_ >= 0) {
     const std::string quit = "quit\n";  // best effort: the pipe is non-blocking
     [[maybe_unused]] const ssize_t n = ::write(to_, quit.data(), quit.size());
@@ -158,17 +162,20 @@ void RobotAdapter::stop() noexcept {
     if (!exited) ::waitpid(pid_, nullptr, 0);
   }
   to_ = from_ = pid_ = -1;
-  ::signal(SIGINT, SIG_DFL);
-  ::signal(SIGTERM, SIG_DFL);
+  if (handlers_) {
+    ::sigaction(SIGINT, &saved_int_, nullptr);
+    ::sigaction(SIGTERM, &saved_term_, nullptr);
+    handlers_ = false;
+  }
 }
 
-void RobotAdapter::fail(const std::string& why) const { throw Error("robot '" + command_ + "': " + why); }
-void RobotAdapter::lost(const std::string& why) const {
+void RobotProgram::fail(const std::string& why) const { throw Error("robot '" + command_ + "': " + why); }
+void RobotProgram::lost(const std::string& why) const {
   broken_ = true;
   fail(why);
 }
 
-void RobotAdapter::send(const std::string& line, double seconds) const {
+void RobotProgram::send(const std::string& line, double seconds) const {
   const auto deadline = after(seconds);
   for (std::size_t done = 0; done < line.size();) {
     if (g_interrupted > (graceful_ ? 1 : 0)) lost("interrupted (SIGINT or SIGTERM)");
@@ -187,7 +194,7 @@ void RobotAdapter::send(const std::string& line, double seconds) const {
   }
 }
 
-std::string RobotAdapter::ask(const std::string& request) const {
+std::string RobotProgram::ask(const std::string& request) const {
   if (broken_) fail("the session was lost by an earlier failure; '" + request + "' was not sent");
   const auto deadline = after(timeout_);
   send(request + "\n", timeout_);
@@ -215,17 +222,17 @@ std::string RobotAdapter::ask(const std::string& request) const {
   }
 }
 
-void RobotAdapter::start(int trial) {
+void RobotProgram::start(int trial) {
   const std::string a = ask("start " + std::to_string(trial));
   if (a != "ok") throw Error("robot '" + command_ + "': answered '" + a + "' to start (expected ok)");
 }
 
-void RobotAdapter::goal() {
+void RobotProgram::goal() {
   const std::string a = ask("goal");
   if (a != "ok") throw Error("robot '" + command_ + "': answered '" + a + "' to goal (expected ok)");
 }
 
-Frame RobotAdapter::sense() {
+Frame RobotProgram::sense() {
   const std::string a = ask("sense");
   const auto words = util::split(a, ' ');
   if (words.empty() || words[0] != "frame") throw Error("robot '" + command_ + "': answered '" + a + "' to sense (expected frame …)");
@@ -234,7 +241,12 @@ Frame RobotAdapter::sense() {
   for (std::size_t i = 1; i < words.size(); ++i) {
     if (words[i].empty()) continue;
     if (words[i] == "values") {
-      if (i + 1 < words.size()) f.values = split_numbers(words[++i], "robot values");
+      if (i + 1 < words.size())
+        for (const auto& v : util::split(words[++i])) {
+          double x = 0;
+          if (!util::parse_double(v, x)) fail("sent the value '" + v + "', not a number");
+          f.values.push_back(x);
+        }
       continue;
     }
     paths.push_back(words[i]);
@@ -261,7 +273,7 @@ Frame RobotAdapter::sense() {
   return f;
 }
 
-void RobotAdapter::move(const Eigen::VectorXd& c) {
+void RobotProgram::move(const Eigen::VectorXd& c) {
   if (!c.allFinite()) fail("refused to send a move with NaN or Inf (a damaged model?)");
   std::string request = "move";
   char num[32];
@@ -273,7 +285,7 @@ void RobotAdapter::move(const Eigen::VectorXd& c) {
   if (a != "done") throw Error("robot '" + command_ + "': answered '" + a + "' to move (expected done)");
 }
 
-std::optional<bool> RobotAdapter::confirm() {
+std::optional<bool> RobotProgram::confirm() {
   if (!confirm_) return std::nullopt;
   const std::string a = ask("confirm");
   if (a == "yes") return true;
@@ -281,7 +293,7 @@ std::optional<bool> RobotAdapter::confirm() {
   throw Error("robot '" + command_ + "': answered '" + a + "' to confirm (expected yes or no)");
 }
 
-Eigen::VectorXd RobotAdapter::pose_error() const {
+Eigen::VectorXd RobotProgram::pose_error() const {
   const std::string a = ask("truth");
   const auto words = util::split(a, ' ');
   if (words.empty() || words[0] != "truth" || words.size() != outputs_ + 1)
@@ -294,4 +306,4 @@ Eigen::VectorXd RobotAdapter::pose_error() const {
   return e;
 }
 
-}  // namespace eigenskill::cli
+}  // namespace eigenskill

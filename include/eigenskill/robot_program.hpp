@@ -1,16 +1,20 @@
-// Internal to the command: a robot behind a line protocol (docs/robot-adapter.md). eigenskill
-// runs the user's program CMD and asks it to sense and to move; that is all the servo loop needs.
+// eigenskill/robot_program.hpp — a robot behind the line protocol of docs/robot-adapter.md: the
+// user's program CMD is started and asked to sense and to move, which is all the servo loop
+// (servo.hpp) and a collection (collect.hpp) need. `eigenskill collect|servo --robot CMD` use it;
+// so can any C++ or Python program.
 #pragma once
 
+#include <signal.h>
 #include <sys/types.h>
 
 #include <string>
 #include <vector>
 
 #include "eigenskill/cell.hpp"
+#include "eigenskill/image.hpp"
 #include "eigenskill/skill.hpp"
 
-namespace eigenskill::cli {
+namespace eigenskill {
 
 // What eigenskill tells the program in its hello (protocol 2): the session's kind, the axes it
 // moves and, in a servo session, what the model takes.
@@ -25,17 +29,18 @@ struct RobotGreeting {
 // Every write has the same deadline as a read, and a failed write ends the session. After a
 // timeout, a lost pipe or an interrupt in the middle of an exchange the line is out of step: every
 // later request fails at once (an answer `error …` leaves it in step).
-class RobotAdapter final : public Cell, public GroundTruth {
+class RobotProgram final : public Cell, public GroundTruth {
  public:
   static constexpr int kProtocol = 2;
   // Starts `/bin/sh -c command` and greets it with the model's outputs, units and inputs.
-  RobotAdapter(const std::string& command, const SkillModel& model, double timeout_seconds);
+  RobotProgram(const std::string& command, const SkillModel& model, double timeout_seconds);
   // A collect session: the program states the images and inputs it senses in its hello answer.
-  RobotAdapter(const std::string& command, const RobotGreeting& greeting, double timeout_seconds);
-  ~RobotAdapter() override;
-  RobotAdapter(const RobotAdapter&) = delete;
-  RobotAdapter& operator=(const RobotAdapter&) = delete;
+  RobotProgram(const std::string& command, const RobotGreeting& greeting, double timeout_seconds);
+  ~RobotProgram() override;
+  RobotProgram(const RobotProgram&) = delete;
+  RobotProgram& operator=(const RobotProgram&) = delete;
 
+  void close() noexcept { stop(); }  // quit, then the group's grace period (the destructor does it too)
   void start(int trial);  // the robot sets up a trial ("start N" → "ok")
   void goal();            // protocol 2: the robot stands at the goal ("goal" → "ok"; a real robot may wait for the operator)
   Frame sense() override;
@@ -74,7 +79,9 @@ class RobotAdapter final : public Cell, public GroundTruth {
   std::size_t outputs_ = 0, images_ = 0;
   std::vector<std::string> inputs_, input_units_;
   std::vector<ImageShape> shapes_;  // collect: the first frame's image shapes
+  struct sigaction saved_int_{}, saved_term_{};  // the caller's handlers (Python's KeyboardInterrupt), put back by stop()
+  bool handlers_ = false;
   std::string command_;
 };
 
-}  // namespace eigenskill::cli
+}  // namespace eigenskill
