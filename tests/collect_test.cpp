@@ -78,6 +78,10 @@ TEST(Design, GridOrderRandomSeedsAndRefusals) {
     d.samples = 0;
     EXPECT_THROW(d.poses(r), OptionError);  // a random or Sobol design needs its size
   }
+  Design huge;  // finite range and scale whose product overflows: refused before any move
+  huge.grid = {2, 2, 2};
+  huge.range_scale = 10;
+  EXPECT_THROW(huge.poses(Eigen::Vector3d(1e308, 1, 1)), OptionError);
   Design bad;
   bad.grid = {7, 7};
   EXPECT_THROW(bad.poses(r), OptionError);  // one count per axis

@@ -250,6 +250,10 @@ std::vector<Eigen::VectorXd> Design::poses(const Eigen::VectorXd& range, const s
   }
   for (const auto& m : more_grids) add_grid(poses, m.counts, range * m.range_scale);
   if (poses.size() > kMaxPoses) throw OptionError("Design.grid", "more than 10,000,000 poses");
+  // a range and a scale each finite can still overflow together: no pose may be a move to infinity
+  for (const auto& p : poses)
+    if (!p.allFinite())
+      throw OptionError("Design.range_scale", "the range × its scale is not finite (overflow); give a smaller range");
   return poses;
 }
 
