@@ -12,28 +12,19 @@
 namespace eigenskill::sim {
 
 namespace {
-// One displacement axis of the cell: its name, output column, unit, training range, tolerance,
-// default grid count and where it goes in the hand pose (x y z [m], roll pitch yaw [rad]).
-struct Axis {
-  const char* name;
-  const char* output;
-  const char* unit;
+// The cell's defaults per hand-pose axis (x y z roll pitch yaw; names, columns and units are
+// collect.hpp's pose_axes): training range, tolerance, grid count. Ranges: §4's ±15 mm / ±20° for
+// x, y, θ; depth and tilt what the hand camera sees unclipped.
+struct AxisDefaults {
   double range, tolerance;
-  int grid, pose;
+  int grid;
 };
-// ranges: §4's ±15 mm / ±20° for x, y, θ; depth and tilt what the hand camera sees unclipped
-constexpr Axis kAxes[] = {{"x", "dx", "mm", 15, 0.5, 7, 0},       {"y", "dy", "mm", 15, 0.5, 7, 1},
-                          {"z", "dz", "mm", 10, 0.5, 7, 2},       {"roll", "droll", "deg", 8, 0.5, 5, 3},
-                          {"pitch", "dpitch", "deg", 8, 0.5, 5, 4}, {"theta", "dth", "deg", 20, 0.5, 7, 5}};
-const Axis* find_axis(const std::string& name) {
-  for (const auto& a : kAxes)
-    if (name == a.name || (name == "yaw" && std::string(a.name) == "theta")) return &a;
-  return nullptr;
-}
-const Axis* axis_of_output(const std::string& column) {
-  for (const auto& a : kAxes)
-    if (column == a.output) return &a;
-  return nullptr;
+constexpr AxisDefaults kDefaults[6] = {{15, 0.5, 7}, {15, 0.5, 7}, {10, 0.5, 7}, {8, 0.5, 5}, {8, 0.5, 5}, {20, 0.5, 7}};
+// The axis whose label column is `column` (dx → x, dth → theta), or nullopt.
+std::optional<PoseAxis> axis_of_output(const std::string& column) {
+  for (const auto& a : pose_axes({"x", "y", "z", "roll", "pitch", "theta"}))
+    if (a.output == column) return a;
+  return std::nullopt;
 }
 std::vector<std::string> default_dof(Scenario s) {
   return s == Scenario::grasp ? std::vector<std::string>{"x", "y", "theta"} : std::vector<std::string>{"x", "y"};
@@ -43,7 +34,7 @@ std::vector<std::string> default_dof(Scenario s) {
 std::vector<std::string> dof_of_outputs(const std::vector<std::string>& outputs) {
   std::vector<std::string> dof;
   for (const auto& o : outputs) {
-    const Axis* a = axis_of_output(o);
+    const auto a = axis_of_output(o);
     if (!a) return {};
     dof.push_back(a->name);
   }
@@ -56,17 +47,13 @@ ScenarioSpec spec(Scenario s, const std::vector<std::string>& dof_in) {
     throw OptionError("CellOptions.dof", "the hole scenario moves the screw's gripper in x, y only");
   ScenarioSpec p;
   std::vector<double> range, tolerance;
-  int seen = 0;
-  for (const auto& name : dof) {
-    const Axis* a = find_axis(name);
-    if (!a) throw OptionError("CellOptions.dof", "'" + name + "' is not an axis (x, y, z, roll, pitch, theta)");
-    if (seen & (1 << a->pose)) throw OptionError("CellOptions.dof", "'" + name + "' is given twice");
-    seen |= 1 << a->pose;
-    p.outputs.push_back(a->output);
-    p.units.push_back(a->unit);
-    p.grid.push_back(a->grid);
-    range.push_back(a->range);
-    tolerance.push_back(a->tolerance);
+  for (const auto& a : pose_axes(dof, "CellOptions.dof")) {
+    const auto& d = kDefaults[a.pose];
+    p.outputs.push_back(a.output);
+    p.units.push_back(a.unit);
+    p.grid.push_back(d.grid);
+    range.push_back(d.range);
+    tolerance.push_back(d.tolerance);
   }
   p.range = Eigen::Map<const Eigen::VectorXd>(range.data(), static_cast<Eigen::Index>(range.size()));
   p.tolerance = Eigen::Map<const Eigen::VectorXd>(tolerance.data(), static_cast<Eigen::Index>(tolerance.size()));
