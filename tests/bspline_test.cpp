@@ -268,11 +268,11 @@ TEST_P(EveryLsqSolver, ReachesTheMinimiserOfThePenalisedProblem) {
 INSTANTIATE_TEST_SUITE_P(Solvers, EveryLsqSolver, ::testing::Values(LsqSolver::dense, LsqSolver::dual, LsqSolver::cg),
                          [](const ::testing::TestParamInfo<LsqSolver>& p) { return to_string(p.param); });
 
-// GCV (Golub, Heath & Wahba 1979) on noiseless samples of a smooth function, one of them
+// The smoothness choice (leave-one-out) on noiseless samples of a smooth function, one of them
 // recorded twice (as the goal pose is in two collection grids): the repeat adds no information
 // about the noise, so the chosen smoothness must stay where it was, not fall to the search's
 // lower bound (an interpolating fit), in both solvers that choose it.
-TEST(Controller, GcvIsNotFooledByARepeatedSample) {
+TEST(Controller, SmoothnessChoiceIsNotFooledByARepeatedSample) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<KnotVector> knots = {KnotVector::uniform(3, 12, 0, 1), KnotVector::uniform(3, 12, 0, 1)};
@@ -296,11 +296,50 @@ TEST(Controller, GcvIsNotFooledByARepeatedSample) {
   }
 }
 
-// Two distinct inputs, each recorded 15 times, targets ±1: GCV cannot validate any fit that reaches
+// The smoothness the least squares choose is the minimiser of leave-one-out cross-validation,
+// computed here the slow way on crowded samples: fit without each sample (a sample recorded three times leaves with
+// its repeats), predict it, over smoothness values around the chosen one — both solvers.
+TEST(Controller, ChosenSmoothnessMinimisesBruteForceLeaveOneOut) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(0, 1);
+  const std::vector<KnotVector> knots = {KnotVector::uniform(3, 10, 0, 1)};
+  const int K = 40;
+  Eigen::MatrixXd P(K + 2, 1), Y(K + 2, 1);
+  for (int i = 0; i < K; ++i)  // crowded: 28 samples in a tenth of the range (GCV, with the mean leverage, failed this)
+    P(i, 0) = i < 12 ? u(rng) : 0.45 + 0.1 * u(rng), Y(i, 0) = std::sin(6 * P(i, 0)) + 0.3 * (u(rng) - 0.5);
+  P.bottomRows(2).setConstant(P(3, 0)), Y.bottomRows(2).setConstant(Y(3, 0));  // sample 3, three times
+  auto loo = [&](double smoothness, LsqSolver solver) {
+    TrainingOptions o;
+    o.smoothness = smoothness, o.lsq_solver = solver;
+    double sum = 0;
+    for (int i = 0; i < K; ++i) {  // (the repeats of sample 3 leave with it, and are scored with it)
+      std::vector<int> keep;
+      for (int j = 0; j < K + 2; ++j)
+        if (j != i && !(i == 3 && j >= K)) keep.push_back(j);
+      BsplineController c(knots, 1);
+      train(c, P(keep, Eigen::all), Y(keep, Eigen::all), o);
+      const double e = c.evaluate(P.row(i).transpose())[0] - Y(i, 0);
+      sum += e * e * (i == 3 ? 3 : 1);
+    }
+    return sum;
+  };
+  for (const LsqSolver solver : {LsqSolver::dual, LsqSolver::dense}) {
+    TrainingOptions o;
+    o.choose_smoothness = true, o.lsq_solver = solver;
+    BsplineController c(knots, 1);
+    const TrainingSummary s = train(c, P, Y, o);
+    ASSERT_TRUE(s.smoothness_chosen) << s.message;
+    const double at = loo(s.smoothness[0], solver);
+    for (const double f : {0.1, 0.5, 0.9, 1.1, 2.0, 10.0})
+      EXPECT_LE(at, loo(s.smoothness[0] * f, solver) * (1 + 1e-9)) << to_string(solver) << " ×" << f;
+  }
+}
+
+// Two distinct inputs, each recorded 15 times, targets ±1: cross-validation cannot judge any fit that reaches
 // both (it took the smoothest, a constant: predictions within 0.01 of the mean), so the smoothness
 // is the given one, the fit reproduces both targets, and the message says why. With ten distinct
-// inputs on a line GCV chooses again.
-TEST(Controller, GcvNeedsEnoughDistinctSamples) {
+// inputs on a line the choice is made again.
+TEST(Controller, SmoothnessChoiceNeedsEnoughDistinctSamples) {
   const std::vector<KnotVector> knots = {KnotVector::uniform(3, 7, -1, 1)};
   for (const LsqSolver solver : {LsqSolver::dual, LsqSolver::dense}) {
     Eigen::MatrixXd P(30, 1), Y(30, 1);
@@ -323,10 +362,10 @@ TEST(Controller, GcvNeedsEnoughDistinctSamples) {
   }
 }
 
-// The dual solver's GCV works on the spectrum of its K × K system, the dense one's on the R × R
+// The dual solver's choice works on the spectrum of its K × K system, the dense one's on the R × R
 // normal equations: the same criterion, so the same smoothness and the same control vertices.
-// (Two outputs: the dual solver's preconditioner is a Cholesky factor per λ; five: its eigenvectors.)
-TEST(Controller, DualAndDenseGcvChooseTheSameSmoothness) {
+// (Two outputs and five.)
+TEST(Controller, DualAndDenseChooseTheSameSmoothness) {
   for (const int outputs : {2, 5}) {
     std::mt19937_64 rng(8);
     std::uniform_real_distribution<double> u(0, 1);

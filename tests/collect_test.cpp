@@ -55,9 +55,18 @@ TEST(Design, GridOrderRandomSeedsAndRefusals) {
   EXPECT_EQ(poses[1], Eigen::Vector3d(-15, -10, 20));
   EXPECT_EQ(poses[2], Eigen::Vector3d(-15, 0, -20));
   EXPECT_EQ(poses[11], Eigen::Vector3d(15, 10, 20));
-  g.more_grids = {{{2, 2, 2}, 0.25}};
+  g.more_grids = {{{2, 2, 2}, {0.25}}};
   EXPECT_EQ(g.poses(r).size(), 20u);
   EXPECT_EQ(g.poses(r)[12], Eigen::Vector3d(-3.75, -2.5, -5));
+  g.more_grids = {{{2, 2, 2}, {0.2, 1, 0.5}}};  // a scale per axis: y keeps its whole range
+  EXPECT_EQ(g.poses(r)[12], Eigen::Vector3d(-3, -10, -10));
+  EXPECT_EQ(g.poses(r)[19], Eigen::Vector3d(3, 10, 10));
+  EXPECT_NE(g.str().find("more=2,2,2@0.2,1,0.5"), std::string::npos) << g.str();
+  g.more_grids = {{{2, 2, 2}, {0.2, 1}}};
+  ASSERT_TRUE(g.check(3).has_value());
+  EXPECT_NE(g.check(3)->what(), std::string()) << "two scales for three axes";
+  EXPECT_NE(std::string(g.check(3)->what()).find("one number or one per axis (3)"), std::string::npos);
+  g.more_grids = {{{2, 2, 2}, {0.25}}};
   Design about;  // a grid of about N poses: the same count on every axis
   about.kind = DesignKind::grid;
   about.samples = 125;

@@ -178,8 +178,9 @@ elif CASE == "resume":
         if fault in ("sigint", "error") and len(starts) > 1:  # (a signal before the adapter started moved nothing)
             first = lines[:starts[1]]
             poses = [l for l in first if l.startswith("pose ")]
-            check(poses and all(abs(float(v)) < 1e-9 for v in poses[-1].split()[1:]),
-                  f"rep {rep} ({fault}): the robot was not moved back to the goal: {poses[-1:] or 'no move'}")
+            # (no move at all: the signal came before the first move, the robot never left the goal)
+            check(not poses or all(abs(float(v)) < 1e-9 for v in poses[-1].split()[1:]),
+                  f"rep {rep} ({fault}): the robot was not moved back to the goal: {poses[-1:]}")
         faults[fault] = faults.get(fault, 0) + 1
         print(f"rep {rep:2d}: {fault:7s} at ~{at:2d} → resumed, 48 frames, identical, {len(pids)} adapter(s) gone")
     print(f"PASS: 20 interrupted collections {faults}: 0 frames lost, 0 repeated, 0 adapters left")

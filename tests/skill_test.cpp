@@ -232,6 +232,63 @@ TEST(SkillNumeric, PlainCsvWithoutPca) {
   std::filesystem::remove_all(dir);
 }
 
+// §6 local scenarios that narrow some outputs only (scenario_outputs): the fine model takes the
+// frames near the goal in dx with every dz, its range is ±(0.2, 1) and it answers whatever the
+// coarse dz — where a scenario narrowing both would leave a large dz to the coarse model.
+TEST(SkillNumeric, ScenarioOutputsNarrowOnlyTheNamedOutputs) {
+  const auto dir = temp_dir("skill_scenario_outputs");
+  {
+    std::ofstream f(dir / "f.csv");
+    f << "x,z,dx,dz\n";
+    auto row = [&](double x, double z) { f << x << "," << z << "," << -x << "," << -z << "\n"; };
+    for (int i = 0; i <= 8; ++i)
+      for (int j = 0; j <= 8; ++j) row(-1 + i / 4.0, -1 + j / 4.0);  // the whole range: x = 0 is in dx's ±0.2
+    for (int i = 0; i <= 4; ++i)
+      for (int j = 0; j <= 40; ++j) row(-0.2 + i / 10.0, -1 + j / 20.0);  // dense near the goal in x, every z
+  }
+  const Dataset d = Dataset::open((dir / "f.csv").string());
+  SkillOptions o;
+  o.eigenspace.components = 0;
+  o.inputs = {"x", "z"};
+  o.basis = {5, 5};
+  o.scenarios = {0.2};
+  o.scenario_outputs = {"dx"};
+  const SkillModel m = SkillModel::fit(d, o);
+  ASSERT_EQ(m.scenarios().size(), 1u);
+  const auto& sc = m.scenarios()[0];
+  EXPECT_NEAR(sc.half_width[0], 0.2, 1e-12);
+  EXPECT_NEAR(sc.half_width[1], 1.0, 1e-12);
+  EXPECT_EQ(sc.model->fit_summary().frames, 9u + 205u);
+  EXPECT_NEAR(sc.gate[0], 0.16, 1e-12);
+  EXPECT_TRUE(std::isinf(sc.gate[1]));
+  const std::vector<double> near_x_far_z = {0.05, 0.9};
+  Prediction p = m.make_prediction();
+  EXPECT_EQ(m.predict(Frame{{}, near_x_far_z}, p), PredictStatus::ok);
+  EXPECT_EQ(p.scenario, 1) << "dz is not narrowed: the fine model answers at any depth";
+  m.save((dir / "m.esk").string());
+  const SkillModel l = SkillModel::load((dir / "m.esk").string());
+  ASSERT_EQ(l.scenarios().size(), 1u);
+  EXPECT_TRUE(std::isinf(l.scenarios()[0].gate[1]));
+  Prediction q = l.make_prediction();
+  l.predict(Frame{{}, near_x_far_z}, q);
+  EXPECT_EQ(q.scenario, 1);
+  EXPECT_EQ(q.action, p.action);
+
+  o.scenario_outputs.clear();  // both narrowed: the fine model has x and z within ±0.2 only
+  const SkillModel both = SkillModel::fit(d, o);
+  Prediction r = both.make_prediction();
+  both.predict(Frame{{}, near_x_far_z}, r);
+  EXPECT_EQ(r.scenario, 0);
+  o.scenario_outputs = {"dq"};
+  try {
+    SkillModel::fit(d, o);
+    ADD_FAILURE() << "an unknown output was accepted";
+  } catch (const OptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("'dq' is not one of the outputs (dx, dz)"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
 namespace {
 // 400 noisy samples (σ 0.05) of a smooth function of (x1, x2) on [0, 1]², and 4,000 exact ones.
 void write_smooth_csv(const std::filesystem::path& file, int n, double noise, std::uint64_t seed) {
@@ -248,7 +305,7 @@ void write_smooth_csv(const std::filesystem::path& file, int n, double noise, st
 }
 }  // namespace
 
-// #14: the default least squares (smoothness by GCV, knots over the data range) on a plain
+// #14: the default least squares (smoothness by leave-one-out, knots over the data range) on a plain
 // numeric 7×7 fit comes within 10% of the best test RMS any smoothness gives on that grid
 // (found by a scan of 14 values on the exact test set); with the known domain too.
 TEST(SkillNumeric, DefaultSmoothnessIsNearTheBestForTheGrid) {

@@ -45,11 +45,13 @@ struct Design {
   int samples = 0;        // random and sobol: the number of poses; grid: about this many
   std::uint64_t seed = 1;
   double range_scale = 1.0;
-  // More grids recorded after the first, each over ±range_scale × range: dense data near the
-  // goal for a local scenario (§6; train --scenarios), e.g. {{6, 6, 6}, 0.25}.
+  // More grids recorded after the first, each over ±scale × range: dense data near the goal for a
+  // local scenario (§6; train --scenarios), e.g. {{6, 6, 6}, {0.25}}. One scale for every axis, or
+  // one per axis: {0.15, 0.15, 1, 0.15} narrows x, y and θ and keeps the whole depth range (a
+  // scenario for the depth a hand camera resolves once the others are near the goal).
   struct Grid {
     std::vector<int> counts;
-    double range_scale = 1.0;
+    std::vector<double> scale{1.0};
   };
   std::vector<Grid> more_grids;
   std::optional<OptionError> check(std::size_t axes) const;

@@ -99,6 +99,10 @@ struct SkillOptions {
   // every label lies within f × the labels' extent — finer models near the goal, chosen online
   // when the coarser model's correction falls well inside their range (e.g. {0.25}).
   std::vector<double> scenarios;
+  // The outputs the local scenarios narrow (empty: all). An output not named keeps its whole range
+  // in every scenario — an axis the image resolves only once the others are near the goal (the
+  // depth of a hand camera looking down: a coarse model brings x, y, θ in, a fine one learns all).
+  std::vector<std::string> scenario_outputs;
   std::vector<std::string> inputs;   // numeric sensor columns fed in beside the images (e.g. fx..tz)
   std::vector<std::string> outputs;  // motion columns to learn; empty: the dataset's '# outputs:', else every numeric column not in inputs
   std::optional<OptionError> check() const;  // the first invalid field, if any
@@ -293,6 +297,9 @@ class SkillModel {
   struct Scenario {
     double fraction = 1;         // of the labels' extent
     Eigen::VectorXd half_width;  // per output: the scenario's range is ±half_width [output units]
+    // It answers when every |coarser correction| ≤ gate: 0.8 × half_width on the outputs it narrows,
+    // no bound on the others (their whole range is in it).
+    Eigen::ArrayXd gate;
     std::shared_ptr<const SkillModel> model;
   };
   const std::vector<Scenario>& scenarios() const { return scenarios_; }
@@ -317,6 +324,8 @@ class SkillModel {
   PredictStatus predict_here(const FrameView& frame, Prediction& out) const noexcept;  // this model alone
   static void choose_projection(SkillModel& m, const Dataset& data, const Eigen::MatrixXd& Y);
   int flat_components() const noexcept;  // FitSummary::flat_components, from the eigenvalues
+  // Scenario::gate from its half widths and the labels' extent (an output it does not narrow has the whole extent)
+  static Eigen::ArrayXd scenario_gate(const Eigen::VectorXd& half_width, const Eigen::VectorXd& extent);
 };
 
 // The B-spline controller inside a skill model.

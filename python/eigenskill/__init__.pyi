@@ -86,6 +86,7 @@ class SkillModel:
         batch: bool = False,
         smoothness: Union[str, float] = "auto",
         scenarios: Sequence[float] = (),
+        scenario_outputs: Sequence[str] = (),
         folds: int = 5,
         input_weight: float = 1,
         roi: str = "",

@@ -169,20 +169,20 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
   Eigen::VectorXd lambda(q);
   const Index distinct = opt.choose_smoothness ? K - repeated_rows(d) : K;
-  fit.chosen = opt.choose_smoothness && distinct >= kMinGcvSamples;
-  // GCV chooses λ per output from G₁ = U diag(σ) Uᵀ: the hat matrix H = G₁ (G₁ + λ I)⁻¹ for every
-  // λ is then O(K) per trial, and it needs only σ and Uᵀ r, not U (symmetric_eigen.hpp). The
-  // preconditioner (G₁/λ + I)⁻¹ is one Cholesky factor per distinct λ — up to kFactors of them;
-  // with more outputs U itself, whose products U diag(λ / (σ + λ)) Uᵀ serve every λ.
-  constexpr Index kFactors = 3;
+  fit.chosen = opt.choose_smoothness && distinct >= kMinChoiceSamples;
+  // Leave-one-out chooses λ per output from G₁ = U diag(σ) Uᵀ: the hat matrix H = G₁ (G₁ + λ I)⁻¹
+  // for every λ is U diag(σ / (σ + λ)) Uᵀ, and its diagonal (U∘U) σ/(σ + λ) (loo_choose). U also
+  // preconditions: its products U diag(λ / (σ + λ)) Uᵀ serve every λ; without a choice the
+  // preconditioner (G₁/λ + I)⁻¹ is one Cholesky factor.
   Eigen::MatrixXd U;
   Eigen::VectorXd sigma;
   if (fit.chosen) {
-    SymmetricEigen es = symmetric_eigen(G, q > kFactors ? K : 0, Eigen::MatrixXd(R));
+    SymmetricEigen es = symmetric_eigen(G, K);
     if (!es.converged) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
     sigma = es.values.cwiseMax(0.0);
+    const auto repeats = repeat_groups(d);
     for (Index o = 0; o < q; ++o) {
-      lambda[o] = gcv_choose(sigma, es.projected.col(o), 0.0, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      lambda[o] = loo_choose(sigma, es.vectors, R.col(o), repeats, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda[o] / pen.tau;
     }
     U = std::move(es.vectors);
@@ -251,12 +251,12 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   V.rowwise() += ybar;
   fit.iterations = it;
   fit.termination = rel <= tol ? Termination::converged : Termination::iteration_limit;
-  std::string sm = fit.chosen ? "smoothness chosen by GCV:" : "smoothness";
+  std::string sm = fit.chosen ? "smoothness chosen by leave-one-out:" : "smoothness";
   for (Index o = 0; o < q; ++o) sm += " " + sci(fit.smoothness[o]);
   fit.message = "dual solve on " + std::to_string(K) + " samples for " + std::to_string(d.rules) +
                 " rules (DCT-diagonalised penalty, " + std::to_string(terms) + "-term preconditioner): " +
                 std::to_string(it) + " CG iterations, relative residual " + sci(rel) + ", " + sm +
-                (opt.choose_smoothness && !fit.chosen ? too_few_for_gcv(distinct) : "");
+                (opt.choose_smoothness && !fit.chosen ? too_few_to_choose(distinct) : "");
   return fit;
 }
 

@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -94,61 +95,106 @@ Eigen::VectorXd rms_of(const Design& d, const Eigen::MatrixXd& V, const Eigen::M
   return r;
 }
 
-double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double rest, Index K, double lo, double hi,
-                  double* score) {
-  // GCV(λ) = K ‖(I − H) r‖² / (K − tr H)², with H's eigenvalues σ_i / (σ_i + λ).
-  auto gcv = [&](double lambda) {
-    double res = rest, tr = 0;
-    for (Index i = 0; i < sigma.size(); ++i) {
-      const double h = sigma[i] / (sigma[i] + lambda);
-      res += (1 - h) * (1 - h) * t(i, 0) * t(i, 0);
-      tr += h;
+double loo_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& F, const Eigen::VectorXd& r,
+                  const std::vector<std::vector<Index>>& repeats, double lo, double hi, double* score) {
+  const Index K = F.rows();
+  const Eigen::MatrixXd F2 = F.array().square().matrix();
+  const Eigen::VectorXd t = F.transpose() * r;
+  std::vector<char> in_group(static_cast<std::size_t>(K), 0);
+  for (const auto& g : repeats)
+    for (const Index i : g) in_group[static_cast<std::size_t>(i)] = 1;
+  // The fit is ȳ + H (y − ȳ): its hat matrix H + (I − H) 11ᵀ / K, whose diagonal is H_ii + (1 − (H1)_i) / K.
+  const Eigen::VectorXd ones_t = F.transpose() * Eigen::VectorXd::Ones(K);
+  const double inv_K = 1.0 / static_cast<double>(K);
+  // The score of each column of H (the hat matrix's eigenvalues σ / (σ + λ), one λ per column): a
+  // batch of λ is three products of K × m by m × λs, not passes over F per λ.
+  auto loo = [&](const Eigen::MatrixXd& H) {
+    const Eigen::MatrixXd E = (-(F * (H.array().colwise() * t.array()).matrix())).colwise() + r;
+    const Eigen::MatrixXd L = F2 * H;
+    const Eigen::MatrixXd H1 = F * (H.array().colwise() * ones_t.array()).matrix();
+    Eigen::VectorXd s(H.cols());
+    for (Index c = 0; c < H.cols(); ++c) {
+      double sum = 0;
+      for (Index i = 0; i < K && std::isfinite(sum); ++i) {
+        if (in_group[static_cast<std::size_t>(i)]) continue;
+        const double d = 1 - L(i, c) - (1 - H1(i, c)) * inv_K;
+        sum += d > 1e-9 ? (E(i, c) / d) * (E(i, c) / d) : std::numeric_limits<double>::infinity();
+      }
+      // a pose recorded m times leaves with its repeats: e_g ← (I − H_gg)⁻¹ e_g
+      for (std::size_t gi = 0; gi < repeats.size() && std::isfinite(sum); ++gi) {
+        const auto& g = repeats[gi];
+        const auto m = static_cast<Index>(g.size());
+        Eigen::MatrixXd Fg(m, F.cols());
+        Eigen::VectorXd eg(m), ug(m);
+        for (Index a = 0; a < m; ++a) {
+          const Index i = g[static_cast<std::size_t>(a)];
+          Fg.row(a) = F.row(i), eg[a] = E(i, c), ug[a] = (1 - H1(i, c)) * inv_K;
+        }
+        Eigen::MatrixXd I_H = -(Fg * H.col(c).asDiagonal() * Fg.transpose());
+        I_H.colwise() -= ug;
+        I_H.diagonal().array() += 1;
+        Eigen::FullPivLU<Eigen::MatrixXd> f(I_H);
+        f.setThreshold(1e-9);
+        sum += f.isInvertible() ? f.solve(eg).squaredNorm() : std::numeric_limits<double>::infinity();
+      }
+      s[c] = sum * inv_K;
     }
-    const double dof = static_cast<double>(K) - tr;
-    return dof > 0.5 ? static_cast<double>(K) * res / (dof * dof) : std::numeric_limits<double>::infinity();
+    return s;
   };
-  // a grid of 1/8 decades, then golden section around its best point (in log λ)
-  const double a = std::log10(lo), b = std::log10(hi);
-  double best = a, best_f = std::numeric_limits<double>::infinity();
-  for (double x = a; x <= b + 1e-9; x += 0.125) {
-    const double f = gcv(std::pow(10.0, x));
-    if (f < best_f) best_f = f, best = x;
-  }
-  double l = std::max(a, best - 0.125), h = std::min(b, best + 0.125);
-  const double g = 0.5 * (std::sqrt(5.0) - 1);
-  double x1 = h - g * (h - l), x2 = l + g * (h - l), f1 = gcv(std::pow(10.0, x1)), f2 = gcv(std::pow(10.0, x2));
-  for (int it = 0; it < 30; ++it) {
-    if (f1 < f2) {
-      h = x2, x2 = x1, f2 = f1, x1 = h - g * (h - l), f1 = gcv(std::pow(10.0, x1));
-    } else {
-      l = x1, x1 = x2, f1 = f2, x2 = l + g * (h - l), f2 = gcv(std::pow(10.0, x2));
-    }
-  }
-  if (f1 < best_f) best_f = f1, best = x1;
-  if (f2 < best_f) best_f = f2, best = x2;
-  if (score) *score = best_f;
-  return std::pow(10.0, best);
+  auto hat = [&](const std::vector<double>& xs) {
+    Eigen::MatrixXd H(sigma.size(), static_cast<Index>(xs.size()));
+    for (std::size_t c = 0; c < xs.size(); ++c) H.col(static_cast<Index>(c)) = sigma.array() / (sigma.array() + std::pow(10.0, xs[c]));
+    return H;
+  };
+  // a grid of 1/8 decades, then one of 1/64 decade around its best point: each one batch
+  auto best_of = [&](const std::vector<double>& xs, double* f_best) {
+    const Eigen::VectorXd f = loo(hat(xs));
+    Index best = 0;
+    for (Index c = 1; c < f.size(); ++c)
+      if (f[c] < f[best]) best = c;
+    if (f_best) *f_best = f[best];
+    return xs[static_cast<std::size_t>(best)];
+  };
+  std::vector<double> xs;
+  for (double x = std::log10(lo); x <= std::log10(hi) + 1e-9; x += 0.125) xs.push_back(x);
+  const double x0 = best_of(xs, nullptr);
+  std::vector<double> fine;
+  for (int i = -8; i <= 8; ++i) fine.push_back(std::clamp(x0 + i / 64.0, xs.front(), xs.back()));
+  return std::pow(10.0, best_of(fine, score));
 }
 
-std::string too_few_for_gcv(Index distinct) {
-  return " (only " + std::to_string(distinct) + " distinct samples, too few for GCV to choose it: it needs " +
-         std::to_string(kMinGcvSamples) + "; set it, or record more poses)";
+std::string too_few_to_choose(Index distinct) {
+  return " (only " + std::to_string(distinct) + " distinct samples, too few for leave-one-out to choose it: it needs " +
+         std::to_string(kMinChoiceSamples) + "; set it, or record more poses)";
 }
 
-Index repeated_rows(const Design& d) {
-  using Row = std::pair<std::vector<Index>, std::vector<double>>;
+std::vector<std::vector<Index>> repeat_groups(const Design& d) {
+  using Row = std::pair<std::pair<std::vector<Index>, std::vector<double>>, Index>;
   std::vector<Row> rows(static_cast<std::size_t>(d.samples));
   for (Index i = 0; i < d.samples; ++i) {
     const auto at = static_cast<std::ptrdiff_t>(i * d.per_row), end = at + d.per_row;
-    rows[static_cast<std::size_t>(i)] = {{d.idx.begin() + at, d.idx.begin() + end}, {d.val.begin() + at, d.val.begin() + end}};
+    rows[static_cast<std::size_t>(i)] = {{{d.idx.begin() + at, d.idx.begin() + end}, {d.val.begin() + at, d.val.begin() + end}}, i};
   }
   std::sort(rows.begin(), rows.end());
-  return static_cast<Index>(rows.end() - std::unique(rows.begin(), rows.end()));
+  std::vector<std::vector<Index>> groups;
+  for (std::size_t i = 0, j; i < rows.size(); i = j) {
+    for (j = i + 1; j < rows.size() && rows[j].first == rows[i].first; ++j) {}
+    if (j - i < 2) continue;
+    groups.emplace_back();
+    for (std::size_t k = i; k < j; ++k) groups.back().push_back(rows[k].second);
+  }
+  return groups;
+}
+
+Index repeated_rows(const Design& d) {
+  Index n = 0;
+  for (const auto& g : repeat_groups(d)) n += static_cast<Index>(g.size()) - 1;
+  return n;
 }
 
 namespace {
 std::string smoothness_text(const VertexFit& f) {
-  std::string s = f.chosen ? "smoothness chosen by GCV:" : "smoothness";
+  std::string s = f.chosen ? "smoothness chosen by leave-one-out:" : "smoothness";
   for (Index o = 0; o < f.smoothness.size(); ++o) s += " " + sci(f.smoothness[o]);
   return s;
 }
@@ -176,28 +222,25 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   for (Index o = 0; o < q; ++o) rhs.col(o) = apply_t(d, R0.col(o));
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
-  const bool gcv_fits = opt.choose_smoothness && R <= kDenseGcvMaxRules;
-  const Index distinct = gcv_fits ? K - repeated_rows(d) : K;
-  const bool choose = gcv_fits && distinct >= kMinGcvSamples;
-  if (choose) {  // simultaneous diagonalisation: A v = σ S v through S = L Lᵀ
+  const bool can_choose = opt.choose_smoothness && R <= kDenseChoiceMaxRules;
+  const Index distinct = can_choose ? K - repeated_rows(d) : K;
+  if (can_choose && distinct >= kMinChoiceSamples) {  // simultaneous diagonalisation: A v = σ S v through S = L Lᵀ
     const Eigen::LLT<Eigen::MatrixXd> Ls(S);
     const Eigen::MatrixXd Linv_A = Ls.matrixL().solve(A);
     const Eigen::MatrixXd C = Ls.matrixL().solve(Linv_A.transpose());  // L⁻¹ A L⁻ᵀ (A symmetric)
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (C + C.transpose()));
     if (es.info() != Eigen::Success) throw NumericalError("train: the eigen solver failed on the normal equations");
     const Eigen::VectorXd sigma = es.eigenvalues().cwiseMax(0.0);
+    // the hat matrix's eigenbasis F = B L⁻ᵀ U Σ^(-1/2) (K × R, orthonormal where σ > 0)
+    const Eigen::MatrixXd M = Ls.matrixU().solve(es.eigenvectors());
+    Eigen::MatrixXd F = Eigen::MatrixXd::Zero(K, R);
+    for (Index i = 0; i < R; ++i)
+      if (sigma[i] > 1e-300) F.col(i) = apply(d, M.col(i)) / std::sqrt(sigma[i]);
+    const auto repeats = repeat_groups(d);
     for (Index o = 0; o < q; ++o) {
-      const Eigen::VectorXd z = es.eigenvectors().transpose() * Ls.matrixL().solve(rhs.col(o));
-      // coordinates of r in H's eigenbasis (F̂ = B L⁻ᵀ U Σ^(-1/2)): z_i / sqrt(σ_i)
-      Eigen::MatrixXd t(R, 1);
-      double inside = 0;
-      for (Index i = 0; i < R; ++i) {
-        t(i, 0) = sigma[i] > 1e-300 ? z[i] / std::sqrt(sigma[i]) : 0.0;
-        inside += t(i, 0) * t(i, 0);
-      }
-      const double rest = std::max(R0.col(o).squaredNorm() - inside, 0.0);
-      const double lambda = gcv_choose(sigma, t, rest, distinct, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      const double lambda = loo_choose(sigma, F, R0.col(o), repeats, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
       fit.smoothness[o] = lambda / pen.tau;
+      const Eigen::VectorXd z = es.eigenvectors().transpose() * Ls.matrixL().solve(rhs.col(o));
       const Eigen::VectorXd u = Ls.matrixU().solve(es.eigenvectors() * (z.array() / (sigma.array() + lambda)).matrix());
       V.col(o) = u.array() + ybar[o];
     }
@@ -224,7 +267,7 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   fit.message = std::string("dense ") + (lambda > 0 ? "Cholesky" : "LDLT") + " of the " + std::to_string(R) +
                 "-rule normal equations, " + smoothness_text(fit) +
                 (!opt.choose_smoothness ? ""
-                 : gcv_fits             ? too_few_for_gcv(distinct)
+                 : can_choose           ? too_few_to_choose(distinct)
                                         : " (too many rules to choose it; set it, or use fewer basis functions)");
   return fit;
 }
@@ -286,7 +329,7 @@ SolverPlan plan_least_squares(const BsplineController& c, Index samples, Index o
   double sum_n = 0, per_row = 1;
   for (const auto& k : c.knots()) sum_n += k.count(), per_row *= k.order();
   const double R = static_cast<double>(c.rules()), K = static_cast<double>(samples), q = static_cast<double>(outputs);
-  // flop estimates: dense Cholesky (four times for the generalised eigendecomposition of GCV);
+  // flop estimates: dense Cholesky (four times for the generalised eigendecomposition of the choice);
   // the dual's K×K system plus ~8 PCG iterations of mode-wise DCT products over the grid; CG's
   // iteration cap of design and difference products
   const double dense = R * R * R * (opt.choose_smoothness ? 4 : 1) / 3 + K * per_row * per_row;

@@ -38,24 +38,29 @@ struct Penalty {
   double tau = 0;  // trace(BᵀB) / trace(DᵀD): smoothness is scale-free in the basis
   double c0 = 0;   // 10⁻³ max diag(DᵀD)
 };
-inline constexpr Index kDenseGcvMaxRules = 1500;  // the dense GCV eigendecomposition is O(R³)
+inline constexpr Index kDenseChoiceMaxRules = 1500;  // the dense choice's eigendecomposition is O(R³)
 
-// Generalised cross-validation (Golub, Heath & Wahba 1979): the λ in [lo, hi] minimising
-// K ‖(I − H) r‖² / (K − tr H)² for a linear smoother whose hat matrix has eigenvalues
-// σ_i / (σ_i + λ); t holds r's coordinates in that eigenbasis, `rest` the part of ‖r‖² outside it.
-double gcv_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& t, double rest, Index K, double lo, double hi,
-                  double* score);
-// Samples whose design row repeats an earlier one exactly (a pose recorded twice). GCV counts K
-// minus these: a repeat is no new degree of freedom, and with labels that agree it would let
-// GCV → 0 as λ → 0 (an interpolating fit).
+// Leave-one-out cross-validation by the hat matrix's diagonal chooses the smoothness: the λ in
+// [lo, hi] minimising Σ_i (e_i / (1 − H_ii))², H = F diag(σ / (σ + λ)) Fᵀ + the mean (1/K), e = r − H r,
+// F's columns orthonormal. A pose recorded several times (a group of `repeats`) leaves with its
+// repeats: e_g ← (I − H_gg)⁻¹ e_g — else a repeat would vouch for an interpolating fit. It replaced
+// generalised cross-validation (Golub, Heath & Wahba 1979), which puts the mean tr H / K in place
+// of every H_ii: where the samples crowd in one part of the space (a dense grid near the goal
+// beside a coarse one) the leverages differ widely, and GCV chose interpolating fits whose
+// validation error was 100× the training error.
+double loo_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& F, const Eigen::VectorXd& r,
+                  const std::vector<std::vector<Index>>& repeats, double lo, double hi, double* score);
+// Samples whose design row repeats an earlier one exactly (a pose recorded twice): no new degree of
+// freedom, so the choice counts K minus these distinct samples, and a repeat leaves with its pose.
 Index repeated_rows(const Design& d);
-// GCV judges each sample by the others (it approximates leave-one-out). With fewer distinct
-// samples than this it cannot tell a fit from noise: with two (a few images, each recorded many
-// times) every fit that reaches both leaves no degree of freedom, and GCV took the smoothest it
-// could (predictions ±0.01 for targets ±1). The smoothness is then the given one.
-inline constexpr Index kMinGcvSamples = 10;
-// The note a fit's message gets when GCV was asked for but had too few distinct samples.
-std::string too_few_for_gcv(Index distinct);
+std::vector<std::vector<Index>> repeat_groups(const Design& d);  // the samples of each repeated row (groups of ≥ 2)
+// With fewer distinct samples than this, cross-validation cannot tell a fit from noise: with two
+// (a few images, each recorded many times) every fit that reaches both leaves no degree of
+// freedom, and the choice took the smoothest it could (predictions ±0.01 for targets ±1). The
+// smoothness is then the given one.
+inline constexpr Index kMinChoiceSamples = 10;
+// The note a fit's message gets when the choice was asked for but had too few distinct samples.
+std::string too_few_to_choose(Index distinct);
 
 // min ‖B c − y‖² + λ ‖D c‖² + ρ ‖c − ȳ‖² per output column of Y (P: the samples B was built
 // from), into V (rules × outputs). The solver follows the shape: a dense LDLᵀ of the R×R normal

@@ -18,7 +18,8 @@ struct DesignArgs {
   void add_to(CLI::App* s, bool seed_flag = true) {
     s->add_option("--grid", grids,
                   "points per axis, e.g. 7,7,7; again with @SCALE for a denser grid near the goal (a local scenario, "
-                  "§6), e.g. --grid 7,7,7 --grid 6,6,6@0.25");
+                  "§6), e.g. --grid 7,7,7 --grid 6,6,6@0.25; a scale per axis narrows some axes only, e.g. "
+                  "--grid 7,7,5,7 --grid 5,5,5,5@0.15,0.15,1,0.15 (x, y, θ near the goal, the whole depth range)");
     s->add_option("--samples", samples, "the number of poses of a random or Sobol design (grid: about this many)");
     s->add_option("--design", design,
                   "where the poses are: grid (§4.2), random (uniform in the box), sobol (low-discrepancy; fewest "
@@ -38,15 +39,13 @@ struct DesignArgs {
     d.range_scale = range_scale;
     for (std::size_t i = 0; i < grids.size(); ++i) {  // COUNTS[@SCALE]
       const auto at = grids[i].find('@');
-      Design::Grid g{split_ints(grids[i].substr(0, at), "--grid"), range_scale};
-      if (at != std::string::npos) {
-        const auto v = split_numbers(grids[i].substr(at + 1), "--grid");
-        if (v.size() != 1) throw UsageError("--grid " + grids[i] + ": expected COUNTS@SCALE, e.g. 6,6,6@0.25");
-        g.range_scale = v[0];
-      }
-      if (i == 0)
-        d.grid = g.counts, d.range_scale = g.range_scale;
-      else
+      Design::Grid g{split_ints(grids[i].substr(0, at), "--grid"), {range_scale}};
+      if (at != std::string::npos) g.scale = split_numbers(grids[i].substr(at + 1), "--grid");
+      if (i == 0) {
+        if (g.scale.size() != 1)
+          throw UsageError("--grid " + grids[i] + ": the first grid takes one scale (COUNTS@SCALE); per-axis scales are for the grids after it");
+        d.grid = g.counts, d.range_scale = g.scale[0];
+      } else
         d.more_grids.push_back(g);
     }
     return d;

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -64,7 +65,8 @@ void add_grid(std::vector<Eigen::VectorXd>& poses, const std::vector<int>& grid,
 std::string numbers(const Eigen::VectorXd& v) {
   std::vector<std::string> items;
   char b[40];
-  for (Eigen::Index i = 0; i < v.size(); ++i) std::snprintf(b, sizeof b, "%.17g", v[i]), items.push_back(b);
+  for (Eigen::Index i = 0; i < v.size(); ++i)  // the shortest text that reads back to the same double
+    items.emplace_back(b, static_cast<std::size_t>(std::to_chars(b, b + sizeof b, v[i]).ptr - b));
   return util::join(items);
 }
 
@@ -170,7 +172,10 @@ std::optional<OptionError> Design::check(std::size_t axes) const {
   }
   for (const auto& m : more_grids) {
     if (auto bad = check_counts(m.counts, axes, "Design.grid")) return bad;
-    if (!(m.range_scale > 0) || !std::isfinite(m.range_scale)) return OptionError("Design.grid", "a grid's range scale must be > 0");
+    if (m.scale.size() != 1 && m.scale.size() != axes)
+      return OptionError("Design.grid", "a grid's range scale is one number or one per axis (" + std::to_string(axes) + ")");
+    for (const double s : m.scale)
+      if (!(s > 0) || !std::isfinite(s)) return OptionError("Design.grid", "a grid's range scale must be > 0");
   }
   if (samples < 0 || samples > static_cast<int>(kMaxPoses)) return OptionError("Design.samples", "must be in 0..10000000");
   if ((kind == DesignKind::random || kind == DesignKind::sobol) && samples == 0)
@@ -248,7 +253,7 @@ std::vector<Eigen::VectorXd> Design::poses(const Eigen::VectorXd& range, const s
     if (auto bad = check_counts(g, axes, "Design.grid")) throw *bad;
     add_grid(poses, g, r);
   }
-  for (const auto& m : more_grids) add_grid(poses, m.counts, range * m.range_scale);
+  for (const auto& m : more_grids) add_grid(poses, m.counts, m.scale.size() == 1 ? (range * m.scale[0]).eval() : range.cwiseProduct(Eigen::Map<const Eigen::VectorXd>(m.scale.data(), range.size())));
   if (poses.size() > kMaxPoses) throw OptionError("Design.grid", "more than 10,000,000 poses");
   // a range and a scale each finite can still overflow together: no pose may be a move to infinity
   for (const auto& p : poses)
@@ -263,7 +268,8 @@ std::string Design::str() const {
   if (samples > 0) s += " samples=" + std::to_string(samples);
   if (kind != DesignKind::grid && !(kind == DesignKind::automatic && samples == 0)) s += " seed=" + std::to_string(seed);
   if (range_scale != 1) s += " range_scale=" + numbers(Eigen::VectorXd::Constant(1, range_scale));
-  for (const auto& m : more_grids) s += " more=" + ints(m.counts) + "@" + numbers(Eigen::VectorXd::Constant(1, m.range_scale));
+  for (const auto& m : more_grids)
+    s += " more=" + ints(m.counts) + "@" + numbers(Eigen::Map<const Eigen::VectorXd>(m.scale.data(), static_cast<Eigen::Index>(m.scale.size())));
   return s;
 }
 

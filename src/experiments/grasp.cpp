@@ -30,8 +30,8 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
   // (6 axes: 4,000 random poses, a grid would be 117,649); no local scenario — its eigenspace,
   // fitted on the ±25% region alone, hardly sees depth (validation RMS of dz 3.4 mm on ±2.5 mm).
   if (paper) {
-    s.data = o.quick ? ws.collect(cell, {5, 5, 5}, progress, {{{5, 5, 5}, 0.25}})
-                     : ws.collect(cell, {}, progress, {{{6, 6, 6}, 0.25}});
+    s.data = o.quick ? ws.collect(cell, {5, 5, 5}, progress, {{{5, 5, 5}, {0.25}}})
+                     : ws.collect(cell, {}, progress, {{{6, 6, 6}, {0.25}}});
     s.training_poses = o.quick ? "5x5x5 over the range + 5x5x5 near the goal" : "7x7x7 over the range + 6x6x6 near the goal";
   } else if (axes <= 5) {
     const std::vector<int> grid(axes, o.quick ? 4 : 7);

@@ -117,6 +117,11 @@ const std::vector<Entry>& entries() {
          o.scenarios.clear();
          for (const auto& x : names(v)) o.scenarios.push_back(to_real("scenarios", x));
        }},
+      {{"scenario_outputs", "names", "",
+        "the outputs the local scenarios narrow (default: all); the others keep their whole range in each, e.g. "
+        "dx,dy,dth for a hand camera's depth (record: --grid 7,7,5,7 --grid 5,5,5,5@0.15,0.15,1,0.15)"},
+       [](const O& o) { return util::join(o.scenario_outputs); },
+       [](O& o, const std::string& v) { o.scenario_outputs = names(v); }},
       {{"folds", "int", "", "k-fold cross-validation of the controller (0: none)"},
        [](const O& o) { return std::to_string(o.validation_folds); },
        [](O& o, const std::string& v) { o.validation_folds = to_int("folds", v); }},

@@ -70,6 +70,11 @@ std::optional<OptionError> SkillOptions::check() const {
     if (!(scenarios[i] > 0 && scenarios[i] < 1) || (i && !(scenarios[i] < scenarios[i - 1])))
       return bad("scenarios", "fractions in (0, 1), coarse to fine (decreasing), e.g. 0.25");
   if (scenarios.size() > 8) return bad("scenarios", "at most 8 local scenarios");
+  for (const auto& name : scenario_outputs)
+    if (std::find(outputs.begin(), outputs.end(), name) == outputs.end() && !outputs.empty())
+      return bad("scenario_outputs", "'" + name + "' is not one of the outputs (" + util::join(outputs, ", ") + ")");
+  if (!scenario_outputs.empty() && scenarios.empty())
+    return bad("scenario_outputs", "names the outputs local scenarios narrow; give the scenarios too (e.g. --scenarios 0.15)");
   if (eigenspace.components > 0)
     if (auto e = eigenspace.check()) return e;
   if (auto e = training.check()) return e;
@@ -610,12 +615,22 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   m.train_Y_ = Y;
   // §6: finer models on the frames near the goal, each its own eigenspace and controller
   const Eigen::VectorXd extent = Y.cwiseAbs().colwise().maxCoeff().transpose();
+  const auto& outputs = m.options_.outputs;
+  for (const auto& name : opt.scenario_outputs)
+    if (std::find(outputs.begin(), outputs.end(), name) == outputs.end())
+      throw OptionError("SkillOptions.scenario_outputs", "'" + name + "' is not one of the outputs (" + util::join(outputs, ", ") + ")");
+  Eigen::ArrayXd narrowed = Eigen::ArrayXd::Ones(extent.size());  // 1: the scenarios narrow this output
+  if (!opt.scenario_outputs.empty())
+    for (std::size_t j = 0; j < outputs.size(); ++j)
+      narrowed[static_cast<Index>(j)] = std::count(opt.scenario_outputs.begin(), opt.scenario_outputs.end(), outputs[j]) ? 1.0 : 0.0;
   SkillOptions local = opt;
   local.scenarios.clear();
+  local.scenario_outputs.clear();
   for (const double f : opt.scenarios) {
+    const Eigen::ArrayXd half = extent.array() * (narrowed * f + (1 - narrowed));
     std::vector<std::size_t> rows;
     for (Index i = 0; i < Y.rows(); ++i)
-      if ((Y.row(i).transpose().cwiseAbs().array() <= f * extent.array() * (1 + 1e-9)).all()) rows.push_back(static_cast<std::size_t>(i));
+      if ((Y.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all()) rows.push_back(static_cast<std::size_t>(i));
     const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
     if (rows.size() < need)
       throw OptionError("SkillOptions.scenarios",
@@ -625,10 +640,11 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
     if (progress) progress({"scenario " + std::to_string(f), 0, 1});
     Scenario sc;
     sc.fraction = f;
-    sc.half_width = f * extent;
+    sc.half_width = half.matrix();
+    sc.gate = scenario_gate(sc.half_width, extent);
     std::vector<std::size_t> check_rows;  // the check frames in the scenario's range state its figures too
     for (Index i = 0; i < Yc.rows(); ++i)
-      if ((Yc.row(i).transpose().cwiseAbs().array() <= f * extent.array() * (1 + 1e-9)).all())
+      if ((Yc.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all())
         check_rows.push_back(static_cast<std::size_t>(i));
     const Dataset local_check = check_rows.size() >= 10 ? check->subset(check_rows) : Dataset();
     sc.model = std::make_shared<const SkillModel>(
@@ -687,7 +703,7 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
   out.scenario = 0;
   for (std::size_t s = 0; s < scenarios_.size(); ++s) {
     if (out.status != PredictStatus::ok && out.status != PredictStatus::outside_trained_region) break;
-    if (!(out.action.array().abs() <= 0.8 * scenarios_[s].half_width.array()).all()) break;
+    if (!(out.action.array().abs() <= scenarios_[s].gate).all()) break;
     const PredictStatus keep = out.status;
     const double residual = out.residual, distance = out.distance;
     const std::uint32_t mask = out.outside_mask;
@@ -704,6 +720,13 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
     break;
   }
   return out.status;
+}
+
+Eigen::ArrayXd SkillModel::scenario_gate(const Eigen::VectorXd& half_width, const Eigen::VectorXd& extent) {
+  Eigen::ArrayXd g = 0.8 * half_width.array();  // well inside: the coarser answer's error stays in range
+  for (Index j = 0; j < g.size(); ++j)
+    if (j < extent.size() && half_width[j] >= extent[j]) g[j] = std::numeric_limits<double>::infinity();
+  return g;
 }
 
 int SkillModel::flat_components() const noexcept {
