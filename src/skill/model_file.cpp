@@ -444,7 +444,9 @@ class ModelFile {
           sub.controller_->inputs() != m.controller_->inputs())
         r.fail("scenario " + std::to_string(i) + " does not share the model's outputs, inputs and shapes");
       sc.model = std::make_shared<const SkillModel>(std::move(sub));
-      sc.gate = SkillModel::scenario_gate(sc.half_width, m.train_Y_.cwiseAbs().colwise().maxCoeff().transpose());
+      const Eigen::VectorXd extent = m.train_Y_.rows() > 0 ? m.train_Y_.cwiseAbs().colwise().maxCoeff().transpose().eval()
+                                                           : Eigen::VectorXd::Zero(m.train_Y_.cols()).eval();  // (a file may hold no rows)
+      sc.gate = SkillModel::scenario_gate(sc.half_width, extent);
       m.scenarios_.push_back(std::move(sc));
     }
   }
