@@ -184,8 +184,19 @@ void RobotProgram::send(const std::string& line, double seconds) const {
       done += static_cast<std::size_t>(w);
       continue;
     }
-    if (w < 0 && errno == EPIPE)  // a failed write ends the session (review 2: it once went on for 50 steps)
+    if (w < 0 && errno == EPIPE) {  // a failed write ends the session (review 2: it once went on for 50 steps)
+      // ... unless the program answered before it ended ('echo nonsense'): that line is its answer,
+      // whichever of the two came first; the next request finds the pipe closed and no answer
+      for (char chunk[4096]; buffer_.size() <= (1u << 16);) {
+        pollfd p{from_, POLLIN, 0};
+        if (::poll(&p, 1, 0) <= 0) break;
+        const ssize_t r = ::read(from_, chunk, sizeof chunk);
+        if (r <= 0) break;
+        buffer_.append(chunk, static_cast<std::size_t>(r));
+      }
+      if (buffer_.find('\n') != std::string::npos) return;
       lost("the program ended without answering '" + line.substr(0, line.size() - 1) + "' (its input is closed)");
+    }
     if (w < 0 && errno != EAGAIN && errno != EINTR) lost(std::string("cannot write to the program (") + std::strerror(errno) + ")");
     const double left = seconds_left(deadline);
     pollfd p{to_, POLLOUT, 0};
