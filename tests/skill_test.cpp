@@ -234,7 +234,9 @@ TEST(SkillNumeric, PlainCsvWithoutPca) {
 
 // §6 local scenarios that narrow some outputs only (scenario_outputs): the fine model takes the
 // frames near the goal in dx with every dz, its range is ±(0.2, 1) and it answers whatever the
-// coarse dz — where a scenario narrowing both would leave a large dz to the coarse model.
+// coarse dz — where a scenario narrowing both would leave a large dz to the coarse model. The
+// whole-range model is fitted on the frames outside the fine range, and its answers hold dz (0):
+// dz is the fine model's to answer.
 TEST(SkillNumeric, ScenarioOutputsNarrowOnlyTheNamedOutputs) {
   const auto dir = temp_dir("skill_scenario_outputs");
   {
@@ -265,6 +267,13 @@ TEST(SkillNumeric, ScenarioOutputsNarrowOnlyTheNamedOutputs) {
   Prediction p = m.make_prediction();
   EXPECT_EQ(m.predict(Frame{{}, near_x_far_z}, p), PredictStatus::ok);
   EXPECT_EQ(p.scenario, 1) << "dz is not narrowed: the fine model answers at any depth";
+  EXPECT_NEAR(p.action[1], -0.9, 0.05);
+  EXPECT_EQ(m.fit_summary().frames, 81u - 9u) << "the whole-range model: the frames outside the fine range";
+  Prediction far = m.make_prediction();
+  EXPECT_EQ(m.predict(Frame{{}, {0.9, 0.5}}, far), PredictStatus::ok);
+  EXPECT_EQ(far.scenario, 0);
+  EXPECT_NEAR(far.action[0], -0.9, 0.05);
+  EXPECT_EQ(far.action[1], 0.0) << "the coarse answer holds dz";
   m.save((dir / "m.esk").string());
   const SkillModel l = SkillModel::load((dir / "m.esk").string());
   ASSERT_EQ(l.scenarios().size(), 1u);
@@ -279,6 +288,7 @@ TEST(SkillNumeric, ScenarioOutputsNarrowOnlyTheNamedOutputs) {
   Prediction r = both.make_prediction();
   both.predict(Frame{{}, near_x_far_z}, r);
   EXPECT_EQ(r.scenario, 0);
+  EXPECT_EQ(both.fit_summary().frames, 81u + 205u) << "scenarios that narrow every output: the whole-range model takes all";
   o.scenario_outputs = {"dq"};
   try {
     SkillModel::fit(d, o);

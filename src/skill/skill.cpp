@@ -510,6 +510,71 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
       throw DatasetError(check->root() + ": the check frames' image columns differ from the training data's");
   }
   const Eigen::MatrixXd Yc = check ? check->numeric(opt.outputs) : Eigen::MatrixXd();
+  // §6: finer models on the frames near the goal, each its own eigenspace and controller
+  const Eigen::VectorXd extent = Y.cwiseAbs().colwise().maxCoeff().transpose();
+  Eigen::ArrayXd narrowed = Eigen::ArrayXd::Ones(extent.size());  // 1: the scenarios narrow this output
+  for (const auto& name : opt.scenario_outputs)
+    if (std::find(opt.outputs.begin(), opt.outputs.end(), name) == opt.outputs.end())
+      throw OptionError("SkillOptions.scenario_outputs", "'" + name + "' is not one of the outputs (" + util::join(opt.outputs, ", ") + ")");
+  if (!opt.scenario_outputs.empty())
+    for (std::size_t j = 0; j < opt.outputs.size(); ++j)
+      narrowed[static_cast<Index>(j)] = std::count(opt.scenario_outputs.begin(), opt.scenario_outputs.end(), opt.outputs[j]) ? 1.0 : 0.0;
+  auto box = [&](double f) { return (extent.array() * (narrowed * f + (1 - narrowed))).eval(); };
+  auto add_scenarios = [&](SkillModel& into) {
+    SkillOptions local = opt;
+    local.scenarios.clear();
+    local.scenario_outputs.clear();
+    for (const double f : opt.scenarios) {
+      const Eigen::ArrayXd half = box(f);
+      std::vector<std::size_t> rows;
+      for (Index i = 0; i < Y.rows(); ++i)
+        if ((Y.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all()) rows.push_back(static_cast<std::size_t>(i));
+      const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
+      if (rows.size() < need)
+        throw OptionError("SkillOptions.scenarios",
+                          "the scenario " + std::to_string(f) + " (labels within that fraction of their extent) has " +
+                              std::to_string(rows.size()) + " frames, fewer than " + std::to_string(need) +
+                              "; record more near the goal (e.g. sim collect --grid 7,7,7 --grid 6,6,6@0.25)");
+      if (progress) progress({"scenario " + std::to_string(f), 0, 1});
+      Scenario sc;
+      sc.fraction = f;
+      sc.half_width = half.matrix();
+      sc.gate = scenario_gate(sc.half_width, extent);
+      std::vector<std::size_t> check_rows;  // the check frames in the scenario's range state its figures too
+      for (Index i = 0; i < Yc.rows(); ++i)
+        if ((Yc.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all())
+          check_rows.push_back(static_cast<std::size_t>(i));
+      const Dataset local_check = check_rows.size() >= 10 ? check->subset(check_rows) : Dataset();
+      sc.model = std::make_shared<const SkillModel>(
+          fit_with(data.subset(rows), check_rows.size() >= 10 ? &local_check : nullptr, local, {}));
+      into.training_report_ += "scenario " + std::to_string(f) + ": " + std::to_string(rows.size()) + " frames\n" +
+                            sc.model->training_report();
+      into.scenarios_.push_back(std::move(sc));
+    }
+  };
+  // Scenarios that narrow some outputs only: their dense frames spread the others over the whole
+  // range, which the coarse model cannot resolve (it sees them as noise: on the 4-DOF plane its
+  // off-grid dx RMS went 4.3 → 15.9 mm with them). The whole-range model is fitted on the frames
+  // outside the first scenario's box; inside it the scenario answers.
+  if (!opt.scenarios.empty() && !opt.scenario_outputs.empty() && (narrowed == 0).any()) {
+    const Eigen::ArrayXd half = box(opt.scenarios[0]);
+    std::vector<std::size_t> outside;
+    for (Index i = 0; i < Y.rows(); ++i)
+      if (!(Y.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all()) outside.push_back(static_cast<std::size_t>(i));
+    SkillOptions coarse = opt;
+    coarse.scenarios.clear();
+    coarse.scenario_outputs.clear();
+    const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
+    if (outside.size() < need)
+      throw OptionError("SkillOptions.scenario_outputs", "only " + std::to_string(outside.size()) +
+                                                             " frames lie outside the first scenario's range, fewer than " +
+                                                             std::to_string(need) + " for the whole-range model");
+    SkillModel parent = fit_with(data.subset(outside), check, coarse, progress);
+    parent.options_.scenarios = opt.scenarios;
+    parent.options_.scenario_outputs = opt.scenario_outputs;
+    add_scenarios(parent);
+    return parent;
+  }
   if (n == 0 && check) Pc = check->numeric(opt.inputs);
   if (n == 0) {  // no PCA: the numeric inputs are the controller's inputs
     if (!m.image_columns_.empty())
@@ -613,46 +678,7 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   m.training_report_ = m.summary_.full();
   m.train_P_ = std::move(P);
   m.train_Y_ = Y;
-  // §6: finer models on the frames near the goal, each its own eigenspace and controller
-  const Eigen::VectorXd extent = Y.cwiseAbs().colwise().maxCoeff().transpose();
-  const auto& outputs = m.options_.outputs;
-  for (const auto& name : opt.scenario_outputs)
-    if (std::find(outputs.begin(), outputs.end(), name) == outputs.end())
-      throw OptionError("SkillOptions.scenario_outputs", "'" + name + "' is not one of the outputs (" + util::join(outputs, ", ") + ")");
-  Eigen::ArrayXd narrowed = Eigen::ArrayXd::Ones(extent.size());  // 1: the scenarios narrow this output
-  if (!opt.scenario_outputs.empty())
-    for (std::size_t j = 0; j < outputs.size(); ++j)
-      narrowed[static_cast<Index>(j)] = std::count(opt.scenario_outputs.begin(), opt.scenario_outputs.end(), outputs[j]) ? 1.0 : 0.0;
-  SkillOptions local = opt;
-  local.scenarios.clear();
-  local.scenario_outputs.clear();
-  for (const double f : opt.scenarios) {
-    const Eigen::ArrayXd half = extent.array() * (narrowed * f + (1 - narrowed));
-    std::vector<std::size_t> rows;
-    for (Index i = 0; i < Y.rows(); ++i)
-      if ((Y.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all()) rows.push_back(static_cast<std::size_t>(i));
-    const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
-    if (rows.size() < need)
-      throw OptionError("SkillOptions.scenarios",
-                        "the scenario " + std::to_string(f) + " (labels within that fraction of their extent) has " +
-                            std::to_string(rows.size()) + " frames, fewer than " + std::to_string(need) +
-                            "; record more near the goal (e.g. sim collect --grid 7,7,7 --grid 6,6,6@0.25)");
-    if (progress) progress({"scenario " + std::to_string(f), 0, 1});
-    Scenario sc;
-    sc.fraction = f;
-    sc.half_width = half.matrix();
-    sc.gate = scenario_gate(sc.half_width, extent);
-    std::vector<std::size_t> check_rows;  // the check frames in the scenario's range state its figures too
-    for (Index i = 0; i < Yc.rows(); ++i)
-      if ((Yc.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all())
-        check_rows.push_back(static_cast<std::size_t>(i));
-    const Dataset local_check = check_rows.size() >= 10 ? check->subset(check_rows) : Dataset();
-    sc.model = std::make_shared<const SkillModel>(
-        fit_with(data.subset(rows), check_rows.size() >= 10 ? &local_check : nullptr, local, {}));
-    m.training_report_ += "scenario " + std::to_string(f) + ": " + std::to_string(rows.size()) + " frames\n" +
-                          sc.model->training_report();
-    m.scenarios_.push_back(std::move(sc));
-  }
+  add_scenarios(m);
   return m;
 }
 
@@ -697,10 +723,13 @@ PredictStatus SkillModel::predict(const Frame& frame, Prediction& out) const noe
 
 // §6 local scenarios: the whole-range model answers first; where its correction lies well inside a
 // finer scenario's range (within 80% of it), the finer model answers instead — if it knows the
-// frame (status ok). Coarse to fine, each scenario inside the one before.
+// frame (status ok). Coarse to fine, each scenario inside the one before. An output no scenario
+// narrows is the finest scenario's to answer: a coarser answer holds it (0), and where the finest
+// refuses the frame, so does the model (no coarser model can say how far that output is off).
 PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const noexcept {
   predict_here(frame, out);
   out.scenario = 0;
+  const bool partial = !scenarios_.empty() && std::isinf(scenarios_.back().gate.maxCoeff());
   for (std::size_t s = 0; s < scenarios_.size(); ++s) {
     if (out.status != PredictStatus::ok && out.status != PredictStatus::outside_trained_region) break;
     if (!(out.action.array().abs() <= scenarios_[s].gate).all()) break;
@@ -713,12 +742,19 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
       out.scenario = static_cast<int>(s + 1);
       continue;
     }
+    if (partial) {
+      out.scenario = static_cast<int>(s + 1);
+      return out.status;  // the finer model's refusal stands
+    }
     out.action = out.coarse_action_;  // the finer model does not know the frame: keep the coarser answer
     out.components = out.coarse_components_;
     out.status = keep, out.residual = residual, out.distance = distance, out.outside_mask = mask;
     out.pattern = PatternStatus::ok, out.refused_by = NoveltyTest::none;
     break;
   }
+  if (partial && out.scenario < static_cast<int>(scenarios_.size()))
+    for (Index j = 0; j < out.action.size(); ++j)
+      if (std::isinf(scenarios_.back().gate[j])) out.action[j] = 0;
   return out.status;
 }
 
