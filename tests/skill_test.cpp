@@ -510,14 +510,18 @@ TEST_F(Fixture, NoveltyTestsAreCalibratedOnHeldOutFrames) {
   EXPECT_EQ(s.eigenspace().components(), 3);
   EXPECT_LE(largest_principal_angle(m.eigenspace().eigenvectors().leftCols(3).cast<double>(),
                                     s.eigenspace().eigenvectors().cast<double>()), 1e-4);
-  // the stated false-refusal rate is the share of held-out frames beyond a threshold
+  // on this grid design the stated false-refusal rate is the share of frames between the grid
+  // points beyond a threshold (each with its grid point's held-out residual)
   const auto k = nv.held_out.rows();
   ASSERT_EQ(k, static_cast<Eigen::Index>(train.size()));
-  int beyond = 0;
-  for (Eigen::Index i = 0; i < k; ++i)
-    beyond += nv.held_out(i, 0) > nv.residual_threshold || nv.held_out(i, 1) > nv.distance_threshold;
-  EXPECT_DOUBLE_EQ(nv.false_refusal, static_cast<double>(beyond) / k);
+  const auto between = detail::between_sample_distances(nv.projections, train.numeric(m.output_columns()), 4);
+  ASSERT_EQ(between.size(), 4 * train.size()) << "every frame of a full grid has a neighbour on each axis";
+  int beyond = 0, held_beyond = 0;
+  for (const auto& b : between) beyond += nv.held_out(b.frame, 0) > nv.residual_threshold || b.distance > nv.distance_threshold;
+  for (Eigen::Index i = 0; i < k; ++i) held_beyond += nv.held_out(i, 1) > nv.distance_threshold;
+  EXPECT_DOUBLE_EQ(nv.false_refusal, static_cast<double>(beyond) / static_cast<double>(between.size()));
   EXPECT_LE(nv.false_refusal, 0.02 + 2.0 / k);  // two tests at their (interpolated) 99th percentiles
+  EXPECT_LE(held_beyond, 0.01 * k + 1) << "the grid points themselves stay accepted";
   // held out, a frame lies farther from the eigenspace than it does inside the fit that saw it
   Prediction p = m.make_prediction();
   std::vector<double> own;
@@ -539,6 +543,66 @@ TEST_F(Fixture, NoveltyTestsAreCalibratedOnHeldOutFrames) {
   for (Eigen::Index i = 0; i < k; ++i) best = std::min(best, (nv.projections.row(i).transpose() - q.cast<double>()).norm());
   EXPECT_NEAR(p.distance, best, 1e-6 * (1 + best));
   EXPECT_EQ(p.status, PredictStatus::ok);
+}
+
+// #29: a grid whose third axis the camera barely resolves (a turn of 0.01 rad over the range, as
+// depth seen from above): a held-out grid point keeps its near-duplicate neighbours along that axis,
+// and thresholds from held-out frames alone refused most frames at poses between the grid points.
+// Calibrated between the samples too, random off-grid poses are accepted at about the stated rate,
+// and a checkerboard (another scene) is still refused.
+TEST(Novelty, FramesBetweenGridPointsAreAcceptedAtTheStatedRate) {
+  const auto dir = temp_dir("skill_between");
+  auto write = [&](const std::string& name, bool grid) {
+    DatasetWriter w((dir / name).string(), {"image"}, {"dx", "dy", "dz"});
+    std::mt19937_64 rng(name == "train" ? 1 : 2);
+    std::uniform_real_distribution<double> u(-0.95, 0.95);
+    for (int i = 0; i < (grid ? 7 * 7 * 5 : 150); ++i) {
+      const double x = grid ? -1 + (i / 35) / 3.0 : u(rng), y = grid ? -1 + ((i / 5) % 7) / 3.0 : u(rng),
+                   z = grid ? -1 + (i % 5) / 2.0 : u(rng);
+      w.add(Frame{{texture(W, H, 4 * x, 4 * y, 0.01 * z)}, {}}, {-x, -y, -z});
+    }
+    w.finish();
+  };
+  write("train", true);
+  write("test", false);
+  SkillOptions o;
+  o.eigenspace.components = 3;
+  o.basis = {7, 7, 5};
+  const SkillModel m = SkillModel::fit(Dataset::open((dir / "train").string()), o);
+  const Dataset test = Dataset::open((dir / "test").string());
+  Prediction p = m.make_prediction();
+  int refused = 0;
+  for (std::size_t i = 0; i < test.size(); ++i) refused += m.predict(m.load_frame(test, i), p) == PredictStatus::unfamiliar_pattern;
+  const double measured = static_cast<double>(refused) / static_cast<double>(test.size());
+  EXPECT_LE(measured, m.novelty().false_refusal + 0.03) << refused << " of " << test.size() << " refused";
+  Image8 other(W, H, 1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) other.at(x, y) = static_cast<std::uint8_t>(((x / 6 + y / 6) % 2) ? 230 : 20);
+  EXPECT_EQ(m.predict(Frame{{other}, {}}, p), PredictStatus::unfamiliar_pattern);
+  std::filesystem::remove_all(dir);
+}
+
+// Between the samples of a grid, closed form: projections equal to the poses (a linear camera) on
+// a 4 × 3 grid, steps 2 and 1: a pose u ∈ [0, ½]² of a step towards the neighbours has its own
+// grid point nearest, at distance ‖(2u₁, u₂)‖ — every sample within ½‖(2, 1)‖ and above 0; a
+// random design has no grid neighbours, and no samples.
+TEST(Novelty, BetweenSampleDistancesOnALinearGrid) {
+  Eigen::MatrixXd Y(12, 2);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 3; ++j) Y.row(i * 3 + j) << 2.0 * i, 1.0 * j;
+  const auto b = detail::between_sample_distances(Y, Y, 5);
+  ASSERT_EQ(b.size(), 60u);
+  for (const auto& s : b) {
+    EXPECT_GT(s.distance, 0);
+    EXPECT_LE(s.distance, 0.5 * std::sqrt(5.0) + 1e-6);
+  }
+  EXPECT_EQ(b.front().frame, 0);
+  EXPECT_EQ(b.back().frame, 11);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Eigen::MatrixXd R(40, 3);
+  for (Eigen::Index i = 0; i < R.size(); ++i) R.data()[i] = u(rng);
+  EXPECT_TRUE(detail::between_sample_distances(R, R, 4).empty());
 }
 
 TEST(Novelty, NearestDistanceIsTheBruteForceMinimumForAnyRowCount) {

@@ -11,6 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numeric>
+#include <random>
 
 #include "nearest.hpp"
 
@@ -110,7 +112,70 @@ double nearest_distance(const Eigen::MatrixXf& R, Index N, const float* p) noexc
   return std::sqrt(best);
 }
 
-Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns, Index k, const SkillOptions& opt,
+std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y, int samples) {
+  const Index k = P.rows(), q = Y.cols();
+  std::vector<Index> axes;  // the design's axes: outputs with more than one value
+  for (Index a = 0; a < q; ++a)
+    if (k > 0 && Y.col(a).maxCoeff() > Y.col(a).minCoeff()) axes.push_back(a);
+  if (axes.empty() || k < 2) return {};
+  std::vector<std::vector<Index>> nb(axes.size(), std::vector<Index>(static_cast<std::size_t>(k), -1));
+  std::vector<Index> order(static_cast<std::size_t>(k));
+  for (std::size_t ai = 0; ai < axes.size(); ++ai) {
+    const Index a = axes[ai];
+    auto others_less = [&](Index i, Index j) {  // the labels on every other output, in order
+      for (Index c = 0; c < q; ++c)
+        if (c != a && Y(i, c) != Y(j, c)) return Y(i, c) < Y(j, c);
+      return false;
+    };
+    std::iota(order.begin(), order.end(), Index{0});
+    std::sort(order.begin(), order.end(), [&](Index i, Index j) {
+      if (others_less(i, j)) return true;
+      if (others_less(j, i)) return false;
+      return Y(i, a) != Y(j, a) ? Y(i, a) < Y(j, a) : i < j;
+    });
+    for (std::size_t s = 0, e; s < order.size(); s = e) {  // a run of frames on one line along axis a
+      for (e = s + 1; e < order.size() && !others_less(order[s], order[e]); ++e) {}
+      for (std::size_t t = s; t < e; ++t) {
+        const Index i = order[t];
+        std::size_t u = t + 1;
+        while (u < e && Y(order[u], a) == Y(i, a)) ++u;  // the next value up (repeats skipped)
+        if (u < e) {
+          nb[ai][static_cast<std::size_t>(i)] = order[u];
+          continue;
+        }
+        std::size_t d = t;
+        while (d > s && Y(order[d - 1], a) == Y(i, a)) --d;  // else the next value down
+        if (d > s) nb[ai][static_cast<std::size_t>(i)] = order[d - 1];
+      }
+    }
+  }
+  std::vector<Index> framed;  // frames with a neighbour on every axis
+  for (Index i = 0; i < k; ++i) {
+    bool all = true;
+    for (const auto& n : nb) all = all && n[static_cast<std::size_t>(i)] >= 0;
+    if (all) framed.push_back(i);
+  }
+  if (2 * framed.size() < static_cast<std::size_t>(k)) return {};
+  std::mt19937_64 rng(2029);  // fixed: the same data give the same thresholds
+  std::uniform_real_distribution<double> half(0, 0.5);
+  std::vector<BetweenSample> out;
+  out.reserve(framed.size() * static_cast<std::size_t>(samples));
+  const NearestTree tree(P);  // the nearest training projection need not be the grid point's (nuisance: a screw's turn)
+  Eigen::VectorXd v(P.cols());
+  for (const Index i : framed)
+    for (int s = 0; s < samples; ++s) {
+      v = P.row(i).transpose();
+      for (std::size_t ai = 0; ai < axes.size(); ++ai)
+        v += half(rng) * (P.row(nb[ai][static_cast<std::size_t>(i)]) - P.row(i)).transpose();
+      const Eigen::VectorXf q = v.cast<float>();
+      std::int64_t evaluations = 0;
+      out.push_back({i, std::sqrt(tree.nearest2(q.data(), evaluations))});
+    }
+  return out;
+}
+
+Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns, Index k, const Eigen::MatrixXd& labels,
+                          const SkillOptions& opt,
                           const std::function<Eigenspace(const std::vector<Index>&)>& fit_fold,
                           const ProgressFn& progress) {
   Novelty nv;
@@ -180,10 +245,23 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
   const double floor = 1e-3 * opt.preprocess.c * std::sqrt(static_cast<double>(dim));
   const Eigen::VectorXd r = nv.held_out.col(0), d = nv.held_out.col(1);
   nv.residual_threshold = opt.unfamiliar_factor * std::max(quantile({r.data(), r.data() + k}, kQuantile), floor);
-  nv.distance_threshold = opt.unfamiliar_factor * std::max(quantile({d.data(), d.data() + k}, kQuantile), floor);
-  Index refused = 0;
-  for (Index i = 0; i < k; ++i) refused += (r[i] > nv.residual_threshold || d[i] > nv.distance_threshold) ? 1 : 0;
-  nv.false_refusal = static_cast<double>(refused) / static_cast<double>(std::max<Index>(k, 1));
+  // on a grid design, frames between the grid points too; the stated rate is theirs then (each with
+  // its grid point's held-out residual), for a genuine frame comes at any pose, not at grid points
+  constexpr int kBetween = 4;
+  const std::vector<BetweenSample> between = between_sample_distances(nv.projections, labels, kBetween);
+  std::vector<double> bd;
+  for (const auto& b : between) bd.push_back(b.distance);
+  nv.distance_threshold = opt.unfamiliar_factor *
+                          std::max({quantile({d.data(), d.data() + k}, kQuantile), quantile(bd, kQuantile), floor});
+  Index refused = 0, judged = 0;
+  if (between.empty()) {
+    for (Index i = 0; i < k; ++i) refused += (r[i] > nv.residual_threshold || d[i] > nv.distance_threshold) ? 1 : 0;
+    judged = k;
+  } else {
+    for (const auto& b : between) refused += (r[b.frame] > nv.residual_threshold || b.distance > nv.distance_threshold) ? 1 : 0;
+    judged = static_cast<Index>(between.size());
+  }
+  nv.false_refusal = static_cast<double>(refused) / static_cast<double>(std::max<Index>(judged, 1));
   return nv;
 }
 

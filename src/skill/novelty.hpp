@@ -18,11 +18,29 @@ using PatternSource = std::function<void(Eigen::Index row, float* out)>;
 int novelty_components(const SkillOptions& opt, Eigen::Index frames, Eigen::Index dim);
 
 // Calibrates the tests of `full` (the eigenspace of all k frames, N components). Each fold's
-// eigenspace is fitted with fit_fold(rows) from the frames of the other folds.
+// eigenspace is fitted with fit_fold(rows) from the frames of the other folds. `labels` (k × q, the
+// poses) find the frames' neighbours on a grid design for the distance test between them
+// (between_sample_distances).
 Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns, Eigen::Index frames,
-                          const SkillOptions& opt,
+                          const Eigen::MatrixXd& labels, const SkillOptions& opt,
                           const std::function<Eigenspace(const std::vector<Eigen::Index>&)>& fit_fold,
                           const ProgressFn& progress);
+
+// The distance test between the samples of a grid (issue 29): a frame at a random pose between
+// grid points is up to half a step from its nearest grid point on every axis at once, while a
+// held-out grid point keeps its neighbours one step away on each axis — on an axis the camera
+// barely resolves (depth) they are near-duplicates, and thresholds from held-out frames refused 95%
+// of the frames between them. For each frame with a neighbour on every axis of the design (the
+// next label up, else down, all others equal) and `samples` random u ∈ [0, ½]^q: the distance
+// ‖Σ_a u_a (p_neighbour(a) − p_i)‖ of the pose that far towards the neighbours, the projection taken
+// as linear between grid points, with the frame it starts from. Empty unless at least half the
+// frames have such neighbours.
+struct BetweenSample {
+  Eigen::Index frame;
+  double distance;
+};
+std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& projections, const Eigen::MatrixXd& labels,
+                                                    int samples);
 
 // Thresholds from check frames (poses off the training design, not trained on): their residuals and
 // projections (rows × N) against the training projections in nv; sets the thresholds, the false-

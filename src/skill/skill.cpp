@@ -632,7 +632,7 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
       }
       return Eigenspace::fit_rows(X, rows, eo, gram);
     };
-    m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, opt, fit_fold, progress);
+    m.novelty_ = detail::calibrate_novelty(m.eigenspace_, source, k, Y, opt, fit_fold, progress);
     if (check) {  // the check frames' projections and residuals; the thresholds from them
       Pc.resize(static_cast<Index>(check->size()), m.eigenspace_.components());
       Eigen::VectorXd residual(Pc.rows());
@@ -725,12 +725,18 @@ PredictStatus SkillModel::predict(const Frame& frame, Prediction& out) const noe
 // finer scenario's range (within 80% of it), the finer model answers instead — if it knows the
 // frame (status ok). Coarse to fine, each scenario inside the one before. An output no scenario
 // narrows is the finest scenario's to answer: a coarser answer holds it (0), and where the finest
-// refuses the frame, so does the model (no coarser model can say how far that output is off).
+// refuses the frame, so does the model (no coarser model can say how far that output is off). Such
+// a whole-range model is fitted without the frames near the goal: a frame it refuses goes to the
+// scenarios, the first that knows it answers.
 PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const noexcept {
   predict_here(frame, out);
   out.scenario = 0;
   const bool partial = !scenarios_.empty() && std::isinf(scenarios_.back().gate.maxCoeff());
-  for (std::size_t s = 0; s < scenarios_.size(); ++s) {
+  std::size_t first = 0;
+  if (partial && out.status == PredictStatus::unfamiliar_pattern)
+    for (std::size_t s = 0; s < scenarios_.size() && out.status != PredictStatus::ok; ++s)
+      if (scenarios_[s].model->predict_here(frame, out) == PredictStatus::ok) out.scenario = static_cast<int>(s + 1), first = s + 1;
+  for (std::size_t s = first; s < scenarios_.size(); ++s) {
     if (out.status != PredictStatus::ok && out.status != PredictStatus::outside_trained_region) break;
     if (!(out.action.array().abs() <= scenarios_[s].gate).all()) break;
     const PredictStatus keep = out.status;
