@@ -549,7 +549,7 @@ TEST_F(Fixture, NoveltyTestsAreCalibratedOnHeldOutFrames) {
 // depth seen from above): a held-out grid point keeps its near-duplicate neighbours along that axis,
 // and thresholds from held-out frames alone refused most frames at poses between the grid points.
 // Calibrated between the samples too, random off-grid poses are accepted at about the stated rate,
-// and a checkerboard (another scene) is still refused.
+// a checkerboard (another scene) is still refused, and the stated validation error is not 10× low.
 TEST(Novelty, FramesBetweenGridPointsAreAcceptedAtTheStatedRate) {
   const auto dir = temp_dir("skill_between");
   auto write = [&](const std::string& name, bool grid) {
@@ -575,6 +575,12 @@ TEST(Novelty, FramesBetweenGridPointsAreAcceptedAtTheStatedRate) {
   for (std::size_t i = 0; i < test.size(); ++i) refused += m.predict(m.load_frame(test, i), p) == PredictStatus::unfamiliar_pattern;
   const double measured = static_cast<double>(refused) / static_cast<double>(test.size());
   EXPECT_LE(measured, m.novelty().false_refusal + 0.03) << refused << " of " << test.size() << " refused";
+  // the validation folds keep a line along the barely resolved axis together, so the stated error is
+  // not the near-duplicates' (it was 1/10 of the error between the grid points)
+  const auto test_rms = m.evaluate(test).rms;
+  const auto& stated = m.fit_summary().validation_rms;
+  ASSERT_EQ(stated.size(), 3);
+  for (int j = 0; j < 2; ++j) EXPECT_LT(test_rms[j], 3 * stated[j]) << "output " << j << ": stated " << stated[j];
   Image8 other(W, H, 1);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) other.at(x, y) = static_cast<std::uint8_t>(((x / 6 + y / 6) % 2) ? 230 : 20);

@@ -112,16 +112,15 @@ double nearest_distance(const Eigen::MatrixXf& R, Index N, const float* p) noexc
   return std::sqrt(best);
 }
 
-std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y, int samples) {
-  const Index k = P.rows(), q = Y.cols();
-  std::vector<Index> axes;  // the design's axes: outputs with more than one value
+GridNeighbours grid_neighbours(const Eigen::MatrixXd& Y) {
+  const Index k = Y.rows(), q = Y.cols();
+  GridNeighbours g;
   for (Index a = 0; a < q; ++a)
-    if (k > 0 && Y.col(a).maxCoeff() > Y.col(a).minCoeff()) axes.push_back(a);
-  if (axes.empty() || k < 2) return {};
-  std::vector<std::vector<Index>> nb(axes.size(), std::vector<Index>(static_cast<std::size_t>(k), -1));
+    if (k > 0 && Y.col(a).maxCoeff() > Y.col(a).minCoeff()) g.axes.push_back(a);
+  g.next.assign(g.axes.size(), std::vector<Index>(static_cast<std::size_t>(k), -1));
   std::vector<Index> order(static_cast<std::size_t>(k));
-  for (std::size_t ai = 0; ai < axes.size(); ++ai) {
-    const Index a = axes[ai];
+  for (std::size_t ai = 0; ai < g.axes.size(); ++ai) {
+    const Index a = g.axes[ai];
     auto others_less = [&](Index i, Index j) {  // the labels on every other output, in order
       for (Index c = 0; c < q; ++c)
         if (c != a && Y(i, c) != Y(j, c)) return Y(i, c) < Y(j, c);
@@ -133,6 +132,7 @@ std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& P, co
       if (others_less(j, i)) return false;
       return Y(i, a) != Y(j, a) ? Y(i, a) < Y(j, a) : i < j;
     });
+    auto& nb = g.next[ai];
     for (std::size_t s = 0, e; s < order.size(); s = e) {  // a run of frames on one line along axis a
       for (e = s + 1; e < order.size() && !others_less(order[s], order[e]); ++e) {}
       for (std::size_t t = s; t < e; ++t) {
@@ -140,21 +140,29 @@ std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& P, co
         std::size_t u = t + 1;
         while (u < e && Y(order[u], a) == Y(i, a)) ++u;  // the next value up (repeats skipped)
         if (u < e) {
-          nb[ai][static_cast<std::size_t>(i)] = order[u];
+          nb[static_cast<std::size_t>(i)] = order[u];
           continue;
         }
         std::size_t d = t;
         while (d > s && Y(order[d - 1], a) == Y(i, a)) --d;  // else the next value down
-        if (d > s) nb[ai][static_cast<std::size_t>(i)] = order[d - 1];
+        if (d > s) nb[static_cast<std::size_t>(i)] = order[d - 1];
       }
     }
   }
-  std::vector<Index> framed;  // frames with a neighbour on every axis
   for (Index i = 0; i < k; ++i) {
-    bool all = true;
-    for (const auto& n : nb) all = all && n[static_cast<std::size_t>(i)] >= 0;
-    if (all) framed.push_back(i);
+    bool all = !g.axes.empty();
+    for (const auto& n : g.next) all = all && n[static_cast<std::size_t>(i)] >= 0;
+    if (all) g.framed.push_back(i);
   }
+  return g;
+}
+
+std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y, int samples) {
+  const Index k = P.rows();
+  const GridNeighbours g = grid_neighbours(Y);
+  const auto& framed = g.framed;
+  const auto& axes = g.axes;
+  const auto& nb = g.next;
   if (2 * framed.size() < static_cast<std::size_t>(k)) return {};
   std::mt19937_64 rng(2029);  // fixed: the same data give the same thresholds
   std::uniform_real_distribution<double> half(0, 0.5);

@@ -26,6 +26,16 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
                           const std::function<Eigenspace(const std::vector<Eigen::Index>&)>& fit_fold,
                           const ProgressFn& progress);
 
+// A grid design's neighbours: for each axis (an output with more than one value), each frame's
+// neighbour along it — the frame with the next label up, else down, every other label equal (-1:
+// none) — and the frames with a neighbour on every axis.
+struct GridNeighbours {
+  std::vector<Eigen::Index> axes;               // output columns
+  std::vector<std::vector<Eigen::Index>> next;  // [axis][frame]
+  std::vector<Eigen::Index> framed;
+};
+GridNeighbours grid_neighbours(const Eigen::MatrixXd& labels);
+
 // The distance test between the samples of a grid (issue 29): a frame at a random pose between
 // grid points is up to half a step from its nearest grid point on every axis at once, while a
 // held-out grid point keeps its neighbours one step away on each axis — on an axis the camera

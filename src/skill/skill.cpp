@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -285,17 +286,53 @@ Eigen::VectorXd rms_on(const Controller& c, const Eigen::MatrixXd& P, const Eige
 
 // k-fold cross-validation of the controller on the fixed eigenspace (fold f holds frames i ≡ f
 // mod k): the error to expect on frames near, but not in, the training set.
+// The validation folds (issue 29): frames i ≡ f (mod k), except on a grid design with an axis the
+// controller's inputs barely resolve (a step along it moves them less than kWeakAxis × a step along
+// the best-resolved axis: depth under a hand camera). A held-out frame's neighbours along such an
+// axis are near-duplicates that stay in the fit, and the validation RMS was 10× below the error
+// between the grid points; so the frames of one line along the weak axes leave together.
+constexpr double kWeakAxis = 0.25;
+std::vector<int> validation_folds(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y, int k) {
+  std::vector<int> fold(static_cast<std::size_t>(P.rows()));
+  for (Index i = 0; i < P.rows(); ++i) fold[static_cast<std::size_t>(i)] = static_cast<int>(i % k);
+  const detail::GridNeighbours g = detail::grid_neighbours(Y);
+  if (2 * g.framed.size() < static_cast<std::size_t>(P.rows())) return fold;
+  std::vector<double> step(g.axes.size());
+  for (std::size_t a = 0; a < g.axes.size(); ++a) {
+    std::vector<double> d;
+    for (const Index i : g.framed) d.push_back((P.row(g.next[a][static_cast<std::size_t>(i)]) - P.row(i)).norm());
+    std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+    step[a] = d[d.size() / 2];
+  }
+  const double best = *std::max_element(step.begin(), step.end());
+  std::vector<Index> strong;
+  for (std::size_t a = 0; a < g.axes.size(); ++a)
+    if (step[a] >= kWeakAxis * best) strong.push_back(g.axes[a]);
+  if (strong.size() == g.axes.size()) return fold;
+  std::map<std::vector<double>, int> line;  // the labels on the well-resolved axes name a line
+  for (Index i = 0; i < P.rows(); ++i) {
+    std::vector<double> key;
+    for (const Index a : strong) key.push_back(Y(i, a));
+    const int id = line.emplace(std::move(key), static_cast<int>(line.size())).first->second;
+    fold[static_cast<std::size_t>(i)] = id % k;
+  }
+  return fold;
+}
+
 Eigen::VectorXd cross_validate(const SkillOptions& opt, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                                const Controller& full, const ProgressFn& progress) {
   const int k = opt.validation_folds;
   if (k < 2 || P.rows() < 2 * k) return {};
+  const std::vector<int> folds = validation_folds(P, Y, k);
   const auto* b = dynamic_cast<const BsplineSkillController*>(&full);
   Eigen::VectorXd sum2 = Eigen::VectorXd::Zero(Y.cols());
+  Index counted = 0;
   for (int f = 0; f < k; ++f) {
-    const Index held = (P.rows() - f + k - 1) / k;
+    const auto held = static_cast<Index>(std::count(folds.begin(), folds.end(), f));
+    if (held == 0 || held == P.rows()) continue;
     Eigen::MatrixXd Pt(P.rows() - held, P.cols()), Yt(P.rows() - held, Y.cols()), Ph(held, P.cols()), Yh(held, Y.cols());
     for (Index i = 0, t = 0, h = 0; i < P.rows(); ++i) {
-      if (i % k == f) {
+      if (folds[static_cast<std::size_t>(i)] == f) {
         Ph.row(h) = P.row(i), Yh.row(h++) = Y.row(i);
       } else {
         Pt.row(t) = P.row(i), Yt.row(t++) = Y.row(i);
@@ -304,9 +341,10 @@ Eigen::VectorXd cross_validate(const SkillOptions& opt, const Eigen::MatrixXd& P
     TrainingSummary s;
     const auto c = fit_controller(opt, Pt, Yt, s, b ? &b->bspline() : nullptr);
     sum2 += rms_on(*c, Ph, Yh).cwiseAbs2() * static_cast<double>(held);
+    counted += held;
     if (progress) progress({"validation", static_cast<std::size_t>(f + 1), static_cast<std::size_t>(k)});
   }
-  return (sum2 / static_cast<double>(P.rows())).cwiseSqrt();
+  return (sum2 / static_cast<double>(std::max<Index>(counted, 1))).cwiseSqrt();
 }
 
 // The controller of one fit with its training summary and k-fold validation RMS.
