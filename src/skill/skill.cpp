@@ -344,7 +344,8 @@ Eigen::VectorXd cross_validate(const SkillOptions& opt, const Eigen::MatrixXd& P
     counted += held;
     if (progress) progress({"validation", static_cast<std::size_t>(f + 1), static_cast<std::size_t>(k)});
   }
-  return (sum2 / static_cast<double>(std::max<Index>(counted, 1))).cwiseSqrt();
+  if (counted == 0) return {};
+  return (sum2 / static_cast<double>(counted)).cwiseSqrt();
 }
 
 // The controller of one fit with its training summary and k-fold validation RMS.
