@@ -107,6 +107,20 @@ seven=[v for v in j['variants'] if v['name'].startswith('7 EV')][0]
 rate=sum(c['success_rate'] for c in seven['cells'])/8
 assert rate >= 0.75, seven" || fail "table1: $(head -c 3000 "$T/t1.json")"
   [ -f "$T/t1/fig12_trace.csv" ] && [ -f "$T/t1/fig12_trace_strip.png" ] || fail "no Fig. 12 trace" ;;
+grasp_quick)
+  # the grasp experiment states each model's own figures against frames at random poses it was not trained on
+  "$E" -q experiment grasp --quick --json --out "$T/g1" >"$T/g1.json" || fail "grasp"
+  py "
+import json; j=json.load(open('$T/g1.json'))
+assert j['experiment'] == 'grasp'
+for v in j['variants']:
+    o = v['offgrid']
+    assert o['frames'] == 30 and len(o['rms']) == 3 and len(o['stated_rms']) == 3, v
+    assert 0 <= o['refused'] <= 1 and 0 <= o['stated_refused'] <= 1, o
+by = {v['name']: v['offgrid']['rms'] for v in j['variants']}
+b = [r for n, r in by.items() if 'bspline, one model' in n][0]; l = [r for n, r in by.items() if 'linear' in n][0]
+assert b[0] < l[0] and b[1] < l[1], by" || fail "grasp: $(head -c 3000 "$T/g1.json")"
+  [ -f "$T/g1/grasp.json" ] && [ -d "$T/g1/grasp_offgrid" ] || fail "grasp: no grasp.json or off-grid frames in --out" ;;
 servo_grasp)
   # the grasp skill with a local scenario near the goal (§6): the loop stops on its prediction
   "$E" -q sim collect --scenario grasp --grid 7,7,7 --grid 6,6,6@0.25 --out "$T/g" >/dev/null || fail "collect"

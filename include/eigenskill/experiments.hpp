@@ -154,6 +154,10 @@ struct GraspOptions {
 struct GraspVariant {
   std::string name, model;
   std::vector<TrialSummary> within, beyond;  // starts within the training range, and up to 1.5× beyond
+  // issue 29: the model's own figures against frames at random poses it was not trained on
+  EvaluationSummary offgrid;
+  Eigen::VectorXd stated_rms;   // FitSummary::validation_rms
+  double stated_refusal = 0;    // Novelty::false_refusal
 };
 struct GraspSummary {
   std::string data;
@@ -165,6 +169,7 @@ struct GraspSummary {
   Eigen::VectorXd tolerance;
   std::vector<std::string> units;
   std::vector<GraspVariant> variants;
+  int offgrid_frames = 0;  // random poses within the range, recorded after the trials
   std::string trace;  // the trace prefix of the first B-spline trial
   std::string full_report() const;
 };

@@ -64,6 +64,7 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
                                           : std::vector<int>{9, 7, 5, 5, 5, 3, 3, 3};
   const std::string ev = std::to_string(n) + " EV ";
   std::vector<V> all;
+  std::vector<SkillModel> models;
   if (paper) all.push_back({ev + "bspline + local 0.25", ControllerKind::bspline, {0.25}});
   all.push_back({ev + (paper ? "bspline, one model" : "bspline"), ControllerKind::bspline, {}});
   if (paper) {  // #14: n and the basis chosen by validation error (SkillOptions::auto_select)
@@ -80,8 +81,10 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
     opt.scenarios = all[vi].scenarios;
     opt.auto_select = all[vi].automatic;
     if (progress) progress({"grasp: train " + all[vi].name, vi, all.size()});
-    const SkillModel m = SkillModel::fit(data, opt);
-    GraspVariant gv{all[vi].name, ws.kept() ? ws.path("grasp_model_" + std::to_string(vi) + ".esk") : "", {}, {}};
+    SkillModel m = SkillModel::fit(data, opt);
+    GraspVariant gv;
+    gv.name = all[vi].name;
+    gv.model = ws.kept() ? ws.path("grasp_model_" + std::to_string(vi) + ".esk") : "";
     if (ws.kept()) m.save(gv.model);
     for (double scale : {1.0, 1.5}) {
       std::mt19937_64 rng(o.seed + 17);
@@ -93,6 +96,17 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
       }
     }
     s.variants.push_back(std::move(gv));
+    models.push_back(std::move(m));
+  }
+  // after the trials (their starts and frames stay as they were): poses of another seed
+  const std::string offgrid = ws.collect_offgrid(cell, o.quick ? 30 : 100, o.seed + 1000, progress);
+  const Dataset test = Dataset::open(offgrid);
+  s.offgrid_frames = static_cast<int>(test.size());
+  for (std::size_t vi = 0; vi < models.size(); ++vi) {
+    auto& v = s.variants[vi];
+    v.offgrid = models[vi].evaluate(test);
+    v.stated_rms = models[vi].fit_summary().validation_rms;
+    v.stated_refusal = models[vi].has_eigenspace() ? models[vi].novelty().false_refusal : 0;
   }
   if (!ws.kept()) s.data.clear();
   if (ws.kept()) write(s, ws.path(""));
@@ -134,6 +148,27 @@ std::string GraspSummary::full_report() const {
   };
   for (const auto& v : variants) {
     std::snprintf(line, sizeof line, "  %-26s %45s %45s\n", v.name.c_str(), cell(v.within).c_str(), cell(v.beyond).c_str());
+    r += line;
+  }
+  if (offgrid_frames == 0) return r;
+  std::snprintf(line, sizeof line,
+                "  the models' own figures on %d frames at random poses within the range, not trained on: RMS per output\n"
+                "  measured (stated: validation), and the share refused as unfamiliar measured (stated)\n",
+                offgrid_frames);
+  r += line;
+  for (const auto& v : variants) {
+    std::string cols;
+    for (Eigen::Index j = 0; j < v.offgrid.rms.size(); ++j) {
+      char b[64];
+      if (j < v.stated_rms.size())
+        std::snprintf(b, sizeof b, " %s %.3g (%.3g)", outputs[static_cast<std::size_t>(j)].c_str(), v.offgrid.rms[j], v.stated_rms[j]);
+      else
+        std::snprintf(b, sizeof b, " %s %.3g", outputs[static_cast<std::size_t>(j)].c_str(), v.offgrid.rms[j]);
+      cols += b;
+    }
+    const double refused = v.offgrid.frames ? 100.0 * static_cast<double>(v.offgrid.unfamiliar) / static_cast<double>(v.offgrid.frames) : 0;
+    std::snprintf(line, sizeof line, "  %-26s%s; refused %.1f%% (%.1f%%)\n", v.name.c_str(), cols.c_str(), refused,
+                  100 * v.stated_refusal);
     r += line;
   }
   return r;

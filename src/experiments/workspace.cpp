@@ -43,4 +43,18 @@ std::string Workspace::collect(sim::ScenarioCell& cell, const std::vector<int>& 
   return data;
 }
 
+std::string Workspace::collect_offgrid(sim::ScenarioCell& cell, int samples, std::uint64_t seed,
+                                       const ProgressFn& progress) const {
+  const std::string data = path(to_string(cell.scenario()) + "_offgrid");
+  sim::CollectOptions c;
+  c.kind = DesignKind::random;
+  c.samples = samples;
+  c.seed = seed;
+  c.overwrite = true;
+  sim::collect(cell, c, data, [&](std::size_t d, std::size_t t) {
+    if (progress) progress({"collect off-grid", d, t});
+  });
+  return data;
+}
+
 }  // namespace eigenskill::experiments::detail

@@ -23,6 +23,8 @@ class Workspace {
   // samples > 0: uniform random poses instead of the grid
   std::string collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress,
                       const std::vector<sim::CollectOptions::Grid>& more = {}, int samples = 0) const;
+  // `samples` uniform random poses of `seed` into <scenario>_offgrid: frames off the training design
+  std::string collect_offgrid(sim::ScenarioCell& cell, int samples, std::uint64_t seed, const ProgressFn& progress) const;
 
  private:
   std::string dir_;
