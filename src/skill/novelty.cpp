@@ -170,8 +170,13 @@ std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& P, co
   out.reserve(framed.size() * static_cast<std::size_t>(samples));
   const NearestTree tree(P);  // the nearest training projection need not be the grid point's (nuisance: a screw's turn)
   Eigen::VectorXd v(P.cols());
-  for (const Index i : framed)
+  // at most kMaxBetween searches (a stride through the frames): a 99th percentile needs no more,
+  // and the work stays a fraction of the held-out calibration's whatever the frame count
+  constexpr std::size_t kMaxBetween = 20000;
+  const std::size_t stride = (framed.size() * static_cast<std::size_t>(samples) + kMaxBetween - 1) / kMaxBetween;
+  for (std::size_t t = 0; t < framed.size(); t += std::max<std::size_t>(stride, 1))
     for (int s = 0; s < samples; ++s) {
+      const Index i = framed[t];
       v = P.row(i).transpose();
       for (std::size_t ai = 0; ai < axes.size(); ++ai)
         v += half(rng) * (P.row(nb[ai][static_cast<std::size_t>(i)]) - P.row(i)).transpose();

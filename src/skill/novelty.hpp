@@ -43,8 +43,8 @@ GridNeighbours grid_neighbours(const Eigen::MatrixXd& labels);
 // of the frames between them. For each frame with a neighbour on every axis of the design (the
 // next label up, else down, all others equal) and `samples` random u ∈ [0, ½]^q: the distance
 // ‖Σ_a u_a (p_neighbour(a) − p_i)‖ of the pose that far towards the neighbours, the projection taken
-// as linear between grid points, with the frame it starts from. Empty unless at least half the
-// frames have such neighbours.
+// as linear between grid points, with the frame it starts from (at most 20,000 samples: a stride
+// through the frames). Empty unless at least half the frames have such neighbours.
 struct BetweenSample {
   Eigen::Index frame;
   double distance;
