@@ -588,6 +588,48 @@ TEST(Novelty, FramesBetweenGridPointsAreAcceptedAtTheStatedRate) {
   std::filesystem::remove_all(dir);
 }
 
+// The cascade of docs/robot-adapter.md on images: a coarse 7×7×5 grid and a fine 5×5×5 one near
+// the goal in x, y with every z, where z barely changes the image (as depth under a hand camera).
+// The fine model answers near the goal whatever z is; far from it the coarse model answers and holds
+// dz (0); another scene is refused; the answers survive save and load.
+TEST(SkillImages, APartialCascadeAnswersNearTheGoalAtAnyDepth) {
+  const auto dir = temp_dir("skill_cascade");
+  {
+    DatasetWriter w((dir / "train").string(), {"image"}, {"dx", "dy", "dz"});
+    auto add = [&](double x, double y, double z) { w.add(Frame{{texture(W, H, 4 * x, 4 * y, 0.01 * z)}, {}}, {-x, -y, -z}); };
+    for (int i = 0; i < 7 * 7 * 5; ++i) add(-1 + (i / 35) / 3.0, -1 + ((i / 5) % 7) / 3.0, -1 + (i % 5) / 2.0);
+    for (int i = 0; i < 5 * 5 * 5; ++i) add(-0.2 + (i / 25) / 10.0, -0.2 + ((i / 5) % 5) / 10.0, -1 + (i % 5) / 2.0);
+    w.finish();
+  }
+  SkillOptions o;
+  o.eigenspace.components = 3;
+  o.basis = {7, 7, 5};
+  o.scenarios = {0.2};
+  o.scenario_outputs = {"dx", "dy"};
+  const SkillModel m = SkillModel::fit(Dataset::open((dir / "train").string()), o);
+  ASSERT_EQ(m.scenarios().size(), 1u);
+  EXPECT_EQ(m.fit_summary().frames, 7u * 7u * 5u - 5u) << "the whole-range model: the frames outside the fine range";
+  m.save((dir / "m.esk").string());
+  const SkillModel l = SkillModel::load((dir / "m.esk").string());
+  for (const SkillModel* model : {&m, &l}) {
+    Prediction p = model->make_prediction();
+    for (const double z : {-0.9, 0.0, 0.7}) {
+      EXPECT_EQ(model->predict(Frame{{texture(W, H, 4 * 0.07, 4 * -0.05, 0.01 * z)}, {}}, p), PredictStatus::ok) << z;
+      EXPECT_EQ(p.scenario, 1) << "near the goal in x, y at z " << z;
+      EXPECT_NEAR(p.action[0], -0.07, 0.05);
+    }
+    EXPECT_EQ(model->predict(Frame{{texture(W, H, 4 * 0.8, 4 * 0.6, 0.01 * 0.3)}, {}}, p), PredictStatus::ok);
+    EXPECT_EQ(p.scenario, 0);
+    EXPECT_NEAR(p.action[0], -0.8, 0.2);
+    EXPECT_EQ(p.action[2], 0.0) << "the coarse answer holds dz";
+    Image8 other(W, H, 1);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) other.at(x, y) = static_cast<std::uint8_t>(((x / 6 + y / 6) % 2) ? 230 : 20);
+    EXPECT_EQ(model->predict(Frame{{other}, {}}, p), PredictStatus::unfamiliar_pattern);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 // Between the samples of a grid, closed form: projections equal to the poses (a linear camera) on
 // a 4 × 3 grid, steps 2 and 1: a pose u ∈ [0, ½]² of a step towards the neighbours has its own
 // grid point nearest, at distance ‖(2u₁, u₂)‖ — every sample within ½‖(2, 1)‖ and above 0; a
