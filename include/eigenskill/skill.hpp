@@ -199,6 +199,7 @@ struct EvaluationSummary {
   std::vector<std::string> outputs;
   Eigen::VectorXd rms, max_error;
   std::size_t frames = 0, unfamiliar = 0, outside = 0, bad = 0;
+  double unfamiliar_fraction() const { return frames ? static_cast<double>(unfamiliar) / static_cast<double>(frames) : 0.0; }
 };
 
 // How the cascade was fitted: the stages' summaries, the cross-validated error, the data.

@@ -168,7 +168,8 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
   Eigen::VectorXd lambda(q);
-  const Index distinct = opt.choose_smoothness ? K - repeated_rows(d) : K;
+  const auto repeats = opt.choose_smoothness ? repeat_groups(d) : std::vector<std::vector<Index>>();
+  const Index distinct = distinct_samples(K, repeats);
   fit.chosen = opt.choose_smoothness && distinct >= kMinChoiceSamples;
   // Leave-one-out chooses λ per output from G₁ = U diag(σ) Uᵀ: the hat matrix H = G₁ (G₁ + λ I)⁻¹
   // for every λ is U diag(σ / (σ + λ)) Uᵀ, and its diagonal (U∘U) σ/(σ + λ) (loo_choose). U also
@@ -180,9 +181,8 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
     SymmetricEigen es = symmetric_eigen(G, K);
     if (!es.converged) throw NumericalError("train: the eigen solver failed on the dual least-squares system");
     sigma = es.values.cwiseMax(0.0);
-    const auto repeats = repeat_groups(d);
     for (Index o = 0; o < q; ++o) {
-      lambda[o] = loo_choose(sigma, es.vectors, R.col(o), repeats, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      lambda[o] = loo_choose(sigma, es.vectors, R.col(o), repeats, 1e-8 * pen.tau, 1e4 * pen.tau);
       fit.smoothness[o] = lambda[o] / pen.tau;
     }
     U = std::move(es.vectors);

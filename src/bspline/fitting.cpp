@@ -96,13 +96,16 @@ Eigen::VectorXd rms_of(const Design& d, const Eigen::MatrixXd& V, const Eigen::M
 }
 
 double loo_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& F, const Eigen::VectorXd& r,
-                  const std::vector<std::vector<Index>>& repeats, double lo, double hi, double* score) {
+                  const std::vector<std::vector<Index>>& repeats, double lo, double hi) {
   const Index K = F.rows();
   const Eigen::MatrixXd F2 = F.array().square().matrix();
   const Eigen::VectorXd t = F.transpose() * r;
   std::vector<char> in_group(static_cast<std::size_t>(K), 0);
-  for (const auto& g : repeats)
-    for (const Index i : g) in_group[static_cast<std::size_t>(i)] = 1;
+  std::vector<Eigen::MatrixXd> Fg;  // each group's rows of F (the same for every λ)
+  for (const auto& g : repeats) {
+    Fg.emplace_back(static_cast<Index>(g.size()), F.cols());
+    for (std::size_t a = 0; a < g.size(); ++a) in_group[static_cast<std::size_t>(g[a])] = 1, Fg.back().row(static_cast<Index>(a)) = F.row(g[a]);
+  }
   // The fit is ȳ + H (y − ȳ): its hat matrix H + (I − H) 11ᵀ / K, whose diagonal is H_ii + (1 − (H1)_i) / K.
   const Eigen::VectorXd ones_t = F.transpose() * Eigen::VectorXd::Ones(K);
   const double inv_K = 1.0 / static_cast<double>(K);
@@ -124,13 +127,12 @@ double loo_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& F, const 
       for (std::size_t gi = 0; gi < repeats.size() && std::isfinite(sum); ++gi) {
         const auto& g = repeats[gi];
         const auto m = static_cast<Index>(g.size());
-        Eigen::MatrixXd Fg(m, F.cols());
         Eigen::VectorXd eg(m), ug(m);
         for (Index a = 0; a < m; ++a) {
           const Index i = g[static_cast<std::size_t>(a)];
-          Fg.row(a) = F.row(i), eg[a] = E(i, c), ug[a] = (1 - H1(i, c)) * inv_K;
+          eg[a] = E(i, c), ug[a] = (1 - H1(i, c)) * inv_K;
         }
-        Eigen::MatrixXd I_H = -(Fg * H.col(c).asDiagonal() * Fg.transpose());
+        Eigen::MatrixXd I_H = -(Fg[gi] * H.col(c).asDiagonal() * Fg[gi].transpose());
         I_H.colwise() -= ug;
         I_H.diagonal().array() += 1;
         Eigen::FullPivLU<Eigen::MatrixXd> f(I_H);
@@ -147,20 +149,19 @@ double loo_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& F, const 
     return H;
   };
   // a grid of 1/8 decades, then one of 1/64 decade around its best point: each one batch
-  auto best_of = [&](const std::vector<double>& xs, double* f_best) {
+  auto best_of = [&](const std::vector<double>& xs) {
     const Eigen::VectorXd f = loo(hat(xs));
     Index best = 0;
     for (Index c = 1; c < f.size(); ++c)
       if (f[c] < f[best]) best = c;
-    if (f_best) *f_best = f[best];
     return xs[static_cast<std::size_t>(best)];
   };
   std::vector<double> xs;
   for (double x = std::log10(lo); x <= std::log10(hi) + 1e-9; x += 0.125) xs.push_back(x);
-  const double x0 = best_of(xs, nullptr);
+  const double x0 = best_of(xs);
   std::vector<double> fine;
   for (int i = -8; i <= 8; ++i) fine.push_back(std::clamp(x0 + i / 64.0, xs.front(), xs.back()));
-  return std::pow(10.0, best_of(fine, score));
+  return std::pow(10.0, best_of(fine));
 }
 
 std::string too_few_to_choose(Index distinct) {
@@ -186,10 +187,9 @@ std::vector<std::vector<Index>> repeat_groups(const Design& d) {
   return groups;
 }
 
-Index repeated_rows(const Design& d) {
-  Index n = 0;
-  for (const auto& g : repeat_groups(d)) n += static_cast<Index>(g.size()) - 1;
-  return n;
+Index distinct_samples(Index K, const std::vector<std::vector<Index>>& repeats) {
+  for (const auto& g : repeats) K -= static_cast<Index>(g.size()) - 1;
+  return K;
 }
 
 namespace {
@@ -223,7 +223,8 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   VertexFit fit;
   fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
   const bool can_choose = opt.choose_smoothness && R <= kDenseChoiceMaxRules;
-  const Index distinct = can_choose ? K - repeated_rows(d) : K;
+  const auto repeats = can_choose ? repeat_groups(d) : std::vector<std::vector<Index>>();
+  const Index distinct = distinct_samples(K, repeats);
   if (can_choose && distinct >= kMinChoiceSamples) {  // simultaneous diagonalisation: A v = σ S v through S = L Lᵀ
     const Eigen::LLT<Eigen::MatrixXd> Ls(S);
     const Eigen::MatrixXd Linv_A = Ls.matrixL().solve(A);
@@ -236,9 +237,8 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
     Eigen::MatrixXd F = Eigen::MatrixXd::Zero(K, R);
     for (Index i = 0; i < R; ++i)
       if (sigma[i] > 1e-300) F.col(i) = apply(d, M.col(i)) / std::sqrt(sigma[i]);
-    const auto repeats = repeat_groups(d);
     for (Index o = 0; o < q; ++o) {
-      const double lambda = loo_choose(sigma, F, R0.col(o), repeats, 1e-8 * pen.tau, 1e4 * pen.tau, nullptr);
+      const double lambda = loo_choose(sigma, F, R0.col(o), repeats, 1e-8 * pen.tau, 1e4 * pen.tau);
       fit.smoothness[o] = lambda / pen.tau;
       const Eigen::VectorXd z = es.eigenvectors().transpose() * Ls.matrixL().solve(rhs.col(o));
       const Eigen::VectorXd u = Ls.matrixU().solve(es.eigenvectors() * (z.array() / (sigma.array() + lambda)).matrix());

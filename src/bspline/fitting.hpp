@@ -41,19 +41,19 @@ struct Penalty {
 inline constexpr Index kDenseChoiceMaxRules = 1500;  // the dense choice's eigendecomposition is O(R³)
 
 // Leave-one-out cross-validation by the hat matrix's diagonal chooses the smoothness: the λ in
-// [lo, hi] minimising Σ_i (e_i / (1 − H_ii))², H = F diag(σ / (σ + λ)) Fᵀ + the mean (1/K), e = r − H r,
-// F's columns orthonormal. A pose recorded several times (a group of `repeats`) leaves with its
+// [lo, hi] minimising Σ_i (e_i / (1 − H_ii))², e = r − H r, for the fit ȳ + H₀ (y − ȳ) with
+// H₀ = F diag(σ / (σ + λ)) Fᵀ (F's columns orthonormal; r = y − ȳ): H = H₀ + (I − H₀) 11ᵀ / K. A pose recorded several times (a group of `repeats`) leaves with its
 // repeats: e_g ← (I − H_gg)⁻¹ e_g — else a repeat would vouch for an interpolating fit. It replaced
 // generalised cross-validation (Golub, Heath & Wahba 1979), which puts the mean tr H / K in place
 // of every H_ii: where the samples crowd in one part of the space (a dense grid near the goal
 // beside a coarse one) the leverages differ widely, and GCV chose interpolating fits whose
 // validation error was 100× the training error.
 double loo_choose(const Eigen::VectorXd& sigma, const Eigen::MatrixXd& F, const Eigen::VectorXd& r,
-                  const std::vector<std::vector<Index>>& repeats, double lo, double hi, double* score);
-// Samples whose design row repeats an earlier one exactly (a pose recorded twice): no new degree of
-// freedom, so the choice counts K minus these distinct samples, and a repeat leaves with its pose.
-Index repeated_rows(const Design& d);
-std::vector<std::vector<Index>> repeat_groups(const Design& d);  // the samples of each repeated row (groups of ≥ 2)
+                  const std::vector<std::vector<Index>>& repeats, double lo, double hi);
+// The samples of each design row recorded more than once (a pose recorded twice; groups of ≥ 2): no
+// new degree of freedom, so the choice counts the distinct samples, and a repeat leaves with its pose.
+std::vector<std::vector<Index>> repeat_groups(const Design& d);
+Index distinct_samples(Index K, const std::vector<std::vector<Index>>& repeats);
 // With fewer distinct samples than this, cross-validation cannot tell a fit from noise: with two
 // (a few images, each recorded many times) every fit that reaches both leaves no degree of
 // freedom, and the choice took the smoothest it could (predictions ±0.01 for targets ±1). The

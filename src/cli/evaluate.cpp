@@ -20,7 +20,7 @@ void run(const EvaluateArgs& a) {
     j["outputs"][r.outputs[i]] = {{"rms", r.rms[static_cast<Eigen::Index>(i)]},
                                   {"max", r.max_error[static_cast<Eigen::Index>(i)]},
                                   {"unit", m.output_units()[i]}};
-  j["unfamiliar_fraction"] = r.frames ? static_cast<double>(r.unfamiliar) / r.frames : 0.0;
+  j["unfamiliar_fraction"] = r.unfamiliar_fraction();
   j["outside_fraction"] = r.frames ? static_cast<double>(r.outside) / r.frames : 0.0;
   j["bad_frames"] = r.bad;
   // what the model states about itself, beside what these frames measured (issue 29): a stated

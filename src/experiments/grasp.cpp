@@ -166,8 +166,7 @@ std::string GraspSummary::full_report() const {
         std::snprintf(b, sizeof b, " %s %.3g", outputs[static_cast<std::size_t>(j)].c_str(), v.offgrid.rms[j]);
       cols += b;
     }
-    const double refused = v.offgrid.frames ? 100.0 * static_cast<double>(v.offgrid.unfamiliar) / static_cast<double>(v.offgrid.frames) : 0;
-    std::snprintf(line, sizeof line, "  %-26s%s; refused %.1f%% (%.1f%%)\n", v.name.c_str(), cols.c_str(), refused,
+    std::snprintf(line, sizeof line, "  %-26s%s; refused %.1f%% (%.1f%%)\n", v.name.c_str(), cols.c_str(), 100 * v.offgrid.unfamiliar_fraction(),
                   100 * v.stated_refusal);
     r += line;
   }

@@ -121,7 +121,7 @@ json grasp_json(const GraspSummary& s) {
     variants.push_back({{"name", v.name}, {"model", v.model}, {"within_range", group(v.within)},
                         {"beyond_range_1_5x", group(v.beyond)},
                         {"offgrid", {{"frames", v.offgrid.frames}, {"rms", vec(v.offgrid.rms)}, {"stated_rms", vec(v.stated_rms)},
-                                     {"refused", v.offgrid.frames ? static_cast<double>(v.offgrid.unfamiliar) / static_cast<double>(v.offgrid.frames) : 0.0},
+                                     {"refused", v.offgrid.unfamiliar_fraction()},
                                      {"stated_refused", v.stated_refusal}}}});
   return {{"experiment", "grasp"},  {"data", s.data},         {"training_images", s.training_images},
           {"training_poses", s.training_poses}, {"outputs", s.outputs}, {"range", vec(s.range)},

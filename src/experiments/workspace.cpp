@@ -29,32 +29,35 @@ Workspace::~Workspace() {
 
 std::string Workspace::path(const std::string& file) const { return (fs::path(dir_) / file).string(); }
 
+namespace {
+// The design c into the workspace's <scenario>_<suffix> (the workspace is the experiment's own: overwritten)
+std::string record(const Workspace& ws, sim::ScenarioCell& cell, sim::CollectOptions c, const std::string& suffix,
+                   const std::string& stage, const ProgressFn& progress) {
+  const std::string data = ws.path(to_string(cell.scenario()) + "_" + suffix);
+  c.overwrite = true;
+  sim::collect(cell, c, data, [&](std::size_t d, std::size_t t) {
+    if (progress) progress({stage, d, t});
+  });
+  return data;
+}
+}  // namespace
+
 std::string Workspace::collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress,
                                const std::vector<sim::CollectOptions::Grid>& more, int samples) const {
-  const std::string data = path(to_string(cell.scenario()) + "_data");
   sim::CollectOptions c;
   c.grid = grid;
   c.more_grids = more;
   c.samples = samples;
-  c.overwrite = true;  // the workspace is the experiment's own
-  sim::collect(cell, c, data, [&](std::size_t d, std::size_t t) {
-    if (progress) progress({"collect", d, t});
-  });
-  return data;
+  return record(*this, cell, c, "data", "collect", progress);
 }
 
 std::string Workspace::collect_offgrid(sim::ScenarioCell& cell, int samples, std::uint64_t seed,
                                        const ProgressFn& progress) const {
-  const std::string data = path(to_string(cell.scenario()) + "_offgrid");
   sim::CollectOptions c;
   c.kind = DesignKind::random;
   c.samples = samples;
   c.seed = seed;
-  c.overwrite = true;
-  sim::collect(cell, c, data, [&](std::size_t d, std::size_t t) {
-    if (progress) progress({"collect off-grid", d, t});
-  });
-  return data;
+  return record(*this, cell, c, "offgrid", "collect off-grid", progress);
 }
 
 }  // namespace eigenskill::experiments::detail

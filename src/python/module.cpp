@@ -544,7 +544,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
               out[py::str(r.outputs[i])] =
                   py::dict(py::arg("rms") = r.rms[static_cast<Eigen::Index>(i)], py::arg("max") = r.max_error[static_cast<Eigen::Index>(i)]);
             return py::dict(py::arg("frames") = r.frames, py::arg("outputs") = out,
-                            py::arg("unfamiliar_fraction") = r.frames ? static_cast<double>(r.unfamiliar) / r.frames : 0.0,
+                            py::arg("unfamiliar_fraction") = r.unfamiliar_fraction(),
                             py::arg("outside_fraction") = r.frames ? static_cast<double>(r.outside) / r.frames : 0.0,
                             py::arg("bad_frames") = r.bad);
           },

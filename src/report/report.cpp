@@ -188,7 +188,7 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
                     {"frames", h.frames},
                     {"rms", vec(h.rms)},
                     {"max", vec(h.max_error)},
-                    {"unfamiliar_fraction", h.frames ? static_cast<double>(h.unfamiliar) / h.frames : 0.0},
+                    {"unfamiliar_fraction", h.unfamiliar_fraction()},
                     {"outside_fraction", h.frames ? static_cast<double>(h.outside) / h.frames : 0.0}};
   }
   return j;

@@ -284,8 +284,6 @@ Eigen::VectorXd rms_on(const Controller& c, const Eigen::MatrixXd& P, const Eige
   return (sum2 / static_cast<double>(std::max<Index>(P.rows(), 1))).cwiseSqrt();
 }
 
-// k-fold cross-validation of the controller on the fixed eigenspace (fold f holds frames i ≡ f
-// mod k): the error to expect on frames near, but not in, the training set.
 // The validation folds (issue 29): frames i ≡ f (mod k), except on a grid design with an axis the
 // controller's inputs barely resolve (a step along it moves them less than kWeakAxis × a step along
 // the best-resolved axis: depth under a hand camera). A held-out frame's neighbours along such an
@@ -319,6 +317,8 @@ std::vector<int> validation_folds(const Eigen::MatrixXd& P, const Eigen::MatrixX
   return fold;
 }
 
+// k-fold cross-validation of the controller on the fixed eigenspace (validation_folds): the error
+// to expect on frames near, but not in, the training set.
 Eigen::VectorXd cross_validate(const SkillOptions& opt, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                                const Controller& full, const ProgressFn& progress) {
   const int k = opt.validation_folds;
@@ -531,6 +531,7 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   m.options_ = options;
   auto& opt = m.options_;
   resolve_columns(data, opt);
+  if (auto bad = opt.check()) throw *bad;  // again with the outputs known (scenario_outputs names them)
   for (const auto& c : opt.outputs) m.output_units_.push_back(data.unit(c));
   m.image_columns_ = data.image_columns();
   const auto k = static_cast<Index>(data.size());
@@ -552,23 +553,24 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   // §6: finer models on the frames near the goal, each its own eigenspace and controller
   const Eigen::VectorXd extent = Y.cwiseAbs().colwise().maxCoeff().transpose();
   Eigen::ArrayXd narrowed = Eigen::ArrayXd::Ones(extent.size());  // 1: the scenarios narrow this output
-  for (const auto& name : opt.scenario_outputs)
-    if (std::find(opt.outputs.begin(), opt.outputs.end(), name) == opt.outputs.end())
-      throw OptionError("SkillOptions.scenario_outputs", "'" + name + "' is not one of the outputs (" + util::join(opt.outputs, ", ") + ")");
   if (!opt.scenario_outputs.empty())
     for (std::size_t j = 0; j < opt.outputs.size(); ++j)
       narrowed[static_cast<Index>(j)] = std::count(opt.scenario_outputs.begin(), opt.scenario_outputs.end(), opt.outputs[j]) ? 1.0 : 0.0;
   auto box = [&](double f) { return (extent.array() * (narrowed * f + (1 - narrowed))).eval(); };
+  auto rows_within = [](const Eigen::MatrixXd& labels, const Eigen::ArrayXd& half, bool inside) {
+    std::vector<std::size_t> rows;
+    for (Index i = 0; i < labels.rows(); ++i)
+      if ((labels.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all() == inside) rows.push_back(static_cast<std::size_t>(i));
+    return rows;
+  };
+  const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
   auto add_scenarios = [&](SkillModel& into) {
     SkillOptions local = opt;
     local.scenarios.clear();
     local.scenario_outputs.clear();
     for (const double f : opt.scenarios) {
       const Eigen::ArrayXd half = box(f);
-      std::vector<std::size_t> rows;
-      for (Index i = 0; i < Y.rows(); ++i)
-        if ((Y.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all()) rows.push_back(static_cast<std::size_t>(i));
-      const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
+      const std::vector<std::size_t> rows = rows_within(Y, half, true);
       if (rows.size() < need)
         throw OptionError("SkillOptions.scenarios",
                           "the scenario " + std::to_string(f) + " (labels within that fraction of their extent) has " +
@@ -579,10 +581,7 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
       sc.fraction = f;
       sc.half_width = half.matrix();
       sc.gate = scenario_gate(sc.half_width, extent);
-      std::vector<std::size_t> check_rows;  // the check frames in the scenario's range state its figures too
-      for (Index i = 0; i < Yc.rows(); ++i)
-        if ((Yc.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all())
-          check_rows.push_back(static_cast<std::size_t>(i));
+      const std::vector<std::size_t> check_rows = rows_within(Yc, half, true);  // they state its figures too
       const Dataset local_check = check_rows.size() >= 10 ? check->subset(check_rows) : Dataset();
       sc.model = std::make_shared<const SkillModel>(
           fit_with(data.subset(rows), check_rows.size() >= 10 ? &local_check : nullptr, local, {}));
@@ -596,14 +595,10 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   // off-grid dx RMS went 4.3 → 15.9 mm with them). The whole-range model is fitted on the frames
   // outside the first scenario's box; inside it the scenario answers.
   if (!opt.scenarios.empty() && !opt.scenario_outputs.empty() && (narrowed == 0).any()) {
-    const Eigen::ArrayXd half = box(opt.scenarios[0]);
-    std::vector<std::size_t> outside;
-    for (Index i = 0; i < Y.rows(); ++i)
-      if (!(Y.row(i).transpose().cwiseAbs().array() <= half * (1 + 1e-9)).all()) outside.push_back(static_cast<std::size_t>(i));
+    const std::vector<std::size_t> outside = rows_within(Y, box(opt.scenarios[0]), false);
     SkillOptions coarse = opt;
     coarse.scenarios.clear();
     coarse.scenario_outputs.clear();
-    const std::size_t need = std::max<std::size_t>(20, 3 * static_cast<std::size_t>(std::max(opt.eigenspace.components, 1)));
     if (outside.size() < need)
       throw OptionError("SkillOptions.scenario_outputs", "only " + std::to_string(outside.size()) +
                                                              " frames lie outside the first scenario's range, fewer than " +
@@ -787,9 +782,9 @@ PredictStatus SkillModel::predict(const FrameView& frame, Prediction& out) const
       out.scenario = static_cast<int>(s + 1);
       continue;
     }
-    if (partial) {
+    if (partial) {  // the finer model's answer stands: its refusal, or its clamped correction
       out.scenario = static_cast<int>(s + 1);
-      return out.status;  // the finer model's refusal stands
+      return out.status;
     }
     out.action = out.coarse_action_;  // the finer model does not know the frame: keep the coarser answer
     out.components = out.coarse_components_;
