@@ -130,6 +130,7 @@ TEST(Collect, LabelsAreTheMovesBackAndTheRobotEndsAtTheGoal) {
   plan.units = {"mm", "mm"};
   plan.range = (Eigen::VectorXd(2) << 4, 2).finished();  // not a Vector2d: GCC 12 warns falsely (-Warray-bounds) with AVX-512
   plan.design.grid = {3, 2};
+  plan.design.check_frames = 0;  // below: the check frames
   plan.inputs = {"s"};
   Recorder robot;
   const auto report = collect(robot, plan, dir.string());
@@ -159,6 +160,72 @@ TEST(Collect, LabelsAreTheMovesBackAndTheRobotEndsAtTheGoal) {
   EXPECT_EQ(resumed.taken, 3u);
   std::ifstream a(dir / "labels.csv"), b(dir2 / "labels.csv");
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {}));
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(dir2);
+}
+
+TEST(Collect, CheckFramesFollowTheDesignAtSobolPosesAndResume) {
+  Design grid;
+  grid.grid = {10, 10};
+  EXPECT_EQ(grid.check_count(99), 0u);     // a small design: none
+  EXPECT_EQ(grid.check_count(343), 32u);   // 5% of the paper's grid, as a power of two, at least 32
+  EXPECT_EQ(grid.check_count(2401), 128u);
+  EXPECT_EQ(grid.check_count(100000), 256u);
+  Design random = grid;
+  random.kind = DesignKind::random, random.samples = 500;
+  EXPECT_EQ(random.check_count(500), 0u);  // its folds hold out random poses already
+  random.check_frames = 7;
+  EXPECT_EQ(random.check_count(500), 7u);
+  grid.check_frames = -2;
+  EXPECT_TRUE(grid.check(2).has_value());
+
+  const auto dir = temp_dir("collect_check");
+  CollectPlan plan;
+  plan.outputs = {"dx", "dy"};
+  plan.units = {"mm", "mm"};
+  plan.range = (Eigen::VectorXd(2) << 4, 2).finished();
+  plan.design.grid = {3, 2};
+  plan.design.check_frames = 5;
+  plan.inputs = {"s"};
+  Recorder robot;
+  const auto report = collect(robot, plan, dir.string());
+  EXPECT_EQ(report.frames, 6u);
+  EXPECT_EQ(report.check_frames, 5u);
+  EXPECT_EQ(report.taken, 11u);
+  EXPECT_TRUE(robot.at.isZero(1e-12));
+  EXPECT_EQ(robot.moves.size(), 13u);  // six poses, the return, five check poses, the return
+  const Dataset d = Dataset::open(dir.string());
+  ASSERT_EQ(d.check_folder(), (dir / "check").string());
+  const Dataset c = Dataset::open(d.check_folder());
+  ASSERT_EQ(c.size(), 5u);
+  // the check poses: a Sobol set in the box, none on the grid, labelled with the move back
+  const auto poses = plan.design.check_poses(plan.range, 6);
+  ASSERT_EQ(poses.size(), 5u);
+  const Eigen::MatrixXd y = c.numeric({"dx", "dy", "s"});
+  for (Eigen::Index i = 0; i < 5; ++i) {
+    const auto& p = poses[static_cast<std::size_t>(i)];
+    EXPECT_EQ(y.row(i).head(2).transpose(), -p);
+    EXPECT_DOUBLE_EQ(y(i, 2), p.sum());
+    EXPECT_LE(p.cwiseAbs().maxCoeff() / 4, 1.0);
+    EXPECT_NE(std::abs(p[0]), 4.0);
+  }
+  EXPECT_EQ(c.default_outputs(), d.default_outputs());
+  // a camera that fails in the check part: the design's frames stay, resume finishes the check set
+  const auto dir2 = temp_dir("collect_check_fail");
+  Recorder broken;
+  broken.fail_sense_at = 10;  // the goal, six poses, the return; the check goal, one pose; then the camera goes
+  EXPECT_THROW(collect(broken, plan, dir2.string()), Error);
+  EXPECT_TRUE(broken.at.isZero(1e-12));
+  EXPECT_EQ(Dataset::open((dir2 / "check").string()).size(), 1u);
+  plan.resume = true;
+  Recorder again;
+  const auto resumed = collect(again, plan, dir2.string());
+  EXPECT_EQ(resumed.taken, 4u);
+  EXPECT_EQ(resumed.check_frames, 5u);
+  for (const char* f : {"labels.csv", "check/labels.csv"}) {
+    std::ifstream a(dir / f), b(dir2 / f);
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {})) << f;
+  }
   std::filesystem::remove_all(dir);
   std::filesystem::remove_all(dir2);
 }

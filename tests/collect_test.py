@@ -95,7 +95,13 @@ def same_tree(a, b):
     fb = sorted(f for f in os.listdir(b) if not f.startswith("."))
     if fa != fb:
         return f"files differ: {set(fa) ^ set(fb)}"
-    bad = [f for f in fa if not filecmp.cmp(os.path.join(a, f), os.path.join(b, f), shallow=False)]
+    for f in fa:  # the check frames' folder too
+        if os.path.isdir(os.path.join(a, f)):
+            why = same_tree(os.path.join(a, f), os.path.join(b, f))
+            if why:
+                return f"{f}/: {why}"
+    bad = [f for f in fa if not os.path.isdir(os.path.join(a, f)) and
+           not filecmp.cmp(os.path.join(a, f), os.path.join(b, f), shallow=False)]
     return f"bytes differ: {bad}" if bad else ""
 
 
@@ -117,7 +123,8 @@ def check(cond, what):
 
 if CASE == "identity":
     for name, sim_args, robot_args, adapter in [
-        ("grid", ["--grid", "3,3,3"], ["--dof", "x,y,theta", "--range", "15,15,20", "--grid", "3,3,3"], "grasp"),
+        ("grid", ["--grid", "3,3,3", "--check-frames", "5"],
+         ["--dof", "x,y,theta", "--range", "15,15,20", "--grid", "3,3,3", "--check-frames", "5"], "grasp"),
         ("sobol4", ["--dof", "x,y,z,theta", "--design", "sobol", "--samples", "24", "--seed", "7"],
          ["--dof", "x,y,z,theta", "--range", "15,15,10,20", "--design", "sobol", "--samples", "24", "--seed", "7"], "grasp"),
         ("hole", ["--scenario", "hole", "--grid", "4,4"], ["--dof", "x,y", "--range", "4,4", "--grid", "4,4"], "hole"),
@@ -130,7 +137,8 @@ if CASE == "identity":
     print("PASS")
 
 elif CASE == "resume":
-    design = ["--dof", "x,y,theta", "--range", "10,10,15", "--grid", "4,4,3"]
+    # 48 poses of the grid, then 8 check frames: a fault may come in either part
+    design = ["--dof", "x,y,theta", "--range", "10,10,15", "--grid", "4,4,3", "--check-frames", "8"]
     ref = f"{T}/ref"
     collect(ref, *design)
     rng = random.Random(30)
@@ -138,7 +146,7 @@ elif CASE == "resume":
     for rep in range(20):
         out, log = f"{T}/run{rep}", f"{T}/run{rep}.log"
         fault = ["sigkill", "sigint", "crash", "hang", "error"][rep % 5]
-        at = rng.randint(2, 47)
+        at = rng.randint(2, 57)
         env = dict(ENV, FAKE_LOG=log, FAKE_DIR=T, FAKE_DELAY="0.01")
         extra = []
         if fault == "crash":
@@ -167,6 +175,8 @@ elif CASE == "resume":
         check(not diff, f"rep {rep} ({fault} at {at}): the resumed dataset is not the uninterrupted one: {diff}")
         rows = [l for l in open(f"{out}/labels.csv") if not l.startswith("#")][1:]
         check(len(rows) == 48 and len(set(rows)) == 48, f"rep {rep}: {len(rows)} rows, {len(set(rows))} distinct")
+        rows = [l for l in open(f"{out}/check/labels.csv") if not l.startswith("#")][1:]
+        check(len(rows) == 8 and len(set(rows)) == 8, f"rep {rep}: {len(rows)} check rows, {len(set(rows))} distinct")
         lines = open(log).read().split("\n")
         pids = [int(l.split()[1]) for l in lines if l.startswith("pid ")]
         deadline = time.time() + 5
@@ -182,7 +192,7 @@ elif CASE == "resume":
             check(not poses or all(abs(float(v)) < 1e-9 for v in poses[-1].split()[1:]),
                   f"rep {rep} ({fault}): the robot was not moved back to the goal: {poses[-1:]}")
         faults[fault] = faults.get(fault, 0) + 1
-        print(f"rep {rep:2d}: {fault:7s} at ~{at:2d} → resumed, 48 frames, identical, {len(pids)} adapter(s) gone")
+        print(f"rep {rep:2d}: {fault:7s} at ~{at:2d} → resumed, 48 + 8 frames, identical, {len(pids)} adapter(s) gone")
     print(f"PASS: 20 interrupted collections {faults}: 0 frames lost, 0 repeated, 0 adapters left")
 
 elif CASE == "faults":

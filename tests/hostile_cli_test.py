@@ -300,7 +300,8 @@ elif CASE == "servo_limits":
             f[1:4] = [repr(-float(x)) for x in f[1:4]]
             lines[i] = ",".join(f)
     open(f"{T}/d/labels.csv", "w").write("\n".join(lines) + "\n")
-    run("train", "--data", f"{T}/d", "--components", "3", "--basis", "5,5,5", "--out", f"{T}/wrong.esk")
+    # (--check none: the check frames beside the grid keep their true labels and would state the error)
+    run("train", "--data", f"{T}/d", "--check", "none", "--components", "3", "--basis", "5,5,5", "--out", f"{T}/wrong.esk")
     p = subprocess.run([E, "-q", "servo", "--model", f"{T}/wrong.esk", "--trials", "8", "--trace", f"{T}/tr", "--json"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 3, (p.returncode, p.stderr)  # trials that did not converge

@@ -935,15 +935,31 @@ TEST_F(Fixture, ACheckSetStatesTheFiguresTheModelKeepsOnIt) {
   int refused = 0;
   Prediction p = m.make_prediction();
   const Eigen::MatrixXd y = check.numeric({"dx", "dy", "dth"});
+  std::vector<double> r, d;
   for (std::size_t i = 0; i < check.size(); ++i) {
     const PredictStatus s = m.predict(check.load_frame(i, {}), p);
     refused += s == PredictStatus::unfamiliar_pattern;
+    r.push_back(p.residual), d.push_back(p.distance);
     sum2 += (p.action - y.row(static_cast<Eigen::Index>(i)).transpose()).cwiseAbs2();  // (a refused frame's action is still computed)
   }
   const Eigen::Vector3d rms = (sum2 / 60.0).cwiseSqrt();
   for (int j = 0; j < 3; ++j) EXPECT_NEAR(m.fit_summary().validation_rms[j], rms[j], 1e-6 * rms[j]) << j;
-  EXPECT_DOUBLE_EQ(m.novelty().false_refusal, refused / 60.0);
   EXPECT_LE(refused, 2);  // the 99th percentiles: at most one frame per test beyond its threshold
+  // the stated rate, brute force: each check frame against the thresholds set without it — the
+  // folds' (the same fit without the check set), raised to the 99th percentile of the other 59
+  const Novelty folds = SkillModel::fit(train, o).novelty();
+  const auto q99 = [](std::vector<double> v, std::size_t skip) {
+    v.erase(v.begin() + static_cast<std::ptrdiff_t>(skip));
+    std::sort(v.begin(), v.end());
+    const double pos = 0.99 * static_cast<double>(v.size() - 1);
+    const auto lo = static_cast<std::size_t>(pos);
+    return v[lo] + (pos - static_cast<double>(lo)) * (v[std::min(lo + 1, v.size() - 1)] - v[lo]);
+  };
+  int loo = 0;
+  for (std::size_t i = 0; i < 60; ++i)
+    loo += r[i] > std::max(folds.residual_threshold, q99(r, i)) || d[i] > std::max(folds.distance_threshold, q99(d, i));
+  EXPECT_DOUBLE_EQ(m.novelty().false_refusal, loo / 60.0);
+  EXPECT_GE(loo, refused);  // never below the in-sample share
   // kept by the model file (format 4), and a check set of other columns is refused
   const auto path = (*dir / "checked.esk").string();
   m.save(path);

@@ -54,7 +54,18 @@ struct Design {
     std::vector<double> scale{1.0};
   };
   std::vector<Grid> more_grids;
+  // Frames beside the design, recorded after it into the folder's check/ dataset (dataset.hpp's
+  // kCheckFolder) at the poses of a Sobol set: never trained on, they state the model's figures
+  // where a user's poses are, between the design's (train takes them when the folder has them).
+  // The folds of a grid hold out grid points: on a 4-axis grid they stated 0.7-0.9x the error
+  // measured between them. −1: automatic — beside a grid of 100 poses or more 5% of them as a power
+  // of two, 32..256; none beside a random or Sobol design, whose held-out folds are such poses already.
+  int check_frames = -1;
   std::optional<OptionError> check(std::size_t axes) const;
+  // The number of check frames beside a design of `design_poses` poses (check_frames resolved).
+  std::size_t check_count(std::size_t design_poses) const;
+  // The check poses: a Sobol set in the box ±range × range_scale, of a seed of their own.
+  std::vector<Eigen::VectorXd> check_poses(const Eigen::VectorXd& range, std::size_t design_poses) const;
   // The displacements, in order (deterministic for a seed). Throws OptionError as check does.
   std::vector<Eigen::VectorXd> poses(const Eigen::VectorXd& range, const std::vector<int>& default_grid = {}) const;
   std::string str() const;  // "grid 7,7,7 seed 1 ..." — stored in the dataset, compared on resume
@@ -80,6 +91,7 @@ struct CollectReport {
   std::size_t frames = 0;        // frames in the dataset now
   std::size_t taken = 0;         // of them taken by this call
   std::size_t resumed_from = 0;  // frames already there when it resumed
+  std::size_t check_frames = 0;  // frames in the check/ dataset beside it now (Design::check_frames)
   bool interrupted = false;      // stop() asked for an end before the design was done
   // Root-mean-square difference [gray levels] between the goal frame taken at the start and
   // the one after the return to the goal: a robot that lost a step or a scene that changed shows here.
@@ -92,6 +104,7 @@ struct CollectReport {
 // leaves it), a frame at each, appended to labels.csv and synced before the next move. Returns
 // to the goal at the end, on stop() and when a frame cannot be taken; after a move that failed
 // the pose is unknown and no return is tried — the message says where the robot may be.
+// Then the check frames (Design::check_frames) into folder/check the same way, resumable too.
 // Frames' images must keep the size of the goal frame's. progress(done, total) after each frame;
 // stop() is asked between frames. Throws DatasetError, OptionError or the cell's errors.
 CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& folder,

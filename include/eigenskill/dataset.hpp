@@ -18,6 +18,10 @@ namespace eigenskill {
 
 // Reads and writes the CSV dialect of labels.csv: comma separated, first row is the header,
 // no quoting, '#' starts a comment line, blank lines are skipped.
+// The folder inside a dataset folder where collect records its check frames: frames at random
+// poses off the design, never trained on (collect.hpp's Design::check_frames).
+inline constexpr const char* kCheckFolder = "check";
+
 class Dataset {
  public:
   // `path` is a folder holding labels.csv, or a .csv file. Throws DatasetError naming the file,
@@ -35,6 +39,8 @@ class Dataset {
 
   const std::string& root() const { return root_; }  // folder the image names are relative to
   const std::string& csv() const { return csv_; }    // the labels file
+  // The check set recorded beside this dataset (root()/check with a labels.csv), or "" when none.
+  std::string check_folder() const;
   // The path of frame `row`'s image in image column `column` (for checks that a file is not data).
   std::string image_path(std::size_t row, std::size_t column) const;
   std::size_t size() const { return rows_; }

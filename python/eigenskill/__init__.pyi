@@ -67,7 +67,7 @@ class SkillModel:
         output_names: Optional[Sequence[str]] = None,
         input_names: Optional[Sequence[str]] = None,
         units: Optional[Sequence[str]] = None,
-        check: Optional[str] = None,  # a dataset of frames off the training design: states the figures (train --check)
+        check: Union[str, bool, None] = None,  # frames off the design that state the figures (train --check); None: data/check if it exists; False: k-fold
         # the train command's options (eigenskill.option_table()), with its defaults:
         components: int = 5,
         controller: str = "bspline",

@@ -28,7 +28,8 @@ void run(const CollectArgs& a) {
   plan.overwrite = a.design.overwrite;
   plan.resume = a.design.resume;
   if (auto bad = plan.check()) throw *bad;
-  const std::size_t total = plan.design.poses(plan.range, plan.default_grid).size();
+  const std::size_t poses = plan.design.poses(plan.range, plan.default_grid).size();
+  const std::size_t checks = plan.design.check_count(poses), total = poses + checks;
   Progress bar("collect");
   CollectReport r;
   try {  // from here on a failure is the session's (exit 4): the frames taken are kept for --resume
@@ -37,7 +38,8 @@ void run(const CollectArgs& a) {
     for (std::size_t i = 0; i < robot.images(); ++i) plan.image_columns.push_back(i ? "image" + std::to_string(i + 1) : "image");
     plan.inputs = robot.inputs();
     for (std::size_t i = 0; i < robot.input_units().size(); ++i) plan.input_units[plan.inputs[i]] = robot.input_units()[i];
-    info("collect: {} poses ({}) over ±{} {}; put the robot at the goal pose\n", total, plan.design.str(),
+    info("collect: {} poses ({}){} over ±{} {}; put the robot at the goal pose\n", poses, plan.design.str(),
+         checks ? fmt::format(" + {} check poses (Sobol)", checks) : "",
          fmt::join(std::vector<double>(plan.range.data(), plan.range.data() + plan.range.size()), "/"),
          fmt::join(plan.units, "/"));
     robot.goal();
@@ -59,7 +61,7 @@ void run(const CollectArgs& a) {
   DesignArgs::print(r, a.out);
   if (r.interrupted) {
     fmt::print(stderr, "eigenskill collect: interrupted after frame {} of {}; the robot is back at the goal. Continue with "
-                       "the same command and --resume\n", r.frames, total);
+                       "the same command and --resume\n", r.frames + r.check_frames, total);
     exit_code() = kExitSession;
   }
 }

@@ -9,7 +9,7 @@ namespace eigenskill::cli {
 
 struct DesignArgs {
   std::vector<std::string> grids;
-  int samples = 0;
+  int samples = 0, check_frames = -1;
   std::string design = "auto";
   double range_scale = 1;
   std::uint64_t seed = 1;
@@ -25,6 +25,11 @@ struct DesignArgs {
                   "where the poses are: grid (§4.2), random (uniform in the box), sobol (low-discrepancy; fewest "
                   "frames for ≥ 4 axes), auto (grid, random with --samples)")
         ->capture_default_str();
+    s->add_option("--check-frames", check_frames,
+                  "frames at the poses of a Sobol set, recorded after the design into OUT/check and never trained on: train states the "
+                  "model's validation RMS and refusal rate on them, between the design's poses (-1: 5% of a grid's poses, "
+                  "32..256, from 100 poses on; none beside a random or Sobol design; 0: none)")
+        ->capture_default_str();
     s->add_option("--range-scale", range_scale, "scale of the displacement range")->capture_default_str();
     if (seed_flag) s->add_option("--seed", seed, "seed of the random and Sobol designs")->capture_default_str();
     s->add_flag("--resume", resume,
@@ -37,6 +42,7 @@ struct DesignArgs {
     d.samples = samples;
     d.seed = seed;
     d.range_scale = range_scale;
+    d.check_frames = check_frames;
     for (std::size_t i = 0; i < grids.size(); ++i) {  // COUNTS[@SCALE]
       const auto at = grids[i].find('@');
       Design::Grid g{split_ints(grids[i].substr(0, at), "--grid"), {range_scale}};
@@ -53,7 +59,8 @@ struct DesignArgs {
   // The report's lines: frames, the resume, the goal check.
   static void print(const CollectReport& r, const std::string& out) {
     if (r.resumed_from) fmt::print("resumed at frame {}; ", r.resumed_from);
-    fmt::print("{} frames in {} ({} taken now)\n", r.frames, out, r.taken);
+    fmt::print("{} frames in {}{} ({} taken now)\n", r.frames, out,
+               r.check_frames ? fmt::format(" + {} check frames in {}/{}", r.check_frames, out, kCheckFolder) : "", r.taken);
     if (r.goal_change_at_resume >= 0)
       fmt::print("the goal placed again differs from the first by {:.2f} gray levels RMS\n", r.goal_change_at_resume);
     fmt::print("back at the goal: the frame differs from the first goal frame by {:.2f} gray levels RMS{}\n", r.goal_change,

@@ -22,7 +22,8 @@ void collect(const CollectArgs& a) {
   Progress bar("collect");
   const auto r = sim::collect(*cell, co, a.out, [&](std::size_t d, std::size_t t) { bar.update(d, t); });
   bar.done();
-  fmt::print("collected {} frames ({}) → {}\n", r.frames, a.cell.scenario, a.out);
+  fmt::print("collected {} frames ({}) → {}{}\n", r.frames, a.cell.scenario, a.out,
+             r.check_frames ? fmt::format(" + {} check frames → {}/{}", r.check_frames, a.out, kCheckFolder) : "");
 }
 
 struct ViewArgs {

@@ -21,9 +21,9 @@ void add_options(CLI::App* s, TrainArgs& a) {
   s->add_option("--data", a.data, "dataset folder (labels.csv + images) or a numeric CSV file")->required();
   s->add_option("--out", a.out, "model file to write")->required();
   s->add_option("--check", a.check,
-                "a dataset of frames at poses off the training design, never trained on (e.g. collect --design random "
-                "--samples 100): the validation RMS is measured and the novelty thresholds calibrated on it, so the "
-                "model's figures hold between its training poses");
+                "a dataset of frames at poses off the training design, never trained on: the validation RMS and the "
+                "refusal rate are measured on it, so the model's figures hold between its training poses. Default: "
+                "DATA/check when it exists (collect records it beside a grid); none: k-fold validation instead");
   for (const auto& o : skill_option_table()) {
     std::string flag = "--" + o.name;
     std::replace(flag.begin(), flag.end(), '_', '-');
@@ -55,8 +55,9 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
   // (the training data, its images)
   SkillModel::check_save_target(a.out);
   Progress bar("train");
-  const SkillModel m = a.check.empty() ? SkillModel::fit(data, skill_options(a, cmd), bar.fn())
-                                        : SkillModel::fit(data, Dataset::open(a.check), skill_options(a, cmd), bar.fn());
+  const std::string check = a.check == "none" ? "" : a.check.empty() ? data.check_folder() : a.check;
+  const SkillModel m = check.empty() ? SkillModel::fit(data, skill_options(a, cmd), bar.fn())
+                                     : SkillModel::fit(data, Dataset::open(check), skill_options(a, cmd), bar.fn());
   bar.done();
   m.save(a.out);
   const auto& s = m.fit_summary();
@@ -116,7 +117,7 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
                m.eigenspace().dim(), s.eigenspace.brief(), 100 * m.explained_variance());
     const auto& nv = m.novelty();
     fmt::print("  novelty: {} eigenvectors, calibrated on {}; {:.2f}% of them refused\n", nv.components,
-               nv.check_frames ? std::to_string(nv.check_frames) + " check frames"
+               nv.check_frames ? std::to_string(nv.check_frames) + " check frames (" + check + ")"
                : nv.folds      ? std::to_string(nv.folds) + "-fold held-out frames"
                                : "the training frames",
                100 * nv.false_refusal);

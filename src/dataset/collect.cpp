@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -182,7 +183,39 @@ std::optional<OptionError> Design::check(std::size_t axes) const {
     return OptionError("Design.samples", "a " + to_string(kind) + " design needs the number of poses (--samples N)");
   if (kind == DesignKind::sobol && axes > 12) return OptionError("Design.kind", "a Sobol design has at most 12 axes");
   if (!(range_scale > 0) || !std::isfinite(range_scale)) return OptionError("Design.range_scale", "must be > 0");
+  if (check_frames < -1 || check_frames > 100'000)
+    return OptionError("Design.check_frames", "must be -1 (automatic), 0 (none) or up to 100000");
   return std::nullopt;
+}
+
+std::size_t Design::check_count(std::size_t design_poses) const {
+  if (check_frames >= 0) return static_cast<std::size_t>(check_frames);
+  const bool grid_design = kind == DesignKind::grid || (kind == DesignKind::automatic && samples == 0);
+  if (!grid_design || design_poses < 100) return 0;
+  std::size_t n = 32;  // 5% of the poses as a power of two (a Sobol set's balanced sizes), 32..256
+  while (n < 256 && n * 20 < design_poses) n *= 2;
+  return n;
+}
+
+namespace {
+// The check frames' design: a Sobol set in the box, of a seed no design of the user shares. Its
+// even spread states an RMS more steadily than random poses: on the 4-axis grasp cell 6 Sobol sets
+// of 128 gave 0.91-1.10x the dx RMS of 800 random poses; random sets of 120 spread 0.87-1.13x
+// (10th-90th percentile), and one drawn came out at 0.78x.
+Design check_design(const Design& d, std::size_t design_poses) {
+  Design c;
+  c.kind = DesignKind::sobol;
+  c.samples = static_cast<int>(d.check_count(design_poses));
+  c.seed = d.seed ^ 0x636865636b5eedULL;  // "check", seed
+  c.range_scale = d.range_scale;
+  c.check_frames = 0;
+  return c;
+}
+}  // namespace
+
+std::vector<Eigen::VectorXd> Design::check_poses(const Eigen::VectorXd& range, std::size_t design_poses) const {
+  const Design c = check_design(*this, design_poses);
+  return c.samples ? c.poses(range) : std::vector<Eigen::VectorXd>{};
 }
 
 Eigen::MatrixXd sobol_points(std::size_t n, std::size_t dims, std::uint64_t seed) {
@@ -289,6 +322,7 @@ CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& fo
                       const std::function<void(std::size_t, std::size_t)>& progress, const std::function<bool()>& stop) {
   if (auto bad = plan.check()) throw *bad;
   const auto poses = plan.design.poses(plan.range, plan.default_grid);
+  const std::size_t checks = plan.design.check_count(poses.size()), total = poses.size() + checks;
   std::vector<std::string> columns = plan.outputs;
   columns.insert(columns.end(), plan.inputs.begin(), plan.inputs.end());
   std::map<std::string, std::string> units = plan.input_units;
@@ -378,7 +412,7 @@ CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& fo
       row.insert(row.end(), f.values.begin(), f.values.end());
       log.append(detail::labels_row(files, row));
       ++report.taken;
-      if (progress) progress(i + 1, poses.size());
+      if (progress) progress(i + 1, total);
     }
     moving = true;
     cell.move(-at);  // back to the goal
@@ -407,6 +441,26 @@ CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& fo
     throw Error(what);
   }
   report.frames = i;
+  if (checks == 0 || report.interrupted) return report;
+  // the check frames: the same recording into folder/check (its own header guards its resume)
+  CollectPlan cp = plan;
+  cp.design = check_design(plan.design, poses.size());
+  const std::string check_folder = (fs::path(folder) / kCheckFolder).string();
+  cp.resume = plan.resume && fs::exists(fs::path(check_folder) / "labels.csv", ec);
+  cp.overwrite = !cp.resume;
+  CollectReport c;
+  try {
+    c = collect(cell, cp, check_folder, progress ? [&](std::size_t d, std::size_t) { progress(poses.size() + d, total); }
+                                                 : std::function<void(std::size_t, std::size_t)>{},
+                stop);
+  } catch (const std::exception& e) {
+    throw Error(std::string("the check frames (") + check_folder + "), after the " + std::to_string(poses.size()) +
+                " frames of the design: " + e.what());
+  }
+  report.check_frames = c.frames;
+  report.taken += c.taken;
+  report.interrupted = c.interrupted;
+  report.goal_change = std::max(report.goal_change, c.goal_change);
   return report;
 }
 

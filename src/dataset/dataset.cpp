@@ -202,6 +202,13 @@ Dataset Dataset::in_memory(std::vector<std::string> image_columns, std::vector<s
   return d;
 }
 
+std::string Dataset::check_folder() const {
+  if (root_.empty() || views_.size()) return "";
+  std::error_code ec;
+  const fs::path dir = fs::path(root_) / kCheckFolder;
+  return fs::is_regular_file(dir / "labels.csv", ec) ? dir.string() : "";
+}
+
 Dataset Dataset::subset(const std::vector<std::size_t>& rows) const {
   Dataset d = *this;
   d.rows_ = rows.size();

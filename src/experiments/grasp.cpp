@@ -30,18 +30,22 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
   // (6 axes: 4,000 random poses, a grid would be 117,649); no local scenario — its eigenspace,
   // fitted on the ±25% region alone, hardly sees depth (validation RMS of dz 3.4 mm on ±2.5 mm).
   if (paper) {
-    s.data = o.quick ? ws.collect(cell, {5, 5, 5}, progress, {{{5, 5, 5}, {0.25}}})
-                     : ws.collect(cell, {}, progress, {{{6, 6, 6}, {0.25}}});
+    s.data = o.quick ? ws.collect(cell, {5, 5, 5}, progress, {{{5, 5, 5}, {0.25}}}, 0, -1)
+                     : ws.collect(cell, {}, progress, {{{6, 6, 6}, {0.25}}}, 0, -1);
     s.training_poses = o.quick ? "5x5x5 over the range + 5x5x5 near the goal" : "7x7x7 over the range + 6x6x6 near the goal";
   } else if (axes <= 5) {
     const std::vector<int> grid(axes, o.quick ? 4 : 7);
-    s.data = ws.collect(cell, grid, progress);
+    s.data = ws.collect(cell, grid, progress, {}, 0, -1);
     s.training_poses = std::string(o.quick ? "4" : "7") + " per axis over the range";
   } else {
-    s.data = ws.collect(cell, {}, progress, {}, o.quick ? 500 : 4000);
+    s.data = ws.collect(cell, {}, progress, {}, o.quick ? 500 : 4000, -1);
     s.training_poses = o.quick ? "500 random poses" : "4000 random poses";
   }
   const Dataset data = Dataset::open(s.data);
+  // the models state their figures on the check frames collect records beside a grid (collect.hpp)
+  const std::optional<Dataset> check =
+      data.check_folder().empty() ? std::nullopt : std::optional<Dataset>(Dataset::open(data.check_folder()));
+  if (check) s.training_poses += ", " + std::to_string(check->size()) + " check frames";
   const int trials = o.quick ? std::min(o.trials, 3) : o.trials;
   s.training_images = static_cast<int>(data.size());
   s.tolerance = cell.spec().tolerance;
@@ -81,7 +85,7 @@ GraspSummary grasp(const GraspOptions& o, const ProgressFn& progress) {
     opt.scenarios = all[vi].scenarios;
     opt.auto_select = all[vi].automatic;
     if (progress) progress({"grasp: train " + all[vi].name, vi, all.size()});
-    SkillModel m = SkillModel::fit(data, opt);
+    SkillModel m = check ? SkillModel::fit(data, *check, opt) : SkillModel::fit(data, opt);
     GraspVariant gv;
     gv.name = all[vi].name;
     gv.model = ws.kept() ? ws.path("grasp_model_" + std::to_string(vi) + ".esk") : "";

@@ -43,8 +43,9 @@ std::string record(const Workspace& ws, sim::ScenarioCell& cell, sim::CollectOpt
 }  // namespace
 
 std::string Workspace::collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress,
-                               const std::vector<sim::CollectOptions::Grid>& more, int samples) const {
+                               const std::vector<sim::CollectOptions::Grid>& more, int samples, int check_frames) const {
   sim::CollectOptions c;
+  c.check_frames = check_frames;
   c.grid = grid;
   c.more_grids = more;
   c.samples = samples;
@@ -57,6 +58,7 @@ std::string Workspace::collect_offgrid(sim::ScenarioCell& cell, int samples, std
   c.kind = DesignKind::random;
   c.samples = samples;
   c.seed = seed;
+  c.check_frames = 0;
   return record(*this, cell, c, "offgrid", "collect off-grid", progress);
 }
 

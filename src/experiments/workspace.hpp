@@ -20,9 +20,9 @@ class Workspace {
   std::string path(const std::string& file) const;  // a file inside the folder
   bool kept() const { return !temporary_; }          // false: the folder goes when the experiment ends
   // Records the scenario's training data on `grid` (empty: the scenario's grid), and the more grids.
-  // samples > 0: uniform random poses instead of the grid
+  // samples > 0: uniform random poses instead of the grid; check_frames as Design's (−1: automatic)
   std::string collect(sim::ScenarioCell& cell, const std::vector<int>& grid, const ProgressFn& progress,
-                      const std::vector<sim::CollectOptions::Grid>& more = {}, int samples = 0) const;
+                      const std::vector<sim::CollectOptions::Grid>& more = {}, int samples = 0, int check_frames = 0) const;
   // `samples` uniform random poses of `seed` into <scenario>_offgrid: frames off the training design
   std::string collect_offgrid(sim::ScenarioCell& cell, int samples, std::uint64_t seed, const ProgressFn& progress) const;
 

@@ -224,11 +224,14 @@ py::dict predict_batch(const SkillModel& m, py::handle images, const std::option
 SkillModel fit(py::object data, py::object images, py::object outputs, py::object inputs, py::object output_names,
                py::object input_names, py::object units, py::kwargs options) {
   SkillOptions o;
-  std::string check;  // a dataset folder of check frames (SkillModel::fit with check)
+  // a dataset folder of check frames (SkillModel::fit with check); unset: the data's check/ folder
+  // if it has one, as train does; "" or False: k-fold validation
+  std::optional<std::string> check;
   for (auto [k, v] : options) {
     const std::string name = k.cast<std::string>();
     if (name == "check") {
-      if (!v.is_none()) check = py::str(v).cast<std::string>();
+      if (py::isinstance<py::bool_>(v) && !v.cast<bool>()) check = "";
+      else if (!v.is_none()) check = py::str(v).cast<std::string>();
       continue;
     }
     std::string text;
@@ -254,15 +257,16 @@ SkillModel fit(py::object data, py::object images, py::object outputs, py::objec
     if (!inputs.is_none()) o.inputs = inputs.cast<std::vector<std::string>>();
     if (!outputs.is_none()) o.outputs = outputs.cast<std::vector<std::string>>();
     const Dataset d = Dataset::open(py::str(data).cast<std::string>());
-    if (!check.empty()) {
-      const Dataset c = Dataset::open(check);
+    if (!check) check = d.check_folder();
+    if (!check->empty() && *check != "none") {
+      const Dataset c = Dataset::open(*check);
       py::gil_scoped_release free;
       return SkillModel::fit(d, c, o);
     }
     py::gil_scoped_release free;
     return SkillModel::fit(d, o);
   }
-  if (!check.empty()) throw OptionError("check", "a check dataset goes with data= (a dataset folder), not with arrays");
+  if (check && !check->empty()) throw OptionError("check", "a check dataset goes with data= (a dataset folder), not with arrays");
   if (outputs.is_none()) throw OptionError("outputs", "give the motion values: an (N, q) array or a dict name → (N,) array");
   // outputs: (N, q) array or {name: (N,)}
   Eigen::MatrixXd Y;

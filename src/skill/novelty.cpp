@@ -278,6 +278,10 @@ Novelty calibrate_novelty(const Eigenspace& full, const PatternSource& patterns,
   return nv;
 }
 
+// The thresholds: the folds' (calibrate_novelty's, in nv), raised to the check frames' where those
+// lie farther out; the stated rate: each check frame judged by the thresholds set without it (leave
+// one out), a rate on frames the thresholds never saw. Set by the check frames alone, the stated
+// rate was in-sample: 3.3% stated, 5.3% measured on the 4-axis grasp cell.
 void calibrate_novelty_on_check(Novelty& nv, const Eigen::VectorXd& r, const Eigen::MatrixXd& Pc, Index dim,
                                 const SkillOptions& opt) {
   const Index m = Pc.rows();
@@ -291,10 +295,37 @@ void calibrate_novelty_on_check(Novelty& nv, const Eigen::VectorXd& r, const Eig
     d[i] = std::sqrt(tree.nearest2(q.data(), evaluations));
   }
   const double floor = 1e-3 * opt.preprocess.c * std::sqrt(static_cast<double>(dim));  // as calibrate_novelty's
-  nv.residual_threshold = opt.unfamiliar_factor * std::max(quantile({r.data(), r.data() + m}, kQuantile), floor);
-  nv.distance_threshold = opt.unfamiliar_factor * std::max(quantile({d.data(), d.data() + m}, kQuantile), floor);
+  // a test's threshold without check frame `skip` (−1: with all), from its values sorted once
+  struct Test {
+    std::vector<double> sorted;
+    std::vector<std::size_t> rank;  // of each check frame in `sorted`
+    double folds;                   // the folds' threshold
+    double threshold(const SkillOptions& o, double fl, Index skip) const {
+      const std::size_t n = sorted.size() - (skip >= 0 ? 1 : 0);
+      if (n == 0) return folds;
+      const std::size_t gone = skip >= 0 ? rank[static_cast<std::size_t>(skip)] : sorted.size();
+      const auto at = [&](std::size_t j) { return sorted[j < gone ? j : j + 1]; };
+      const double pos = kQuantile * static_cast<double>(n - 1);
+      const auto lo = static_cast<std::size_t>(pos);
+      const auto hi = std::min(lo + 1, n - 1);
+      const double q = at(lo) + (pos - static_cast<double>(lo)) * (at(hi) - at(lo));
+      return std::max(folds, o.unfamiliar_factor * std::max(q, fl));
+    }
+  };
+  const auto test = [&](const Eigen::VectorXd& v, double folds) {
+    Test t{{}, std::vector<std::size_t>(static_cast<std::size_t>(m)), folds};
+    std::vector<std::size_t> order(static_cast<std::size_t>(m));
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[static_cast<Index>(a)] < v[static_cast<Index>(b)]; });
+    for (std::size_t j = 0; j < order.size(); ++j) t.sorted.push_back(v[static_cast<Index>(order[j])]), t.rank[order[j]] = j;
+    return t;
+  };
+  const Test tr = test(r, nv.residual_threshold), td = test(d, nv.distance_threshold);
   Index refused = 0;
-  for (Index i = 0; i < m; ++i) refused += (r[i] > nv.residual_threshold || d[i] > nv.distance_threshold) ? 1 : 0;
+  for (Index i = 0; i < m; ++i)
+    refused += (r[i] > tr.threshold(opt, floor, i) || d[i] > td.threshold(opt, floor, i)) ? 1 : 0;
+  nv.residual_threshold = tr.threshold(opt, floor, -1);
+  nv.distance_threshold = td.threshold(opt, floor, -1);
   nv.false_refusal = static_cast<double>(refused) / static_cast<double>(m);
   nv.check_frames = static_cast<std::size_t>(m);
 }

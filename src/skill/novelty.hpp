@@ -53,8 +53,9 @@ std::vector<BetweenSample> between_sample_distances(const Eigen::MatrixXd& proje
                                                     int samples);
 
 // Thresholds from check frames (poses off the training design, not trained on): their residuals and
-// projections (rows × N) against the training projections in nv; sets the thresholds, the false-
-// refusal rate measured on them and nv.check_frames. The 99th percentiles, as for held-out frames.
+// projections (rows × N) against the training projections in nv, after calibrate_novelty. Raises
+// nv's thresholds to the check frames' 99th percentiles where those are higher, and sets the false-
+// refusal rate measured on them, each frame against the thresholds set without it, and nv.check_frames.
 void calibrate_novelty_on_check(Novelty& nv, const Eigen::VectorXd& residuals, const Eigen::MatrixXd& projections,
                                 Eigen::Index dim, const SkillOptions& opt);
 
