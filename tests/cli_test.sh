@@ -139,7 +139,14 @@ servo_depth)
   # #14: four degrees of freedom (depth too) in the grasp cell; servo takes the axes from the model
   "$E" -q sim collect --scenario grasp --dof x,y,z,theta --range 10,10,10,15 --grid 5,5,5,5 --out "$T/d" >/dev/null || fail "collect"
   head -3 "$T/d/labels.csv" | grep -q "^# outputs: dx,dy,dz,dth" || fail "labels: $(head -3 "$T/d/labels.csv")"
-  "$E" -q train --data "$T/d" --components 7 --basis 7,5,5,3,3,3,3 --out "$T/d.esk" >/dev/null || fail "train"
+  # beside the 625-pose grid, 64 check frames at Sobol poses: train states its figures on them
+  [ "$(grep -vc '^#' "$T/d/check/labels.csv")" = 65 ] || fail "check frames: $(ls "$T/d/check" | head -3)"
+  "$E" -q train --data "$T/d" --components 7 --basis 7,5,5,3,3,3,3 --out "$T/d.esk" --json >"$T/t.json" || fail "train"
+  "$E" -q train --data "$T/d" --check none --components 7 --basis 7,5,5,3,3,3,3 --out "$T/f.esk" --json >"$T/f.json" || fail "train"
+  py "
+import json; t=json.load(open('$T/t.json')); f=json.load(open('$T/f.json'))
+assert t['validation_frames'] == 64 and t['novelty']['check_frames'] == 64, t
+assert f['validation_frames'] == 0 and f['validation_folds'] == 5, f" || fail "check set: $(head -c 2000 "$T/t.json")"
   servo --model "$T/d.esk" --range 10,10,10,15 --stop-fraction 0.5 --trials 8 --json >"$T/s.json" || fail "servo"
   py "
 import json; j=json.load(open('$T/s.json'))

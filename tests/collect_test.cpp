@@ -168,7 +168,7 @@ TEST(Collect, CheckFramesFollowTheDesignAtSobolPosesAndResume) {
   Design grid;
   grid.grid = {10, 10};
   EXPECT_EQ(grid.check_count(99), 0u);     // a small design: none
-  EXPECT_EQ(grid.check_count(343), 32u);   // 5% of the paper's grid, as a power of two, at least 32
+  EXPECT_EQ(grid.check_count(343), 64u);   // 5% of the paper's grid, as a power of two, at least 64
   EXPECT_EQ(grid.check_count(2401), 128u);
   EXPECT_EQ(grid.check_count(100000), 256u);
   Design random = grid;

@@ -968,17 +968,28 @@ TEST_F(Fixture, ACheckSetStatesTheFiguresTheModelKeepsOnIt) {
   EXPECT_EQ(back.novelty().check_frames, 60u);
   EXPECT_EQ(back.fit_summary().validation_rms, m.fit_summary().validation_rms);
   EXPECT_EQ(back.novelty().distance_threshold, m.novelty().distance_threshold);
-  // --auto with a check set chooses by the error on it: the chosen candidate's is the least score
+  // --auto with a check set chooses by the folds, as without one (chosen by a few check frames the
+  // least of the candidates' errors on them is biased low), and states the chosen one on the check frames
   SkillOptions a = o;
   a.auto_select = true;
-  const SkillModel chosen = SkillModel::fit(train, check, a);
+  const SkillModel chosen = SkillModel::fit(train, check, a), folds_only = SkillModel::fit(train, a);
   const auto& cands = chosen.fit_summary().candidates;
   ASSERT_FALSE(cands.empty());
-  for (const auto& c : cands) {
-    if (!c.chosen) continue;
-    for (const auto& other : cands) EXPECT_LE(c.score, other.score);
-    EXPECT_EQ(c.validation_rms, chosen.fit_summary().validation_rms);  // measured on the check frames
+  ASSERT_EQ(cands.size(), folds_only.fit_summary().candidates.size());
+  for (std::size_t i = 0; i < cands.size(); ++i) {
+    EXPECT_EQ(cands[i].score, folds_only.fit_summary().candidates[i].score);
+    EXPECT_EQ(cands[i].chosen, folds_only.fit_summary().candidates[i].chosen);
+    if (!cands[i].chosen) continue;
+    for (const auto& other : cands) EXPECT_LE(cands[i].score, other.score);
   }
+  Eigen::Vector3d chosen2 = Eigen::Vector3d::Zero();
+  Prediction q = chosen.make_prediction();
+  for (std::size_t i = 0; i < check.size(); ++i) {
+    chosen.predict(check.load_frame(i, {}), q);
+    chosen2 += (q.action - y.row(static_cast<Eigen::Index>(i)).transpose()).cwiseAbs2();
+  }
+  for (int j = 0; j < 3; ++j)
+    EXPECT_NEAR(chosen.fit_summary().validation_rms[j], std::sqrt(chosen2[j] / 60.0), 1e-6 * std::sqrt(chosen2[j] / 60.0)) << j;
   make_dataset(*dir / "tiny", 5, 4, false);
   EXPECT_THROW(SkillModel::fit(train, Dataset::open((*dir / "tiny").string()), o), DatasetError);
 }

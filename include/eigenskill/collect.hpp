@@ -59,7 +59,7 @@ struct Design {
   // where a user's poses are, between the design's (train takes them when the folder has them).
   // The folds of a grid hold out grid points: on a 4-axis grid they stated 0.7-0.9x the error
   // measured between them. −1: automatic — beside a grid of 100 poses or more 5% of them as a power
-  // of two, 32..256; none beside a random or Sobol design, whose held-out folds are such poses already.
+  // of two, 64..256; none beside a random or Sobol design, whose held-out folds are such poses already.
   int check_frames = -1;
   std::optional<OptionError> check(std::size_t axes) const;
   // The number of check frames beside a design of `design_poses` poses (check_frames resolved).

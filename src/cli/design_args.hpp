@@ -28,7 +28,7 @@ struct DesignArgs {
     s->add_option("--check-frames", check_frames,
                   "frames at the poses of a Sobol set, recorded after the design into OUT/check and never trained on: train states the "
                   "model's validation RMS and refusal rate on them, between the design's poses (-1: 5% of a grid's poses, "
-                  "32..256, from 100 poses on; none beside a random or Sobol design; 0: none)")
+                  "64..256, from 100 poses on; none beside a random or Sobol design; 0: none)")
         ->capture_default_str();
     s->add_option("--range-scale", range_scale, "scale of the displacement range")->capture_default_str();
     if (seed_flag) s->add_option("--seed", seed, "seed of the random and Sobol designs")->capture_default_str();

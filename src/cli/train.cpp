@@ -123,7 +123,8 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
                100 * nv.false_refusal);
   }
   if (!s.candidates.empty()) {
-    fmt::print("  auto: {} candidates by {} error (Σ (RMS / output std)²):\n", s.candidates.size(), s.validation_source());
+    fmt::print("  auto: {} candidates by {}-fold validation error (Σ (RMS / output std)²):\n", s.candidates.size(),
+               m.options().validation_folds);
     for (const auto& c : s.candidates)
       fmt::print("    {} {} EV, basis {:<16} score {:.4g}  validation RMS [{:.4g}]\n", c.chosen ? "→" : " ", c.components,
                  fmt::format("{}", fmt::join(c.basis, ",")), c.score,

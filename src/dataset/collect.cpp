@@ -192,7 +192,7 @@ std::size_t Design::check_count(std::size_t design_poses) const {
   if (check_frames >= 0) return static_cast<std::size_t>(check_frames);
   const bool grid_design = kind == DesignKind::grid || (kind == DesignKind::automatic && samples == 0);
   if (!grid_design || design_poses < 100) return 0;
-  std::size_t n = 32;  // 5% of the poses as a power of two (a Sobol set's balanced sizes), 32..256
+  std::size_t n = 64;  // 5% of the poses as a power of two (a Sobol set's balanced sizes), 64..256
   while (n < 256 && n * 20 < design_poses) n *= 2;
   return n;
 }

@@ -355,11 +355,13 @@ struct ControllerFit {
   Eigen::VectorXd validation_rms;
 };
 
-// SkillOptions::auto_select: n and the basis counts with the least validation error (k-fold, or on
-// the check frames when there are; check_all holds their projections, all columns); sets
+// SkillOptions::auto_select: n and the basis counts with the least k-fold validation error; sets
 // them in opt and returns the chosen candidate's fit (all: every projection column there is).
+// Chosen by the folds even beside check frames: chosen by 32 check frames on the grasp grid, the
+// winner's error on them was the least of 6 draws — 0.17 mm stated for 0.28 mm measured (1.6×);
+// the check frames state the chosen model's figures afterwards, unbiased by the choice.
 ControllerFit auto_select(SkillOptions& opt, const Eigen::MatrixXd& all, const Eigen::MatrixXd& Y, FitSummary& summary,
-                          const ProgressFn& progress, const Eigen::MatrixXd& check_all, const Eigen::MatrixXd& check_Y) {
+                          const ProgressFn& progress) {
   const bool pca = opt.eigenspace.components > 0;
   std::vector<Index> ns;
   for (const Index n : {3, 5, 7})
@@ -385,9 +387,7 @@ ControllerFit auto_select(SkillOptions& opt, const Eigen::MatrixXd& all, const E
     const Eigen::MatrixXd P = all.leftCols(shapes[i].first);
     ControllerFit f;
     f.controller = fit_controller(o, P, Y, f.summary);
-    // with check frames, chosen by the error on them: the error the choice will meet between the poses
-    f.validation_rms = check_Y.rows() ? rms_on(*f.controller, check_all.leftCols(shapes[i].first), check_Y)
-                                      : cross_validate(o, P, Y, *f.controller, {});
+    f.validation_rms = cross_validate(o, P, Y, *f.controller, {});
     if (f.validation_rms.size() == 0)
       throw OptionError("SkillOptions.auto_select", "chooses by k-fold validation: give validation_folds >= 2 and at least "
                                                     "2 × folds frames");
@@ -691,7 +691,7 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   m.fingerprint_ = fp;
 
   ControllerFit fit;
-  if (opt.auto_select) fit = auto_select(opt, P, Y, m.summary_, progress, Pc, Yc);
+  if (opt.auto_select) fit = auto_select(opt, P, Y, m.summary_, progress);
   if (n > 0) P = P.leftCols(opt.eigenspace.components).eval();
   if (n > 0 && check) Pc = Pc.leftCols(opt.eigenspace.components).eval();
   if (!fit.controller) {
