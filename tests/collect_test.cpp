@@ -176,6 +176,20 @@ TEST(Collect, CheckFramesFollowTheDesignAtSobolPosesAndResume) {
   EXPECT_EQ(random.check_count(500), 0u);  // its folds hold out random poses already
   random.check_frames = 7;
   EXPECT_EQ(random.check_count(500), 7u);
+  // a denser grid near the goal (a local scenario) gets check frames in its own box
+  Design cascade = grid;
+  cascade.more_grids.push_back({{10, 10}, {0.25, 1.0}});
+  EXPECT_EQ(cascade.check_count(200), 96u);  // 64 over the whole box, 32 over the near one
+  const Eigen::VectorXd box = (Eigen::VectorXd(2) << 8, 4).finished();
+  const auto near = cascade.check_poses(box, 200);
+  ASSERT_EQ(near.size(), 96u);
+  double widest = 0;
+  for (std::size_t i = 0; i < 64; ++i) widest = std::max(widest, std::abs(near[i][0]));
+  EXPECT_GT(widest, 6.0);  // the first 64 spread over ±8
+  for (std::size_t i = 64; i < 96; ++i) {
+    EXPECT_LE(std::abs(near[i][0]), 2.0) << i;  // ±0.25 × 8 on x
+    EXPECT_LE(std::abs(near[i][1]), 4.0) << i;  // the whole ±4 on y
+  }
   grid.check_frames = -2;
   EXPECT_TRUE(grid.check(2).has_value());
 

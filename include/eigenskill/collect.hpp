@@ -52,14 +52,17 @@ struct Design {
   struct Grid {
     std::vector<int> counts;
     std::vector<double> scale{1.0};
+    int samples = 0;  // > 0: a Sobol set of this many poses in the box instead of the counts (check frames)
   };
   std::vector<Grid> more_grids;
   // Frames beside the design, recorded after it into the folder's check/ dataset (dataset.hpp's
-  // kCheckFolder) at the poses of a Sobol set: never trained on, they state the model's figures
+  // kCheckFolder) at the poses of Sobol sets: never trained on, they state the model's figures
   // where a user's poses are, between the design's (train takes them when the folder has them).
   // The folds of a grid hold out grid points: on a 4-axis grid they stated 0.7-0.9x the error
-  // measured between them. −1: automatic — beside a grid of 100 poses or more 5% of them as a power
-  // of two, 64..256; none beside a random or Sobol design, whose held-out folds are such poses already.
+  // measured between them. −1: automatic — beside a grid of 100 poses or more 5% of them as a
+  // power of two, 64..256, over its box, and beside each more grid of 100 poses or more 32..256
+  // over that grid's box (its local scenario's figures); none beside a random or Sobol design,
+  // whose held-out folds are such poses already. N: N over the whole box.
   int check_frames = -1;
   std::optional<OptionError> check(std::size_t axes) const;
   // The number of check frames beside a design of `design_poses` poses (check_frames resolved).

@@ -172,7 +172,9 @@ std::optional<OptionError> Design::check(std::size_t axes) const {
     if (auto bad = check_counts(grid, axes, "Design.grid")) return bad;
   }
   for (const auto& m : more_grids) {
-    if (auto bad = check_counts(m.counts, axes, "Design.grid")) return bad;
+    if (m.samples < 0 || m.samples > static_cast<int>(kMaxPoses)) return OptionError("Design.grid", "a set's samples must be in 0..10000000");
+    if (m.samples == 0)
+      if (auto bad = check_counts(m.counts, axes, "Design.grid")) return bad;
     if (m.scale.size() != 1 && m.scale.size() != axes)
       return OptionError("Design.grid", "a grid's range scale is one number or one per axis (" + std::to_string(axes) + ")");
     for (const double s : m.scale)
@@ -188,30 +190,53 @@ std::optional<OptionError> Design::check(std::size_t axes) const {
   return std::nullopt;
 }
 
-std::size_t Design::check_count(std::size_t design_poses) const {
-  if (check_frames >= 0) return static_cast<std::size_t>(check_frames);
-  const bool grid_design = kind == DesignKind::grid || (kind == DesignKind::automatic && samples == 0);
-  if (!grid_design || design_poses < 100) return 0;
-  std::size_t n = 64;  // 5% of the poses as a power of two (a Sobol set's balanced sizes), 64..256
-  while (n < 256 && n * 20 < design_poses) n *= 2;
+namespace {
+// 5% of `poses` as a power of two (a Sobol set's balanced sizes) in least..256; none below 100 poses
+std::size_t five_percent(std::size_t poses, std::size_t least) {
+  if (poses < 100) return 0;
+  std::size_t n = least;
+  while (n < 256 && n * 20 < poses) n *= 2;
   return n;
 }
+std::size_t grid_poses(const std::vector<int>& counts) {
+  std::size_t n = 1;
+  for (int c : counts) n *= static_cast<std::size_t>(c);
+  return n;
+}
+bool grid_design(const Design& d) { return d.kind == DesignKind::grid || (d.kind == DesignKind::automatic && d.samples == 0); }
 
-namespace {
-// The check frames' design: a Sobol set in the box, of a seed no design of the user shares. Its
-// even spread states an RMS more steadily than random poses: on the 4-axis grasp cell 6 Sobol sets
-// of 128 gave 0.91-1.10x the dx RMS of 800 random poses; random sets of 120 spread 0.87-1.13x
-// (10th-90th percentile), and one drawn came out at 0.78x.
+// The check frames' design: Sobol sets, of seeds no design of the user shares — over the whole box,
+// and over each more grid's box. Their even spread states an RMS more steadily than random poses:
+// on the 4-axis grasp cell 6 Sobol sets of 128 gave 0.91-1.10x the dx RMS of 800 random poses;
+// random sets of 120 spread 0.87-1.13x (10th-90th percentile), and one drawn came out at 0.78x.
 Design check_design(const Design& d, std::size_t design_poses) {
   Design c;
   c.kind = DesignKind::sobol;
-  c.samples = static_cast<int>(d.check_count(design_poses));
   c.seed = d.seed ^ 0x636865636b5eedULL;  // "check", seed
   c.range_scale = d.range_scale;
   c.check_frames = 0;
+  if (d.check_frames >= 0 || !grid_design(d)) {
+    c.samples = d.check_frames > 0 ? d.check_frames : 0;
+    return c;
+  }
+  std::size_t more = 0;
+  for (const auto& m : d.more_grids) {
+    const std::size_t n = five_percent(grid_poses(m.counts), 32);
+    more += grid_poses(m.counts);
+    if (n) c.more_grids.push_back({{}, m.scale, static_cast<int>(n)});
+  }
+  c.samples = static_cast<int>(five_percent(design_poses - std::min(more, design_poses), 64));
+  if (c.samples == 0) c.more_grids.clear();  // a design too small for a check set
   return c;
 }
 }  // namespace
+
+std::size_t Design::check_count(std::size_t design_poses) const {
+  const Design c = check_design(*this, design_poses);
+  std::size_t n = static_cast<std::size_t>(c.samples);
+  for (const auto& m : c.more_grids) n += static_cast<std::size_t>(m.samples);
+  return n;
+}
 
 std::vector<Eigen::VectorXd> Design::check_poses(const Eigen::VectorXd& range, std::size_t design_poses) const {
   const Design c = check_design(*this, design_poses);
@@ -286,7 +311,17 @@ std::vector<Eigen::VectorXd> Design::poses(const Eigen::VectorXd& range, const s
     if (auto bad = check_counts(g, axes, "Design.grid")) throw *bad;
     add_grid(poses, g, r);
   }
-  for (const auto& m : more_grids) add_grid(poses, m.counts, m.scale.size() == 1 ? (range * m.scale[0]).eval() : range.cwiseProduct(Eigen::Map<const Eigen::VectorXd>(m.scale.data(), range.size())));
+  for (std::size_t g = 0; g < more_grids.size(); ++g) {
+    const auto& m = more_grids[g];
+    const Eigen::VectorXd box = m.scale.size() == 1 ? (range * m.scale[0]).eval()
+                                                    : range.cwiseProduct(Eigen::Map<const Eigen::VectorXd>(m.scale.data(), range.size()));
+    if (m.samples == 0) {
+      add_grid(poses, m.counts, box);
+      continue;
+    }
+    const Eigen::MatrixXd u = sobol_points(static_cast<std::size_t>(m.samples), axes, seed + 0x9e3779b97f4a7c15ULL * (g + 1));
+    for (Eigen::Index i = 0; i < u.rows(); ++i) poses.push_back((box.array() * (2 * u.row(i).transpose().array() - 1)).matrix());
+  }
   if (poses.size() > kMaxPoses) throw OptionError("Design.grid", "more than 10,000,000 poses");
   // a range and a scale each finite can still overflow together: no pose may be a move to infinity
   for (const auto& p : poses)
@@ -302,7 +337,7 @@ std::string Design::str() const {
   if (kind != DesignKind::grid && !(kind == DesignKind::automatic && samples == 0)) s += " seed=" + std::to_string(seed);
   if (range_scale != 1) s += " range_scale=" + numbers(Eigen::VectorXd::Constant(1, range_scale));
   for (const auto& m : more_grids)
-    s += " more=" + ints(m.counts) + "@" + numbers(Eigen::Map<const Eigen::VectorXd>(m.scale.data(), static_cast<Eigen::Index>(m.scale.size())));
+    s += " more=" + (m.samples ? "sobol" + std::to_string(m.samples) : ints(m.counts)) + "@" + numbers(Eigen::Map<const Eigen::VectorXd>(m.scale.data(), static_cast<Eigen::Index>(m.scale.size())));
   return s;
 }
 

@@ -549,7 +549,8 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
     if (check->image_columns() != data.image_columns())
       throw DatasetError(check->root() + ": the check frames' image columns differ from the training data's");
   }
-  const Eigen::MatrixXd Yc = check ? check->numeric(opt.outputs) : Eigen::MatrixXd();
+  const Dataset* const all_check = check;
+  const Eigen::MatrixXd Yall = check ? check->numeric(opt.outputs) : Eigen::MatrixXd();
   // §6: finer models on the frames near the goal, each its own eigenspace and controller
   const Eigen::VectorXd extent = Y.cwiseAbs().colwise().maxCoeff().transpose();
   Eigen::ArrayXd narrowed = Eigen::ArrayXd::Ones(extent.size());  // 1: the scenarios narrow this output
@@ -581,8 +582,8 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
       sc.fraction = f;
       sc.half_width = half.matrix();
       sc.gate = scenario_gate(sc.half_width, extent);
-      const std::vector<std::size_t> check_rows = rows_within(Yc, half, true);  // they state its figures too
-      const Dataset local_check = check_rows.size() >= 10 ? check->subset(check_rows) : Dataset();
+      const std::vector<std::size_t> check_rows = rows_within(Yall, half, true);  // they state its figures too
+      const Dataset local_check = check_rows.size() >= 10 ? all_check->subset(check_rows) : Dataset();
       sc.model = std::make_shared<const SkillModel>(
           fit_with(data.subset(rows), check_rows.size() >= 10 ? &local_check : nullptr, local, {}));
       into.training_report_ += "scenario " + std::to_string(f) + ": " + std::to_string(rows.size()) + " frames\n" +
@@ -590,6 +591,15 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
       into.scenarios_.push_back(std::move(sc));
     }
   };
+  // The whole-range model answers outside the first scenario's box (the scenarios inside it): its
+  // figures are stated on the check frames there — collect's check frames of a grid near the goal
+  // would state them too well — and each scenario's on the check frames in its box.
+  Dataset outer_check;
+  if (check && !opt.scenarios.empty()) {
+    const std::vector<std::size_t> rows = rows_within(Yall, box(opt.scenarios[0]), false);
+    if (rows.size() >= 10) outer_check = check->subset(rows), check = &outer_check;
+  }
+  const Eigen::MatrixXd Yc = check ? check->numeric(opt.outputs) : Eigen::MatrixXd();
   // Scenarios that narrow some outputs only: their dense frames spread the others over the whole
   // range, which the coarse model cannot resolve (it sees them as noise: on the 4-DOF plane its
   // off-grid dx RMS went 4.3 → 15.9 mm with them). The whole-range model is fitted on the frames
