@@ -307,7 +307,7 @@ elif CASE == "servo_limits":
     assert p.returncode == 3, (p.returncode, p.stderr)  # trials that did not converge
     j = json.loads(p.stdout)
     box, step_limit = j["workspace"], j["max_move"]
-    assert box == [22.5, 22.5, 30.0] and step_limit == [7.5, 7.5, 10.0], (box, step_limit)  # 1.5× and 0.5× ±15, ±15, ±20
+    assert box == [22.5, 22.5, 30.0] and step_limit == [15.0, 15.0, 20.0], (box, step_limit)  # 1.5× and 1× ±15, ±15, ±20
     stops = [t["stop"] for t in j["trials"]]
     assert "workspace" in stops, stops
     for i in range(8):  # the sum of the moves sent never leaves the box, no move is larger than the limit

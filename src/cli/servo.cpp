@@ -74,7 +74,7 @@ void check_tolerance(const ServoArgs& a, const SkillModel& m, const Eigen::Vecto
 ServoOptions servo_options(const ServoArgs& a, const SkillModel& m, const Eigen::VectorXd& tolerance) {
   check_tolerance(a, m, tolerance);
   ServoOptions o;
-  o.max_move = motion_limit(a.max_move, m, 0.5, "--max-move");
+  o.max_move = motion_limit(a.max_move, m, 1.0, "--max-move");
   o.workspace = motion_limit(a.workspace, m, 1.5, "--workspace");
   o.dry_run = a.dry_run;
   o.max_steps = a.max_steps;
@@ -237,7 +237,7 @@ void register_servo(CLI::App* s) {
   s->add_flag("--no-confirm", a->no_confirm, "stop without the cell's own check (hole: the force check of the insertion)");
   s->add_option("--max-move", a->max_move,
                 "the largest move per step, per output: a larger prediction is executed clamped to it and the clamp "
-                "reported (default: half the training range; 'none': no limit)");
+                "reported (default: the training range, the largest correction the model was taught; 'none': no limit)");
   s->add_option("--workspace", a->workspace,
                 "a box around each trial's start, per output: a move that would take the trial outside it is not sent "
                 "and the trial stops (default: 1.5 × the training range; 'none': no box)");
