@@ -110,7 +110,7 @@ target_link_libraries(eigenskill_sim PUBLIC eigenskill PRIVATE ${CMAKE_DL_LIBS})
 # ---- the paper's experiments (Table 1, grasp, Fig. 3) and the report
 add_library(eigenskill_experiments_objects OBJECT
   src/experiments/workspace.cpp src/experiments/trial.cpp src/experiments/fig3.cpp src/experiments/table1.cpp
-  src/experiments/grasp.cpp src/experiments/novelty.cpp src/experiments/json.cpp)
+  src/experiments/grasp.cpp src/experiments/dof.cpp src/experiments/novelty.cpp src/experiments/json.cpp)
 target_link_libraries(eigenskill_experiments_objects PUBLIC eigenskill_objects PRIVATE nlohmann_json::nlohmann_json)
 add_library(eigenskill_experiments SHARED $<TARGET_OBJECTS:eigenskill_experiments_objects>)
 add_library(eigenskill::experiments ALIAS eigenskill_experiments)

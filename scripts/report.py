@@ -335,7 +335,46 @@ for e in manifest["experiments"]:
             body += strip_figure(j["trace"], ["dx", "dy", "dth"], j["units"],
                                  "Grasp fine-positioning: the self-viewing hand camera at each correction step (Fig. 5, 6)",
                                  f"{tag}_grasp_strip.png")
+        og = [v for v in j["variants"] if v.get("offgrid", {}).get("frames")]
+        if og:  # issue 29: each model's own figures against frames at random poses it was not trained on
+            rows = [[v["name"]] + [f"{m:.3g} ({s:.3g})" for m, s in zip(v["offgrid"]["rms"], v["offgrid"]["stated_rms"])] +
+                    [f"{100 * v['offgrid']['refused']:.1f}% ({100 * v['offgrid']['stated_refused']:.1f}%)"] for v in og]
+            body += table(["controller"] + [f"{o} RMS [{u}]" for o, u in zip(j["outputs"], j["units"])] + ["refused"], rows,
+                          f"measured on {og[0]['offgrid']['frames']} frames at random poses within the range "
+                          "(stated by the model: validation RMS, false-refusal rate)")
         sections.append(("Grasping with a self-viewing hand camera (§4)", body))
+    if "dof.json" in results:
+        j = json.load(open(os.path.join(folder, "dof.json")))
+        rows = []
+        for c in j["cases"]:
+            o, sv = c["offgrid"], c["servo"]
+            rows.append([",".join(c["outputs"]), f"{c['training_images']} ({c['design']})", c["validation_source"],
+                         ", ".join(f"{n} {m:.3g} ({s:.3g})" for n, m, s in zip(c["outputs"], o["rms"], o["stated_rms"])),
+                         f"{100 * o['refused']:.1f}% ({100 * o['stated_refused']:.1f}%)",
+                         f"{round(sv['success_rate'] * sv['trials'])}/{sv['trials']}, "
+                         + (f"{sv['mean_steps']:.2f} steps" if sv["mean_steps"] >= 0 else "–") + f", {sv['false_stops']} false stops"])
+        body = table(["axes", "training frames", "stated by", "RMS measured (stated)", "refused", "servo"], rows,
+                     f"One skill per set of axes with the defaults, measured on {j['offgrid_frames']} frames at random poses "
+                     f"it was not trained on; servo from random starts within {j['start_fraction']:g} of the range")
+        fig, ax = plt.subplots(figsize=(7, 3.2))
+        x = 0
+        ticks, labels = [], []
+        for c in j["cases"]:
+            r = [m / s if s > 0 else float("nan") for m, s in zip(c["offgrid"]["rms"], c["offgrid"]["stated_rms"])]
+            ax.bar(range(x, x + len(r)), r, color="#4a7")
+            ax.text(x + (len(r) - 1) / 2, 1.02, f"{len(r)} axes", transform=ax.get_xaxis_transform(), ha="center", fontsize=9)
+            ticks += list(range(x, x + len(r)))
+            labels += c["outputs"]
+            x += len(r) + 1
+        ax.axhspan(0.75, 1.25, color="#ddd", zorder=0)
+        ax.axhline(1, color="#222", lw=1)
+        ax.set_xticks(ticks)
+        ax.set_xticklabels(labels, rotation=60, fontsize=8)
+        ax.set_ylabel("measured / stated RMS")
+        body += figure(save(fig, f"{tag}_dof_honesty.png"),
+                       "Does each model keep its promise? Off-grid RMS measured over the RMS it states, per output, for 3, 4 "
+                       "and 6 axes (grey: within ±25%)")
+        sections.append(("Degrees of freedom — does the skill hold between its training poses?", body))
     if "novelty.json" in results:
         j = json.load(open(os.path.join(folder, "novelty.json")))
         nv, sv = j["novelty"], j["servo"]

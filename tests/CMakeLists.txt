@@ -31,7 +31,7 @@ eigenskill_test(hostile_test)
 eigenskill_test(sim_test eigenskill_sim)
 
 # The command end to end (shell + Debian's python3 for JSON checks).
-set(cli_cases help bad_usage numeric_csv fig3 model_numpy table1_quick grasp_quick servo_grasp servo_depth)
+set(cli_cases help bad_usage numeric_csv fig3 model_numpy table1_quick grasp_quick dof_quick servo_grasp servo_depth)
 if(EIGENSKILL_PYTHON)
   list(APPEND cli_cases robot_adapter)  # the adapter example is a Python program
 endif()

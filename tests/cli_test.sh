@@ -121,6 +121,27 @@ by = {v['name']: v['offgrid']['rms'] for v in j['variants']}
 b = [r for n, r in by.items() if 'bspline, one model' in n][0]; l = [r for n, r in by.items() if 'linear' in n][0]
 assert b[0] < l[0] and b[1] < l[1], by" || fail "grasp: $(head -c 3000 "$T/g1.json")"
   [ -f "$T/g1/grasp.json" ] && [ -d "$T/g1/grasp_offgrid" ] || fail "grasp: no grasp.json or off-grid frames in --out" ;;
+dof_quick)
+  # 3, 4 and 6 axes with the defaults, each against its own stated figures; and in the report
+  "$E" -q experiment dof --quick --json --out "$T/d" >"$T/d.json" || fail "dof"
+  py "
+import json; j=json.load(open('$T/d.json'))
+assert j['experiment'] == 'dof' and [len(c['outputs']) for c in j['cases']] == [3, 4, 6], j
+three, four, six = j['cases']
+assert three['check_frames'] > 0 and four['check_frames'] > 0 and six['check_frames'] == 0, j  # beside grids only
+assert 'check frames' in four['validation_source'] and 'fold' in six['validation_source'], j
+for c in j['cases']:
+    o = c['offgrid']
+    assert o['frames'] == 30 and len(o['rms']) == len(c['outputs']) == len(o['stated_rms']), c
+    for m, s in zip(o['rms'], o['stated_rms']):
+        assert 0.5 < m / s < 2, (c['outputs'], o)   # the stated figure is the error new poses get, roughly
+    assert abs(o['refused'] - o['stated_refused']) <= 0.1, o
+    assert c['servo']['trials'] == 10, c['servo']
+assert three['servo']['success_rate'] >= 0.8 and three['servo']['false_stops'] == 0, three['servo']" ||
+    fail "dof: $(head -c 3000 "$T/d.json")"
+  [ -f "$T/d/dof.json" ] && [ -f "$T/d/dof4/model.esk" ] || fail "dof: no dof.json or models in --out"
+  "$E" -q report --experiments "$T/d" --out "$T/r" >/dev/null || fail "report of dof"
+  grep -q "Degrees of freedom" "$T/r/index.html" && ls "$T/r"/figures/*dof_honesty.png >/dev/null || fail "report: no dof section" ;;
 servo_grasp)
   # the grasp skill with a local scenario near the goal (§6): the loop stops on its prediction
   "$E" -q sim collect --scenario grasp --grid 7,7,7 --grid 6,6,6@0.25 --out "$T/g" >/dev/null || fail "collect"

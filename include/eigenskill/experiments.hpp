@@ -3,6 +3,7 @@
 //   fig3    §2.3, Fig. 3: y = sin(2πx²) learnt by gradient descent with and without knot adaptation
 //   table1  §5.4, Table 1: hole search, correction steps for 3, 5 and 7 eigenvectors (+ baselines)
 //   grasp   §4: grasp fine-positioning with a self-viewing hand camera, B-spline vs knn vs linear
+//   dof     3, 4 and 6 axes with the defaults, each against its own stated figures (issue 29)
 //   novelty the novelty tests (docs/novelty.md): genuine held-out frames vs frames no training
 //           frame resembles (the wrong part, an empty scene, another colour, the camera covered, …)
 // The paper's own numbers are kept once, here, as data. table1 and grasp run in the simulated
@@ -175,6 +176,34 @@ struct GraspSummary {
 };
 GraspSummary grasp(const GraspOptions& options, const ProgressFn& progress = {});
 
+// ---- dof (issue 29): one skill per set of axes — 3 (the paper's), 4 (depth) and 6 — trained
+// with the defaults on the grasp cell, each held to its own figures on poses it was not trained on.
+struct DofOptions {
+  int trials = 30;  // servo trials per case, from random starts within 0.8 of the range
+  std::uint64_t seed = 1;
+  std::string out;  // empty: a private temporary folder
+  bool quick = false;  // smaller designs, at most 10 trials, 30 off-grid frames (tests)
+  std::optional<OptionError> check() const;
+};
+struct DofCase {
+  std::vector<std::string> outputs, units;
+  Eigen::VectorXd range, tolerance;
+  std::string design;  // the training poses, e.g. "7x7x7x7 grid"
+  int training_images = 0, check_frames = 0;
+  std::string validation_source;  // FitSummary::validation_source()
+  EvaluationSummary offgrid;      // on random poses within the range, not trained on
+  Eigen::VectorXd stated_rms;     // FitSummary::validation_rms
+  double stated_refusal = 0;      // Novelty::false_refusal
+  std::vector<TrialSummary> trials;
+};
+struct DofSummary {
+  int offgrid_frames = 0;
+  double start_fraction = 0.8;  // the starts: uniform within this × the range
+  std::vector<DofCase> cases;
+  std::string full_report() const;
+};
+DofSummary dof(const DofOptions& options, const ProgressFn& progress = {});
+
 // ---- novelty (docs/novelty.md)
 struct NoveltyOptions {
   sim::Scenario scenario = sim::Scenario::grasp;
@@ -215,11 +244,13 @@ std::string to_json(const Fig3Summary& s);
 std::string to_json(const Table1Summary& s);
 std::string to_json(const GraspSummary& s);
 std::string to_json(const NoveltySummary& s);
+std::string to_json(const DofSummary& s);
 std::string to_json(const TrialSummary& t);
 // Writes fig3.json + fig3.csv, table1.json, grasp.json or novelty.json into `folder` (created if absent).
 void write(const Fig3Summary& s, const std::string& folder);
 void write(const Table1Summary& s, const std::string& folder);
 void write(const GraspSummary& s, const std::string& folder);
 void write(const NoveltySummary& s, const std::string& folder);  // novelty.json
+void write(const DofSummary& s, const std::string& folder);      // dof.json
 
 }  // namespace eigenskill::experiments

@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
        cli::register_inspect},
       {"servo", "closed loop in the simulated cell: sense → predict → move until the predicted correction is inside the tolerance",
        cli::register_servo},
-      {"experiment", "the paper's experiments end to end: fig3, table1, grasp", cli::register_experiment},
+      {"experiment", "the paper's experiments end to end: fig3, table1, grasp; and dof, novelty", cli::register_experiment},
       {"report", "figures like the paper's and an index.html", cli::register_report},
   };
   // The subcommand being run: the first argument that is not a flag of the command itself.

@@ -130,6 +130,23 @@ json grasp_json(const GraspSummary& s) {
           {"trace", s.trace}};
 }
 
+json dof_json(const DofSummary& s) {
+  json cases = json::array();
+  for (const auto& c : s.cases)
+    cases.push_back({{"outputs", c.outputs},
+                     {"units", c.units},
+                     {"range", vec(c.range)},
+                     {"tolerance", vec(c.tolerance)},
+                     {"design", c.design},
+                     {"training_images", c.training_images},
+                     {"check_frames", c.check_frames},
+                     {"validation_source", c.validation_source},
+                     {"offgrid", {{"frames", c.offgrid.frames}, {"rms", vec(c.offgrid.rms)}, {"stated_rms", vec(c.stated_rms)},
+                                  {"refused", c.offgrid.unfamiliar_fraction()}, {"stated_refused", c.stated_refusal}}},
+                     {"servo", group(c.trials)}});
+  return {{"experiment", "dof"}, {"offgrid_frames", s.offgrid_frames}, {"start_fraction", s.start_fraction}, {"cases", cases}};
+}
+
 json novelty_json(const NoveltySummary& s) {
   json classes = json::array();
   for (const auto& c : s.classes) {
@@ -172,6 +189,7 @@ std::string to_json(const Fig3Summary& s) { return util::json_text(fig3_json(s),
 std::string to_json(const Table1Summary& s) { return util::json_text(table1_json(s), 2); }
 std::string to_json(const GraspSummary& s) { return util::json_text(grasp_json(s), 2); }
 std::string to_json(const NoveltySummary& s) { return util::json_text(novelty_json(s), 2); }
+std::string to_json(const DofSummary& s) { return util::json_text(dof_json(s), 2); }
 std::string to_json(const TrialSummary& t) { return util::json_text(trial(t), 2); }
 
 void write(const Fig3Summary& s, const std::string& folder) {
@@ -187,5 +205,6 @@ void write(const Fig3Summary& s, const std::string& folder) {
 void write(const Table1Summary& s, const std::string& folder) { save(table1_json(s), folder, "table1.json"); }
 void write(const GraspSummary& s, const std::string& folder) { save(grasp_json(s), folder, "grasp.json"); }
 void write(const NoveltySummary& s, const std::string& folder) { save(novelty_json(s), folder, "novelty.json"); }
+void write(const DofSummary& s, const std::string& folder) { save(dof_json(s), folder, "dof.json"); }
 
 }  // namespace eigenskill::experiments

@@ -197,7 +197,7 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
 // The result files an experiment folder may hold; a folder with none is refused.
 std::vector<std::string> results_in(const std::string& folder) {
   std::vector<std::string> kinds;
-  for (const char* f : {"fig3.json", "table1.json", "grasp.json", "novelty.json", "servo.json"})
+  for (const char* f : {"fig3.json", "table1.json", "grasp.json", "dof.json", "novelty.json", "servo.json"})
     if (fs::exists(fs::path(folder) / f)) kinds.emplace_back(f);
   return kinds;
 }
@@ -231,7 +231,7 @@ std::string write_report(const ReportOptions& o) {
     if (!fs::is_directory(e)) throw Error("report: experiment folder '" + e + "' not found");
     const auto kinds = results_in(e);
     if (kinds.empty())
-      throw Error("report: '" + e + "' holds no results (fig3.json, table1.json, grasp.json, novelty.json or servo.json); give a folder "
+      throw Error("report: '" + e + "' holds no results (fig3.json, table1.json, grasp.json, dof.json, novelty.json or servo.json); give a folder "
                   "written by 'experiment … --out' or 'servo --trace'");
     manifest["experiments"].push_back({{"folder", fs::absolute(e).string()}, {"results", kinds}});
   }
