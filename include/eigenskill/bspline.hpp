@@ -136,8 +136,12 @@ struct TrainingOptions {
   // control vertices along each input, λ = smoothness · trace(BᵀB)/trace(DᵀD), ρ = 10⁻³ λ·max diag(DᵀD)
   // (a faint pull toward the mean output for rules no sample reaches).
   double smoothness = 1e-6;
-  // Choose the smoothness per output by generalised cross-validation (Golub, Heath & Wahba 1979)
-  // instead: scale-free, from the data alone (dense and dual solvers; `smoothness` is then ignored).
+  // Per output instead of `smoothness` (empty: `smoothness` for every output): a chosen fit's
+  // values, held fixed in its validation folds.
+  std::vector<double> output_smoothness;
+  // Choose the smoothness per output by exact leave-one-out cross-validation instead (the frames
+  // of one pose leave together): scale-free, from the data alone (dense and dual solvers;
+  // `smoothness` is then ignored).
   bool choose_smoothness = false;
   LsqSolver lsq_solver = LsqSolver::automatic;  // automatic: the cheapest for the grid and the samples
   int dense_limit = 3000;                       // the dense solver takes at most this many rules

@@ -166,7 +166,8 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
   const Eigen::RowVectorXd ybar = Y.colwise().mean();
   const RowMat R = Y.rowwise() - ybar;
   VertexFit fit;
-  fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
+  fit.smoothness.resize(q);
+  for (Index o = 0; o < q; ++o) fit.smoothness[o] = given_smoothness(opt, o);
   Eigen::VectorXd lambda(q);
   const auto repeats = opt.choose_smoothness ? repeat_groups(d) : std::vector<std::vector<Index>>();
   const Index distinct = distinct_samples(K, repeats);
@@ -187,7 +188,7 @@ VertexFit dual_least_squares(const BsplineController& c, const Design& d, const 
     }
     U = std::move(es.vectors);
   } else {
-    lambda.setConstant(opt.smoothness * pen.tau);
+    lambda = fit.smoothness * pen.tau;
   }
   std::vector<Eigen::LLT<Eigen::MatrixXd>> llt;
   std::vector<double> of;  // the λ of each factor

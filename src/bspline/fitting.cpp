@@ -221,7 +221,8 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
   Eigen::MatrixXd rhs(R, q);
   for (Index o = 0; o < q; ++o) rhs.col(o) = apply_t(d, R0.col(o));
   VertexFit fit;
-  fit.smoothness = Eigen::VectorXd::Constant(q, opt.smoothness);
+  fit.smoothness.resize(q);
+  for (Index o = 0; o < q; ++o) fit.smoothness[o] = given_smoothness(opt, o);
   const bool can_choose = opt.choose_smoothness && R <= kDenseChoiceMaxRules;
   const auto repeats = can_choose ? repeat_groups(d) : std::vector<std::vector<Index>>();
   const Index distinct = distinct_samples(K, repeats);
@@ -249,22 +250,36 @@ VertexFit dense_least_squares(const BsplineController& c, const Design& d, const
                   smoothness_text(fit);
     return fit;
   }
-  const double lambda = opt.smoothness * pen.tau;
-  Eigen::MatrixXd N = A;
-  N += lambda * S;
-  if (lambda > 0) {  // positive definite (the c₀ I term): Cholesky in place
-    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(N);
-    if (llt.info() != Eigen::Success)
-      throw NumericalError("train: the Cholesky factorisation of the " + std::to_string(R) + "-rule normal equations failed");
-    V = llt.solve(rhs);
-  } else {  // no smoothness: semi-definite where rules see no sample
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(N);
-    if (ldlt.info() != Eigen::Success)
-      throw NumericalError("train: the LDLT factorisation of the " + std::to_string(R) + "-rule normal equations failed");
-    V = ldlt.solve(rhs);
+  // one factorisation per distinct smoothness (one for all outputs, unless given per output)
+  bool ldlt_used = false;
+  for (Index o = 0; o < q; ++o) {
+    bool done = false;
+    for (Index e = 0; e < o && !done; ++e) done = fit.smoothness[e] == fit.smoothness[o];
+    if (done) continue;
+    std::vector<Index> cols;
+    for (Index e = o; e < q; ++e)
+      if (fit.smoothness[e] == fit.smoothness[o]) cols.push_back(e);
+    const double lambda = fit.smoothness[o] * pen.tau;
+    Eigen::MatrixXd N = A;
+    N += lambda * S;
+    Eigen::MatrixXd b(R, static_cast<Index>(cols.size())), x;
+    for (std::size_t t = 0; t < cols.size(); ++t) b.col(static_cast<Index>(t)) = rhs.col(cols[t]);
+    if (lambda > 0) {  // positive definite (the c₀ I term): Cholesky in place
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(N);
+      if (llt.info() != Eigen::Success)
+        throw NumericalError("train: the Cholesky factorisation of the " + std::to_string(R) + "-rule normal equations failed");
+      x = llt.solve(b);
+    } else {  // no smoothness: semi-definite where rules see no sample
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(N);
+      if (ldlt.info() != Eigen::Success)
+        throw NumericalError("train: the LDLT factorisation of the " + std::to_string(R) + "-rule normal equations failed");
+      x = ldlt.solve(b);
+      ldlt_used = true;
+    }
+    for (std::size_t t = 0; t < cols.size(); ++t) V.col(cols[t]) = x.col(static_cast<Index>(t));
   }
   V.rowwise() += ybar;
-  fit.message = std::string("dense ") + (lambda > 0 ? "Cholesky" : "LDLT") + " of the " + std::to_string(R) +
+  fit.message = std::string("dense ") + (ldlt_used ? "LDLT" : "Cholesky") + " of the " + std::to_string(R) +
                 "-rule normal equations, " + smoothness_text(fit) +
                 (!opt.choose_smoothness ? ""
                  : can_choose           ? too_few_to_choose(distinct)
@@ -280,16 +295,17 @@ VertexFit cg_least_squares(const BsplineController& c, const Design& d, const Ei
   const Eigen::VectorXd ddiag = sm.diagonal();
   Eigen::VectorXd bdiag = Eigen::VectorXd::Zero(R);
   for (std::size_t at = 0; at < d.idx.size(); ++at) bdiag[d.idx[at]] += d.val[at] * d.val[at];
-  const double lambda = opt.smoothness * pen.tau, ridge = lambda * pen.c0;
   const Eigen::RowVectorXd ybar = Y.colwise().mean();
-  const Eigen::VectorXd precond = ((bdiag + lambda * ddiag).array() + ridge).cwiseMax(1e-300).inverse().matrix();
-  auto normal = [&](const Eigen::VectorXd& x) {
-    return Eigen::VectorXd(apply_t(d, apply(d, x)) + lambda * sm.apply_dtd(x) + ridge * x);
-  };
   VertexFit fit;
-  fit.smoothness = Eigen::VectorXd::Constant(Y.cols(), opt.smoothness);
+  fit.smoothness.resize(Y.cols());
   double worst = 0;
   for (Index o = 0; o < Y.cols(); ++o) {
+    fit.smoothness[o] = given_smoothness(opt, o);
+    const double lambda = fit.smoothness[o] * pen.tau, ridge = lambda * pen.c0;
+    const Eigen::VectorXd precond = ((bdiag + lambda * ddiag).array() + ridge).cwiseMax(1e-300).inverse().matrix();
+    auto normal = [&](const Eigen::VectorXd& x) {
+      return Eigen::VectorXd(apply_t(d, apply(d, x)) + lambda * sm.apply_dtd(x) + ridge * x);
+    };
     Eigen::VectorXd x = V.col(o);
     if (x.isZero()) x.setConstant(ybar[o]);  // a fresh controller starts at the mean output
     const Eigen::VectorXd b = apply_t(d, Y.col(o)) + Eigen::VectorXd::Constant(R, ridge * ybar[o]);
@@ -325,7 +341,9 @@ VertexFit cg_least_squares(const BsplineController& c, const Design& d, const Ei
 }  // namespace
 
 SolverPlan plan_least_squares(const BsplineController& c, Index samples, Index outputs, const TrainingOptions& opt) {
-  const bool penalised = opt.choose_smoothness || opt.smoothness > 0;
+  bool penalised = opt.choose_smoothness || (opt.output_smoothness.empty() && opt.smoothness > 0);
+  if (!opt.choose_smoothness && !opt.output_smoothness.empty())
+    penalised = std::all_of(opt.output_smoothness.begin(), opt.output_smoothness.end(), [](double v) { return v > 0; });
   double sum_n = 0, per_row = 1;
   for (const auto& k : c.knots()) sum_n += k.count(), per_row *= k.order();
   const double R = static_cast<double>(c.rules()), K = static_cast<double>(samples), q = static_cast<double>(outputs);
@@ -366,6 +384,9 @@ double training_flops(const BsplineController& c, Index samples, Index outputs, 
 VertexFit least_squares(const BsplineController& c, const Design& d, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                         const TrainingOptions& opt, Eigen::MatrixXd& V) {
   const Index K = Y.rows();
+  if (!opt.output_smoothness.empty() && opt.output_smoothness.size() != static_cast<std::size_t>(Y.cols()))
+    throw OptionError("TrainingOptions.output_smoothness", std::to_string(opt.output_smoothness.size()) +
+                                                               " values for " + std::to_string(Y.cols()) + " outputs");
   const Smoothness sm{c};
   const Eigen::VectorXd ddiag = sm.diagonal();
   double btb = 0;

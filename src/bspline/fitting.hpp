@@ -30,8 +30,13 @@ struct VertexFit {
   Termination termination = Termination::converged;
   std::string message;
   Eigen::VectorXd smoothness;  // per output: the value used (least squares)
-  bool chosen = false;         // chosen by generalised cross-validation
+  bool chosen = false;         // chosen by leave-one-out cross-validation
 };
+
+// The given (not chosen) smoothness of output o: TrainingOptions::output_smoothness, else smoothness.
+inline double given_smoothness(const TrainingOptions& opt, Index o) {
+  return opt.output_smoothness.empty() ? opt.smoothness : opt.output_smoothness[static_cast<std::size_t>(o)];
+}
 
 // The least-squares penalty λ S, S = DᵀD + c₀ I, with λ = smoothness · tau per output.
 struct Penalty {

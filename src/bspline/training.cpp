@@ -36,6 +36,8 @@ std::optional<OptionError> TrainingOptions::check() const {
   if (!(rate_decay >= 0) || !std::isfinite(rate_decay)) return bad("rate_decay", "must be a finite number >= 0");
   if (!(tolerance >= 0) || !std::isfinite(tolerance)) return bad("tolerance", "must be a finite number >= 0");
   if (!(smoothness >= 0) || !std::isfinite(smoothness)) return bad("smoothness", "must be a finite number >= 0");
+  for (const double v : output_smoothness)
+    if (!(v >= 0) || !std::isfinite(v)) return bad("output_smoothness", "every value must be a finite number >= 0");
   if (dense_limit < 0) return bad("dense_limit", "must be >= 0");
   if (cg_max_iterations < 1) return bad("cg_max_iterations", "must be >= 1");
   if (!(cg_tolerance > 0 && cg_tolerance < 1)) return bad("cg_tolerance", "must be in (0, 1)");
