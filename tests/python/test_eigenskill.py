@@ -60,6 +60,28 @@ def test_fit_from_arrays_equals_fit_from_the_same_data_on_disk(data, tmp_path):
     assert (tmp_path / "c.esk").read_bytes() == (tmp_path / "a.esk").read_bytes()
 
 
+def test_a_check_folder_beside_the_data_states_the_figures_as_train_does(data, tmp_path):
+    folder, images, labels = data
+    import shutil
+    d = tmp_path / "d"
+    shutil.copytree(folder, d)
+    (d / "check").mkdir()
+    rng = np.random.default_rng(7)
+    with open(d / "check" / "labels.csv", "w") as f:  # frames at other poses, never trained on
+        f.write("# outputs: dx,dy\nimage,dx,dy\n")
+        for i, (x, y) in enumerate(rng.uniform(-0.9, 0.9, size=(20, 2))):
+            write_pgm(d / "check" / f"c{i:03d}.pgm", blob(4 * x, 4 * y, 0.0))
+            f.write(f"c{i:03d}.pgm,{-x!r},{-y!r}\n")
+    m = es.SkillModel.fit(str(d), components=4, basis=[7, 7, 5, 5])
+    assert m.fit_summary["validation_frames"] == 20 and m.fit_summary["validation_folds"] == 0
+    folds = es.SkillModel.fit(str(d), components=4, basis=[7, 7, 5, 5], check=False)
+    assert folds.fit_summary["validation_frames"] == 0 and folds.fit_summary["validation_folds"] == 5
+    m.save(str(tmp_path / "py.esk"))
+    subprocess.run([E, "-q", "train", "--data", str(d), "--components", "4", "--basis", "7,7,5,5", "--out",
+                    str(tmp_path / "cli.esk")], check=True, capture_output=True)
+    assert (tmp_path / "py.esk").read_bytes() == (tmp_path / "cli.esk").read_bytes()  # one default, two entry points
+
+
 def test_predict_equals_the_command_line_bit_for_bit(data, tmp_path):
     folder, images, labels = data
     m = es.SkillModel.fit(str(folder), components=4, basis=[7, 7, 5, 5])
