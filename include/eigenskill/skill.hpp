@@ -49,10 +49,16 @@ class QuantizedProjection;
 // Everything SkillModel::fit can be told. The defaults are the command's and Python's: both set
 // these fields by name through skill_option_table() (train --NAME, SkillModel.fit(NAME=…)).
 struct SkillOptions {
+  // eigenspace.components: kAutoComponents (the default) — two more than the outputs, within 5..8
+  // (the paper's 5 for its 3 axes). The patterns of a task with q axes lie on a q-dimensional
+  // manifold: with fewer components than axes its poses cannot be told apart, and each axis wants
+  // room (6 axes on the grasp cell: off-grid RMS about halved from 5 to 8; 4 axes: dz and dθ a
+  // third lower with 6). 0: no PCA, the numeric inputs feed the controller directly.
+  static constexpr int kAutoComponents = -1;
   PreprocessOptions preprocess;
-  EigenspaceOptions eigenspace = [] {  // components = 0: no PCA, the numeric inputs feed the controller directly
+  EigenspaceOptions eigenspace = [] {
     EigenspaceOptions e;
-    e.components = 5;
+    e.components = kAutoComponents;
     return e;
   }();
   bool streaming = false;        // fit the eigenspace from disk batch by batch (data larger than memory)
@@ -60,7 +66,7 @@ struct SkillOptions {
   int order = 3;                 // §4: order 3 basis functions on every component
   std::vector<int> basis;        // basis functions per component; empty: 11,7,7,5,5,3,3,3 (Table 1's grids)
   bool quantile_knots = false;   // interior knots at data quantiles instead of uniform
-  // Least squares with the smoothness chosen by generalised cross-validation: image grids leave
+  // Least squares with the smoothness chosen by leave-one-out cross-validation: image grids leave
   // many rules with little data, and the right penalty depends on the data.
   TrainingOptions training = [] {
     TrainingOptions t;

@@ -69,7 +69,7 @@ class SkillModel:
         units: Optional[Sequence[str]] = None,
         check: Union[str, bool, None] = None,  # frames off the design that state the figures (train --check); None: data/check if it exists; False: k-fold
         # the train command's options (eigenskill.option_table()), with its defaults:
-        components: int = 5,
+        components: Union[int, str] = "auto",
         controller: str = "bspline",
         order: int = 3,
         basis: Sequence[int] = (),

@@ -47,9 +47,15 @@ std::vector<std::string> names(const std::string& v) {
 const std::vector<Entry>& entries() {
   using O = SkillOptions;
   static const std::vector<Entry> e = {
-      {{"components", "int", "", "eigenvectors n (0: no PCA, the numeric inputs straight to the controller)"},
-       [](const O& o) { return std::to_string(o.eigenspace.components); },
-       [](O& o, const std::string& v) { o.eigenspace.components = to_int("components", v); }},
+      {{"components", "text", "",
+        "eigenvectors n: auto (two more than the outputs, within 5..8: 5 for 3 axes, 8 for 6) or 1..8 (0: no PCA, "
+        "the numeric inputs straight to the controller)"},
+       [](const O& o) {
+         return o.eigenspace.components == SkillOptions::kAutoComponents ? std::string("auto") : std::to_string(o.eigenspace.components);
+       },
+       [](O& o, const std::string& v) {
+         o.eigenspace.components = v == "auto" ? SkillOptions::kAutoComponents : to_int("components", v);
+       }},
       {{"controller", "text", "", "bspline (the paper's), knn (parametric eigenspace) or linear"},
        [](const O& o) { return to_string(o.controller); }, [](O& o, const std::string& v) { o.controller = controller_from_string(v); }},
       {{"projection", "text", "",

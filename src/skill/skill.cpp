@@ -47,9 +47,9 @@ std::string to_string(NoveltyTest t) {
 
 std::optional<OptionError> SkillOptions::check() const {
   auto bad = [](const char* field, const std::string& why) { return OptionError(std::string("SkillOptions.") + field, why); };
-  if (eigenspace.components < 0 || eigenspace.components > kMaxInputs)
+  if ((eigenspace.components < 0 && eigenspace.components != kAutoComponents) || eigenspace.components > kMaxInputs)
     return OptionError("EigenspaceOptions.components",
-                       "must be in 0.." + std::to_string(kMaxInputs) + " (the controller takes at most 8 inputs)");
+                       "must be auto (-1) or in 0.." + std::to_string(kMaxInputs) + " (the controller takes at most 8 inputs)");
   if (order < 1 || order > kMaxOrder) return bad("order", "must be in 1.." + std::to_string(kMaxOrder));
   if (basis.size() > static_cast<std::size_t>(kMaxInputs)) return bad("basis", "at most 8 counts");
   for (int b : basis)
@@ -563,6 +563,8 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   m.options_ = options;
   auto& opt = m.options_;
   resolve_columns(data, opt);
+  if (opt.eigenspace.components == SkillOptions::kAutoComponents)
+    opt.eigenspace.components = std::clamp(static_cast<int>(opt.outputs.size()) + 2, 5, kMaxInputs);
   if (auto bad = opt.check()) throw *bad;  // again with the outputs known (scenario_outputs names them)
   for (const auto& c : opt.outputs) m.output_units_.push_back(data.unit(c));
   m.image_columns_ = data.image_columns();
