@@ -83,6 +83,16 @@ TEST(Dataset, ErrorsNameFileRowAndColumn) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Dataset, TheSetsLineCountsTheRowsOfEachPartAndSurvivesOnlyWhole) {
+  const std::string two_sets = "# sets: 2,1\nx,y\n1,1\n2,2\n3,3\n";
+  EXPECT_EQ(Dataset::parse_csv(two_sets, "t.csv", ".").sets(), (std::vector<std::size_t>{2, 1}));
+  // an interrupted collection (fewer rows than its parts): no parts to state figures on
+  EXPECT_TRUE(Dataset::parse_csv("# sets: 2,2\nx,y\n1,1\n2,2\n3,3\n", "t.csv", ".").sets().empty());
+  EXPECT_TRUE(Dataset::parse_csv(two_sets, "t.csv", ".").subset({0, 2}).sets().empty());
+  EXPECT_NE(message_of([&] { Dataset::parse_csv("# sets: 2,x\nx,y\n1,1\n", "t.csv", "."); }).find("'# sets:' entry 'x'"),
+            std::string::npos);
+}
+
 TEST(Dataset, DeclaredOutputsComeFromTheOutputsLine) {
   const auto dir = temp_dir("dataset_outputs");
   DatasetWriter w(dir.string(), {"image"}, {"dx", "fz"}, {"dx"});

@@ -990,6 +990,16 @@ TEST_F(Fixture, ACheckSetStatesTheFiguresTheModelKeepsOnIt) {
   }
   for (int j = 0; j < 3; ++j)
     EXPECT_NEAR(chosen.fit_summary().validation_rms[j], std::sqrt(chosen2[j] / 60.0), 1e-6 * std::sqrt(chosen2[j] / 60.0)) << j;
+  // a check set in parts (collect's: the whole range, then near the goal): the figures from the first
+  {
+    std::ifstream in(*dir / "check" / "labels.csv");
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    std::ofstream(*dir / "check" / "labels.csv") << "# sets: 40,20\n" << text;
+    const SkillModel parts = SkillModel::fit(train, Dataset::open((*dir / "check").string()), o);
+    EXPECT_EQ(parts.fit_summary().validation_frames, 40u);
+    EXPECT_EQ(parts.novelty().check_frames, 40u);
+    std::ofstream(*dir / "check" / "labels.csv") << text;
+  }
   make_dataset(*dir / "tiny", 5, 4, false);
   EXPECT_THROW(SkillModel::fit(train, Dataset::open((*dir / "tiny").string()), o), DatasetError);
 }

@@ -39,6 +39,9 @@ class Dataset {
 
   const std::string& root() const { return root_; }  // folder the image names are relative to
   const std::string& csv() const { return csv_; }    // the labels file
+  // How many rows, in order, each part of the design holds, from a "# sets: 64,32" line (collect's
+  // check frames: the whole range, then the range of each grid near the goal); empty: one part.
+  const std::vector<std::size_t>& sets() const { return sets_; }
   // The check set recorded beside this dataset (root()/check with a labels.csv), or "" when none.
   std::string check_folder() const;
   // The path of frame `row`'s image in image column `column` (for checks that a file is not data).
@@ -71,6 +74,7 @@ class Dataset {
   std::string csv_;
   std::size_t rows_ = 0;
   std::vector<std::string> image_columns_, numeric_columns_, default_outputs_;
+  std::vector<std::size_t> sets_;
   std::map<std::string, std::string> units_;
   std::vector<std::vector<std::string>> files_;  // [row][image column]
   std::vector<std::vector<ImageView>> views_;    // in memory: [row][image column]

@@ -362,9 +362,20 @@ CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& fo
   columns.insert(columns.end(), plan.inputs.begin(), plan.inputs.end());
   std::map<std::string, std::string> units = plan.input_units;
   for (std::size_t a = 0; a < plan.outputs.size(); ++a) units[plan.outputs[a]] = plan.units[a];
-  const std::string header = detail::labels_header(
-      plan.image_columns, columns, plan.outputs, units,
-      {"collect: " + plan.design.str() + " range=" + numbers(plan.range) + " poses=" + std::to_string(poses.size())});
+  std::vector<std::string> comments = {"collect: " + plan.design.str() + " range=" + numbers(plan.range) +
+                                       " poses=" + std::to_string(poses.size())};
+  // Sobol sets near the goal (the check frames'): the rows of each set, so that a model states its
+  // whole-range figures on the first (Dataset::sets)
+  if (std::any_of(plan.design.more_grids.begin(), plan.design.more_grids.end(), [](const auto& g) { return g.samples > 0; })) {
+    std::size_t main = poses.size();
+    std::string sets;
+    for (const auto& g : plan.design.more_grids) {
+      const std::size_t n = g.samples > 0 ? static_cast<std::size_t>(g.samples) : grid_poses(g.counts);
+      main -= n, sets += "," + std::to_string(n);
+    }
+    comments.push_back("sets: " + std::to_string(main) + sets);
+  }
+  const std::string header = detail::labels_header(plan.image_columns, columns, plan.outputs, units, comments);
   const std::string csv = (fs::path(folder) / "labels.csv").string();
   std::error_code ec;
   const bool exists = fs::exists(csv, ec);

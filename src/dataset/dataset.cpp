@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <numeric>
 #include <fstream>
 
 #include "../util/files.hpp"
@@ -80,6 +81,15 @@ Dataset Dataset::parse_csv(std::string_view text, const std::string& name, const
       }
       continue;
     }
+    if (line.rfind("# sets:", 0) == 0) {
+      for (auto& c : split(line.substr(7))) {
+        long long n = 0;
+        if (!util::parse_int(c, n) || n < 1)
+          throw DatasetError(d.csv_ + ":" + std::to_string(lineno) + ": '# sets:' entry '" + c + "' is not a row count >= 1");
+        d.sets_.push_back(static_cast<std::size_t>(n));
+      }
+      continue;
+    }
     if (line.find_first_not_of(" \t\r") == std::string::npos || line[0] == '#') continue;
     auto cells = split(line);
     if (header.empty()) {
@@ -124,6 +134,8 @@ Dataset Dataset::parse_csv(std::string_view text, const std::string& name, const
   if (header.empty()) throw DatasetError(d.csv_ + ": empty file (need a header row and data rows)");
   if (rows.empty()) throw DatasetError(d.csv_ + ": header but no data rows");
   d.rows_ = rows.size();
+  if (!d.sets_.empty() && std::accumulate(d.sets_.begin(), d.sets_.end(), std::size_t{0}) != d.rows_)
+    d.sets_.clear();  // an interrupted collection: its parts are not all there (not a check set to state figures on)
   d.values_.resize(static_cast<Eigen::Index>(d.rows_), static_cast<Eigen::Index>(d.numeric_columns_.size()));
   for (std::size_t i = 0; i < d.rows_; ++i)
     for (std::size_t j = 0; j < d.numeric_columns_.size(); ++j)
@@ -212,6 +224,7 @@ std::string Dataset::check_folder() const {
 Dataset Dataset::subset(const std::vector<std::size_t>& rows) const {
   Dataset d = *this;
   d.rows_ = rows.size();
+  d.sets_.clear();  // the rows of a subset are not the parts of a design
   d.values_.resize(static_cast<Eigen::Index>(rows.size()), values_.cols());
   d.files_.clear();
   d.views_.clear();

@@ -626,12 +626,20 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
     }
   };
   // The whole-range model answers outside the first scenario's box (the scenarios inside it): its
-  // figures are stated on the check frames there — collect's check frames of a grid near the goal
-  // would state them too well — and each scenario's on the check frames in its box.
+  // figures are stated on the check frames there, and each scenario's on the check frames in its box.
+  // A check set of collect's holds a set over the whole range and one over the range of each grid
+  // near the goal (Dataset::sets): the whole-range figures come from the first alone — with the
+  // near ones they counted the easy poses near the goal too often (0.43 mm stated, 0.49 measured).
   Dataset outer_check;
-  if (check && !opt.scenarios.empty()) {
-    const std::vector<std::size_t> rows = rows_within(Yall, box(opt.scenarios[0]), false);
-    if (rows.size() >= 10) outer_check = check->subset(rows), check = &outer_check;
+  if (check) {
+    std::vector<std::size_t> rows;
+    const std::size_t whole = check->sets().size() > 1 ? check->sets()[0] : check->size();
+    const Eigen::ArrayXd first = opt.scenarios.empty() ? Eigen::ArrayXd() : box(opt.scenarios[0]);
+    for (std::size_t i = 0; i < whole; ++i)
+      if (opt.scenarios.empty() ||
+          !(Yall.row(static_cast<Index>(i)).transpose().cwiseAbs().array() <= first * (1 + 1e-9)).all())
+        rows.push_back(i);
+    if (rows.size() < check->size() && rows.size() >= 10) outer_check = check->subset(rows), check = &outer_check;
   }
   const Eigen::MatrixXd Yc = check ? check->numeric(opt.outputs) : Eigen::MatrixXd();
   // Scenarios that narrow some outputs only: their dense frames spread the others over the whole
