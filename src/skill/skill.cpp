@@ -395,9 +395,12 @@ struct ControllerFit {
 ControllerFit auto_select(SkillOptions& opt, const Eigen::MatrixXd& all, const Eigen::MatrixXd& Y, FitSummary& summary,
                           const ProgressFn& progress) {
   const bool pca = opt.eigenspace.components > 0;
+  // around the default for this many outputs (kAutoComponents): 3, 5, 7 for up to 3 axes, 4, 6, 8
+  // for 4, 6 and 8 for 6 — fewer components than axes cannot tell the poses apart
+  const Index centre = std::clamp(Y.cols() + 2, Index{5}, Index{kMaxInputs});
   std::vector<Index> ns;
-  for (const Index n : {3, 5, 7})
-    if (pca && n <= all.cols()) ns.push_back(n);
+  for (const Index n : {centre - 2, centre, centre + 2})
+    if (pca && n >= 1 && n <= kMaxInputs && n <= all.cols()) ns.push_back(n);
   if (ns.empty()) ns.push_back(pca ? std::min<Index>(all.cols(), kMaxInputs) : all.cols());
   const Eigen::VectorXd sd =
       ((Y.rowwise() - Y.colwise().mean()).colwise().squaredNorm() / static_cast<double>(Y.rows())).cwiseSqrt().transpose().cwiseMax(1e-300);
