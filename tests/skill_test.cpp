@@ -944,6 +944,17 @@ TEST_F(Fixture, ACheckSetStatesTheFiguresTheModelKeepsOnIt) {
   }
   const Eigen::Vector3d rms = (sum2 / 60.0).cwiseSqrt();
   for (int j = 0; j < 3; ++j) EXPECT_NEAR(m.fit_summary().validation_rms[j], rms[j], 1e-6 * rms[j]) << j;
+  // evaluate's RMS on the same frames, with its 90% bootstrap interval around it, the same every time
+  const EvaluationSummary ev = m.evaluate(check), again = m.evaluate(check);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(ev.rms[j], rms[j], 1e-9 * rms[j]) << j;
+    EXPECT_LT(ev.rms_low[j], ev.rms[j]) << j;
+    EXPECT_GT(ev.rms_high[j], ev.rms[j]) << j;
+    EXPECT_GT(ev.rms_low[j], 0.5 * ev.rms[j]) << j;  // 60 frames: within tens of percent, not a factor
+    EXPECT_LT(ev.rms_high[j], 1.5 * ev.rms[j]) << j;
+  }
+  EXPECT_EQ(ev.rms_low, again.rms_low);
+  EXPECT_EQ(ev.rms_high, again.rms_high);
   EXPECT_LE(refused, 2);  // the 99th percentiles: at most one frame per test beyond its threshold
   // the stated rate, brute force: each check frame against the thresholds set without it — the
   // folds' (the same fit without the check set), raised to the 99th percentile of the other 59

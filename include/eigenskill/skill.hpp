@@ -204,6 +204,9 @@ using ProgressFn = std::function<void(const FitProgress&)>;
 struct EvaluationSummary {
   std::vector<std::string> outputs;
   Eigen::VectorXd rms, max_error;
+  // rms's 90% interval over these frames (bootstrap: 1,000 resamples, a fixed seed): how far another
+  // set of as many frames may land — about ±15% for 100 frames of a heavy-tailed error
+  Eigen::VectorXd rms_low, rms_high;
   std::size_t frames = 0, unfamiliar = 0, outside = 0, bad = 0;
   double unfamiliar_fraction() const { return frames ? static_cast<double>(unfamiliar) / static_cast<double>(frames) : 0.0; }
 };

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <random>
 #include <exception>
 #include <sstream>
 #include <thread>
@@ -944,6 +945,7 @@ EvaluationSummary SkillModel::evaluate(const Dataset& data, const ProgressFn& pr
   r.max_error = Eigen::VectorXd::Zero(q);
   Prediction pred = make_prediction();
   std::size_t used = 0;
+  std::vector<Eigen::VectorXd> e2;  // per frame used: the squared errors (the bootstrap below)
   if (data.image_columns().size() < image_columns_.size())
     throw DatasetError("dataset '" + data.root() + "' has " + std::to_string(data.image_columns().size()) +
                        " image columns, the model needs " + std::to_string(image_columns_.size()));
@@ -960,10 +962,29 @@ EvaluationSummary SkillModel::evaluate(const Dataset& data, const ProgressFn& pr
     if (pred.outside_mask) ++r.outside;
     const Eigen::VectorXd e = (pred.action - Y.row(static_cast<Index>(i)).transpose()).cwiseAbs();
     sum2 += e.cwiseAbs2();
+    e2.push_back(e.cwiseAbs2());
     r.max_error = r.max_error.cwiseMax(e);
     ++used;
   }
   r.rms = (sum2 / static_cast<double>(std::max<std::size_t>(used, 1))).cwiseSqrt();
+  // the 5th and 95th percentiles of the RMS over resamples of the frames (with replacement)
+  constexpr int kResamples = 1000;
+  r.rms_low = r.rms_high = r.rms;
+  if (used >= 2) {
+    std::mt19937_64 rng(1);
+    Eigen::MatrixXd boot(kResamples, q);
+    for (int b = 0; b < kResamples; ++b) {
+      Eigen::VectorXd s2 = Eigen::VectorXd::Zero(q);
+      for (std::size_t t = 0; t < used; ++t) s2 += e2[static_cast<std::size_t>(rng() % used)];
+      boot.row(b) = (s2 / static_cast<double>(used)).cwiseSqrt().transpose();
+    }
+    for (Index o = 0; o < q; ++o) {
+      std::vector<double> c(boot.col(o).data(), boot.col(o).data() + kResamples);
+      std::sort(c.begin(), c.end());
+      r.rms_low[o] = c[kResamples / 20];
+      r.rms_high[o] = c[kResamples - 1 - kResamples / 20];
+    }
+  }
   return r;
 }
 
