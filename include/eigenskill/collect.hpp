@@ -67,7 +67,8 @@ struct Design {
   std::optional<OptionError> check(std::size_t axes) const;
   // The number of check frames beside a design of `design_poses` poses (check_frames resolved).
   std::size_t check_count(std::size_t design_poses) const;
-  // The check poses: a Sobol set in the box ±range × range_scale, of a seed of their own.
+  // The check poses: a Sobol set in the box ±range × range_scale, then one in each more grid's box
+  // (automatic check_frames), of seeds of their own.
   std::vector<Eigen::VectorXd> check_poses(const Eigen::VectorXd& range, std::size_t design_poses) const;
   // The displacements, in order (deterministic for a seed). Throws OptionError as check does.
   std::vector<Eigen::VectorXd> poses(const Eigen::VectorXd& range, const std::vector<int>& default_grid = {}) const;

@@ -18,8 +18,8 @@ namespace eigenskill {
 
 // Reads and writes the CSV dialect of labels.csv: comma separated, first row is the header,
 // no quoting, '#' starts a comment line, blank lines are skipped.
-// The folder inside a dataset folder where collect records its check frames: frames at random
-// poses off the design, never trained on (collect.hpp's Design::check_frames).
+// The folder inside a dataset folder where collect records its check frames: frames at poses off
+// the design (Sobol sets), never trained on (collect.hpp's Design::check_frames).
 inline constexpr const char* kCheckFolder = "check";
 
 class Dataset {

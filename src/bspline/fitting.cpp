@@ -341,9 +341,10 @@ VertexFit cg_least_squares(const BsplineController& c, const Design& d, const Ei
 }  // namespace
 
 SolverPlan plan_least_squares(const BsplineController& c, Index samples, Index outputs, const TrainingOptions& opt) {
-  bool penalised = opt.choose_smoothness || (opt.output_smoothness.empty() && opt.smoothness > 0);
-  if (!opt.choose_smoothness && !opt.output_smoothness.empty())
-    penalised = std::all_of(opt.output_smoothness.begin(), opt.output_smoothness.end(), [](double v) { return v > 0; });
+  const bool penalised = opt.choose_smoothness || (opt.output_smoothness.empty()
+                                                       ? opt.smoothness > 0
+                                                       : std::all_of(opt.output_smoothness.begin(), opt.output_smoothness.end(),
+                                                                     [](double v) { return v > 0; }));
   double sum_n = 0, per_row = 1;
   for (const auto& k : c.knots()) sum_n += k.count(), per_row *= k.order();
   const double R = static_cast<double>(c.rules()), K = static_cast<double>(samples), q = static_cast<double>(outputs);

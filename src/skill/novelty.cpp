@@ -20,13 +20,20 @@ namespace eigenskill::detail {
 using Eigen::Index;
 
 namespace {
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
+// The q-quantile (linear between order statistics) of sorted values, without the one at rank
+// `skip` (sorted.size(): none skipped); 0 when none are left.
+double quantile_of_sorted(const std::vector<double>& sorted, double q, std::size_t skip) {
+  const std::size_t n = sorted.size() - (skip < sorted.size() ? 1 : 0);
+  if (n == 0) return 0;
+  const auto at = [&](std::size_t j) { return sorted[j < skip ? j : j + 1]; };
+  const double pos = q * static_cast<double>(n - 1);
   const auto lo = static_cast<std::size_t>(pos);
-  const auto hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+  const auto hi = std::min(lo + 1, n - 1);
+  return at(lo) + (pos - static_cast<double>(lo)) * (at(hi) - at(lo));
+}
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return quantile_of_sorted(v, q, v.size());
 }
 
 constexpr double kQuantile = 0.99;  // thresholds: unfamiliar_factor × this quantile of held-out frames
@@ -301,15 +308,9 @@ void calibrate_novelty_on_check(Novelty& nv, const Eigen::VectorXd& r, const Eig
     std::vector<std::size_t> rank;  // of each check frame in `sorted`
     double folds;                   // the folds' threshold
     double threshold(const SkillOptions& o, double fl, Index skip) const {
-      const std::size_t n = sorted.size() - (skip >= 0 ? 1 : 0);
-      if (n == 0) return folds;
+      if (sorted.size() == 1 && skip >= 0) return folds;
       const std::size_t gone = skip >= 0 ? rank[static_cast<std::size_t>(skip)] : sorted.size();
-      const auto at = [&](std::size_t j) { return sorted[j < gone ? j : j + 1]; };
-      const double pos = kQuantile * static_cast<double>(n - 1);
-      const auto lo = static_cast<std::size_t>(pos);
-      const auto hi = std::min(lo + 1, n - 1);
-      const double q = at(lo) + (pos - static_cast<double>(lo)) * (at(hi) - at(lo));
-      return std::max(folds, o.unfamiliar_factor * std::max(q, fl));
+      return std::max(folds, o.unfamiliar_factor * std::max(quantile_of_sorted(sorted, kQuantile, gone), fl));
     }
   };
   const auto test = [&](const Eigen::VectorXd& v, double folds) {

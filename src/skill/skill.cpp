@@ -636,13 +636,10 @@ SkillModel SkillModel::fit_with(const Dataset& data, const Dataset* check, const
   // near ones they counted the easy poses near the goal too often (0.43 mm stated, 0.49 measured).
   Dataset outer_check;
   if (check) {
-    std::vector<std::size_t> rows;
-    const std::size_t whole = check->sets().size() > 1 ? check->sets()[0] : check->size();
-    const Eigen::ArrayXd first = opt.scenarios.empty() ? Eigen::ArrayXd() : box(opt.scenarios[0]);
-    for (std::size_t i = 0; i < whole; ++i)
-      if (opt.scenarios.empty() ||
-          !(Yall.row(static_cast<Index>(i)).transpose().cwiseAbs().array() <= first * (1 + 1e-9)).all())
-        rows.push_back(i);
+    const auto whole = static_cast<Index>(check->sets().size() > 1 ? check->sets()[0] : check->size());
+    std::vector<std::size_t> rows(static_cast<std::size_t>(whole));
+    std::iota(rows.begin(), rows.end(), std::size_t{0});
+    if (!opt.scenarios.empty()) rows = rows_within(Yall.topRows(whole), box(opt.scenarios[0]), false);
     if (rows.size() < check->size() && rows.size() >= 10) outer_check = check->subset(rows), check = &outer_check;
   }
   const Eigen::MatrixXd Yc = check ? check->numeric(opt.outputs) : Eigen::MatrixXd();
