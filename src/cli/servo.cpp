@@ -210,6 +210,10 @@ void run(const ServoArgs& a) {
     if (a.dry_run && !t.servo.trace.empty())
       fmt::print("         would move {} (not sent: --dry-run)\n", joined(t.servo.trace.back().move));
   }
+  if (a.dry_run) {  // nothing moved, so nothing converged: say what was done instead of "success 0/N"
+    fmt::print("  dry run: {} prediction(s), no move sent\n", trials.size());
+    return;
+  }
   fmt::print("  success {}/{}, mean correction steps {}, false stops {}\n", st.successes, trials.size(),
              st.successes ? fmt::format("{:.2f}", st.mean_steps) : "– (none succeeded)",
              st.false_stops);
