@@ -1,27 +1,116 @@
-// Test helpers: matrices exchanged with the Python reference scripts, temp folders, data.
+// Test helpers: expected errors, temp folders, matrices exchanged with the Python reference
+// scripts, data.
 #pragma once
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
 #include <Eigen/QR>
-#include <algorithm>
-#include <cmath>
+#include <cxxabi.h>
 #include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
+#include <source_location>
 #include <string>
+#include <string_view>
+#include <system_error>
+#include <type_traits>
+#include <typeinfo>
+#include <utility>
 
+#include "eigenskill/error.hpp"
 #include "eigenskill/image.hpp"
 
 namespace testing_helpers {
 
 inline std::string source_dir() { return EIGENSKILL_SOURCE_DIR; }
 
-// A fresh, empty folder under the build tree's temp dir.
+// The readable name of a type ("eigenskill::OptionError").
+inline std::string type_name(const std::type_info& t) {
+  int status = 0;
+  const std::unique_ptr<char, void (*)(void*)> name(abi::__cxa_demangle(t.name(), nullptr, nullptr, &status), std::free);
+  return status == 0 && name ? name.get() : t.name();
+}
+
+// Runs fn, which must throw an E whose what() contains text. Records a failure at the caller's
+// line when nothing is thrown, when another type is thrown (named with its what()), or when the
+// message lacks text. Returns what(), or "" after a failure, so a caller can check more of it:
+//   expect_error<OptionError>([&] { SkillModel::fit(d, o); }, "'dq' is not one of the outputs");
+template <class E, class Fn>
+std::string expect_error(Fn&& fn, std::string_view text = {}, std::source_location at = std::source_location::current()) {
+  static_assert(std::is_base_of_v<std::exception, E>, "expect_error<E>: E is an exception type");
+  const std::string want = type_name(typeid(E));
+  try {
+    std::forward<Fn>(fn)();
+  } catch (const E& e) {
+    const std::string what = e.what();
+    if (what.find(text) != std::string::npos) return what;
+    ADD_FAILURE_AT(at.file_name(), static_cast<int>(at.line()))
+        << type_name(typeid(e)) << " thrown, but its message lacks \"" << text << "\":\n  " << what;
+    return "";
+  } catch (const std::exception& e) {
+    ADD_FAILURE_AT(at.file_name(), static_cast<int>(at.line()))
+        << "expected " << want << ", but " << type_name(typeid(e)) << " was thrown: " << e.what();
+    return "";
+  } catch (...) {
+    ADD_FAILURE_AT(at.file_name(), static_cast<int>(at.line())) << "expected " << want << ", but something not a std::exception was thrown";
+    return "";
+  }
+  ADD_FAILURE_AT(at.file_name(), static_cast<int>(at.line()))
+      << "expected " << want << (text.empty() ? "" : " with \"") << text << (text.empty() ? "" : "\"") << ", but nothing was thrown";
+  return "";
+}
+
+// A fresh, empty folder under the system temp dir, removed with everything in it when the
+// TempDir goes (a failed ASSERT_* returns from the test and no longer leaves it behind).
+class TempDir {
+ public:
+  explicit TempDir(const std::string& name)
+      : path_(std::filesystem::temp_directory_path() /
+              ("eigenskill_test_" + name + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++))) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() { remove(); }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  TempDir(TempDir&& o) noexcept : path_(std::exchange(o.path_, {})) {}
+  TempDir& operator=(TempDir&& o) noexcept {
+    if (this != &o) {
+      remove();
+      path_ = std::exchange(o.path_, {});
+    }
+    return *this;
+  }
+
+  const std::filesystem::path& path() const noexcept { return path_; }
+  operator const std::filesystem::path&() const noexcept { return path_; }
+  std::filesystem::path operator/(const std::filesystem::path& p) const { return path_ / p; }
+  std::string string() const { return path_.string(); }
+
+ private:
+  static std::atomic<unsigned>& counter() {
+    static std::atomic<unsigned> n{0};
+    return n;
+  }
+  void remove() noexcept {
+    if (path_.empty()) return;
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::filesystem::path path_;
+};
+
+// Deprecated: use TempDir, which removes its folder. (Kept until every test has moved.)
 inline std::filesystem::path temp_dir(const std::string& name) {
   auto p = std::filesystem::temp_directory_path() / ("eigenskill_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(p);

@@ -11,10 +11,12 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <limits>
+#include <map>
 #include <optional>
+#include <source_location>
 #include <sstream>
+#include <string_view>
 
 #include "eigenskill/dataset.hpp"
 #include "eigenskill/image.hpp"
@@ -160,49 +162,64 @@ TEST(HostileModel, CraftedHeadersWithAValidChecksumNeverCrash) {
 }
 
 TEST(HostileModel, BlobBitFlipsWithAValidChecksumNeverCrash) {
+  std::size_t refused = 0, loaded = 0;
   for (const auto& f : files_in(kCorpus / "model")) {
     const Parts base = split(slurp(f));
     for (std::size_t at = 0; at < base.blob.size(); at += 7)
       for (const std::uint8_t mask : {0x01, 0x80, 0xFF}) {
         Parts p = base;
         p.blob[at] ^= mask;
-        load_and_use(join(p));
+        (load_and_use(join(p)) == "loaded" ? loaded : refused)++;
       }
   }
+  // both ways were taken: flips the loader's checks catch, and flipped models that had to predict
+  EXPECT_GT(refused, 0u);
+  EXPECT_GT(loaded, 0u);
 }
 
 TEST(HostileModel, RegressionFilesAreRefusedOrLoad) {
   const auto files = files_in(kHostile / "model");
   ASSERT_GE(files.size(), 2u) << "the regression folder is empty: the loop would pass without a file";
-  for (const auto& f : files) load_and_use(slurp(f));
+  // each file's outcome: "loaded" (and predicted a finite action or a refusal) or why it is refused
+  const std::map<std::string, std::string> outcome = {
+      {"dbl_max_control_vertices.esk", "loaded"},
+      {"overlapping_arrays.esk", "model file 'crafted.esk': array 'eigenvalues' overlaps array 'eigenvectors'"}};
+  EXPECT_EQ(files.size(), outcome.size()) << "a regression file without its outcome below (or one missing)";
+  for (const auto& f : files) {
+    const auto o = outcome.find(f.filename().string());
+    if (o == outcome.end()) {
+      ADD_FAILURE() << "no outcome stated for " << f;
+      continue;
+    }
+    EXPECT_EQ(load_and_use(slurp(f)), o->second) << f;
+  }
 }
 
 TEST(HostileImage, TruncatedOversizedAndOddFilesAreRefusedByName) {
-  auto refusal = [](const std::vector<std::uint8_t>& b) {
-    try {
-      decode_image(b, "odd.img");
-    } catch (const ImageError& e) {
-      EXPECT_NE(std::string(e.what()).find("odd.img"), std::string::npos);
-      return std::string(e.what());
+  // b must be refused with an ImageError that names the file ("odd.img") and says why
+  auto refused = [](const std::vector<std::uint8_t>& b, std::string_view why,
+                    std::source_location at = std::source_location::current()) {
+    const std::string m = expect_error<ImageError>([&] { decode_image(b, "odd.img"); }, why, at);
+    if (!m.empty()) {
+      EXPECT_NE(m.find("odd.img"), std::string::npos) << "line " << at.line() << ": " << m;
     }
-    return std::string();
+    return m;
   };
   auto bytes = [](const std::string& s) { return std::vector<std::uint8_t>(s.begin(), s.end()); };
   std::vector<std::uint8_t> ok = bytes("P5\n# comment\n4 3\n255\n");
   for (int i = 0; i < 12; ++i) ok.push_back(static_cast<std::uint8_t>(20 * i));
-  EXPECT_EQ(refusal(ok), "");
-  EXPECT_EQ(decode_image(ok, "ok").pixels[11], 220);
+  EXPECT_EQ(decode_image(ok, "odd.img").pixels[11], 220);
   auto half = ok;
   half.resize(half.size() - 6);
-  EXPECT_NE(refusal(half).find("truncated: 6 of the 12 pixel bytes"), std::string::npos);
-  EXPECT_NE(refusal(bytes("P5\n4 3\n255\n")).find("truncated"), std::string::npos);
-  EXPECT_NE(refusal(bytes("P5\n40000 40000\n255\n")).find("over the limit"), std::string::npos);
-  EXPECT_NE(refusal(bytes("P5\n99999999999999999999 2\n255\n")).find("header"), std::string::npos);
-  EXPECT_NE(refusal(bytes("P5\n0 2\n255\n")).find("empty"), std::string::npos);
-  EXPECT_NE(refusal(bytes("P5\n2 2\n0\n    ")).find("maximum value is 0"), std::string::npos);
-  EXPECT_NE(refusal(bytes("P2\n2 2\n255\n1 2 3 4\n")).find("ASCII"), std::string::npos);
-  EXPECT_NE(refusal({}).find("empty file"), std::string::npos);
-  EXPECT_NE(refusal(bytes("not an image at all")).find("not a PNG, JPEG"), std::string::npos);
+  refused(half, "truncated: 6 of the 12 pixel bytes");
+  refused(bytes("P5\n4 3\n255\n"), "truncated: 0 of the 12 pixel bytes its 4x3 header promises");
+  refused(bytes("P5\n40000 40000\n255\n"), "40000x40000 pixels is over the limit");
+  refused(bytes("P5\n99999999999999999999 2\n255\n"), "bad PNM header: the width is over");
+  refused(bytes("P5\n0 2\n255\n"), "empty image (0x2)");
+  refused(bytes("P5\n2 2\n0\n    "), "bad PNM header: the maximum value is 0");
+  refused(bytes("P2\n2 2\n255\n1 2 3 4\n"), "ASCII or 1-bit PNM (P1-P4) is not read");
+  refused({}, "empty file");
+  refused(bytes("not an image at all"), "not a PNG, JPEG");
   // 16-bit samples keep their value scaled to 8 bits: 65535 → 255, 32896 → 128
   const std::vector<std::uint8_t> p16 = {'P', '5', ' ', '2', ' ', '1', ' ', '6', '5', '5', '3', '5', ' ', 0xFF, 0xFF, 0x80, 0x80};
   const Image8 w = decode_image(p16, "p16");
@@ -210,65 +227,77 @@ TEST(HostileImage, TruncatedOversizedAndOddFilesAreRefusedByName) {
   // the cap is configurable
   const std::uint64_t cap = max_image_pixels();
   set_max_image_pixels(11);
-  EXPECT_NE(refusal(ok).find("EIGENSKILL_MAX_IMAGE_PIXELS"), std::string::npos);
+  refused(ok, "4x3 pixels is over the limit of 11 (set EIGENSKILL_MAX_IMAGE_PIXELS");
   set_max_image_pixels(cap);
   // every cut of the seed images (PNG, JPEG, BMP, PNM) is refused or decodes to a whole image
-  for (const auto& f : files_in(kCorpus / "image")) {
+  const auto seeds = files_in(kCorpus / "image");
+  ASSERT_GE(seeds.size(), 4u) << "the seed folder is empty: the loop would pass without a file";
+  for (const auto& f : seeds) {
+    SCOPED_TRACE(f.string());
     const auto b = slurp(f);
-    EXPECT_EQ(refusal(b), "") << f;
+    EXPECT_NO_THROW(decode_image(b, "odd.img"));
+    std::size_t cut_refused = 0;
     for (std::size_t cut = 0; cut < b.size(); cut += std::max<std::size_t>(1, b.size() / 40)) {
       const std::vector<std::uint8_t> t(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(cut));
       try {
         const Image8 img = decode_image(t, "cut");
         EXPECT_EQ(img.pixels.size(), static_cast<std::size_t>(img.width) * img.height * img.channels);
-      } catch (const ImageError&) {
+      } catch (const ImageError& e) {
+        EXPECT_NE(std::string(e.what()).find("cut"), std::string::npos) << cut << " bytes: " << e.what();
+        ++cut_refused;
       }
     }
-    if (f.extension() == ".jpg") {
-      EXPECT_NE(refusal(std::vector<std::uint8_t>(b.begin(), b.end() - 4)), "") << f;
-    }
-    if (f.extension() == ".pgm" || f.extension() == ".ppm" || f.extension() == ".png") {
-      EXPECT_NE(refusal(std::vector<std::uint8_t>(b.begin(), b.end() - 5)), "") << f;
-    }
+    EXPECT_GT(cut_refused, 0u) << "not even the empty cut was refused";
+    if (f.extension() == ".jpg") refused(std::vector<std::uint8_t>(b.begin(), b.end() - 4), "truncated JPEG (no end-of-image marker");
+    if (f.extension() == ".png") refused(std::vector<std::uint8_t>(b.begin(), b.end() - 5), "truncated PNG (no IEND chunk)");
+    if (f.extension() == ".pgm" || f.extension() == ".ppm")
+      refused(std::vector<std::uint8_t>(b.begin(), b.end() - 5), "pixel bytes its 7x5 header promises");
   }
-  for (const auto& f : files_in(kHostile / "image")) refusal(slurp(f));
+  // the regression files, each refused for its own reason
+  const std::map<std::string, std::string> why = {
+      {"header_40000x40000.pgm", "40000x40000 pixels is over the limit"},
+      {"stb_jpeg_huffman_overflow.jpg", "cannot decode the JPEG (Bogus Huffman table definition)"},
+      {"truncated.jpg", "truncated JPEG (no end-of-image marker"},
+      {"truncated.pgm", "truncated: 1000 of the 3072 pixel bytes its 64x48 header promises"},
+      {"truncated.png", "truncated PNG (no IEND chunk)"}};
+  const auto hostile = files_in(kHostile / "image");
+  EXPECT_EQ(hostile.size(), why.size()) << "a regression file without its reason below (or one missing)";
+  for (const auto& f : hostile) {
+    SCOPED_TRACE(f.string());
+    const auto w = why.find(f.filename().string());
+    if (w == why.end()) {
+      ADD_FAILURE() << "no reason stated for " << f;
+      continue;
+    }
+    refused(slurp(f), w->second);
+  }
 }
 
 TEST(HostileImage, OnlyRegularFilesAreRead) {
-  const auto dir = temp_dir("hostile_files");
-  auto message = [](const fs::path& p) {
-    try {
-      read_image(p.string());
-    } catch (const ImageError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
-  EXPECT_NE(message(dir).find("folder"), std::string::npos);
-  EXPECT_NE(message("/dev/zero").find("not a regular file"), std::string::npos);
+  const TempDir dir("hostile_files");
+  expect_error<ImageError>([&] { read_image(dir.string()); }, "is a folder, not a file");
+  expect_error<ImageError>([&] { read_image("/dev/zero"); }, "'/dev/zero': not a regular file");
   const fs::path fifo = dir / "pipe.pgm";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-  EXPECT_NE(message(fifo).find("not a regular file"), std::string::npos);  // and does not block
-  EXPECT_NE(message(dir / "absent.png").find("absent.png"), std::string::npos);
-  fs::remove_all(dir);
+  expect_error<ImageError>([&] { read_image(fifo.string()); }, "pipe.pgm': not a regular file");  // and does not block
+  expect_error<ImageError>([&] { read_image((dir / "absent.png").string()); }, "absent.png': cannot open");
 }
 
 TEST(HostileImage, WritesNeverFollowAPlantedLinkOrLeaveTemporaries) {
-  const auto dir = temp_dir("hostile_write");
+  const TempDir dir("hostile_write");
   std::ofstream(dir / "victim") << "precious";
   fs::create_symlink(dir / "victim", dir / "out.png");
-  EXPECT_THROW(write_image((dir / "out.png").string(), Image8(4, 3, 1)), ImageError);
+  expect_error<ImageError>([&] { write_image((dir / "out.png").string(), Image8(4, 3, 1)); }, "out.png': is a symbolic link");
   std::ifstream in(dir / "victim");
   std::string content;
   in >> content;
   EXPECT_EQ(content, "precious");
   fs::create_directory(dir / "folder.png");
-  EXPECT_THROW(write_image((dir / "folder.png").string(), Image8(4, 3, 1)), ImageError);
+  expect_error<ImageError>([&] { write_image((dir / "folder.png").string(), Image8(4, 3, 1)); }, "folder.png': is a folder");
   write_image((dir / "fine.pgm").string(), Image8(4, 3, 1));
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(dir)) files += e.path().filename().string().rfind('.', 0) == 0;
   EXPECT_EQ(files, 0u) << "a temporary file was left behind";
-  fs::remove_all(dir);
 }
 
 TEST(HostileCsv, ByteOrderMarkLineEndingsAndOverflow) {
@@ -280,26 +309,26 @@ TEST(HostileCsv, ByteOrderMarkLineEndingsAndOverflow) {
     ASSERT_EQ(d.size(), 2u);
     EXPECT_EQ(d.numeric({"y"})(1, 0), 4);
   }
-  auto message = [&](const std::string& s) {
-    try {
-      parse(s);
-    } catch (const DatasetError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
+  auto refused = [&](const std::string& s, std::string_view why, std::source_location at = std::source_location::current()) {
+    expect_error<DatasetError>([&] { parse(s); }, why, at);
   };
-  EXPECT_NE(message("x,y\n1,1e999\n").find("overflows"), std::string::npos);
-  EXPECT_NE(message("x,y\n1,nan\n").find("t.csv:2"), std::string::npos);
-  EXPECT_NE(message("x,y\n1,1257U\n").find("not a number"), std::string::npos);
-  EXPECT_NE(message(std::string("x,y\n1,2\0\n", 9)).find("zero byte"), std::string::npos);
-  EXPECT_NE(message("x,x\n1,2\n").find("twice"), std::string::npos);
-  EXPECT_NE(message("").find("empty"), std::string::npos);
+  refused("x,y\n1,1e999\n", "t.csv:2: column 'y': '1e999' overflows a double");
+  refused("x,y\n1,nan\n", "t.csv:2: column 'y': 'nan' is NaN or Inf");
+  refused("x,y\n1,1257U\n", "t.csv:2: column 'y': '1257U' is not a number");
+  refused(std::string("x,y\n1,2\0\n", 9), "t.csv: contains a zero byte");
+  refused("x,x\n1,2\n", "t.csv:1: column 'x' appears twice");
+  refused("", "t.csv: empty file");
   auto text = [](const fs::path& f) {
     const auto b = slurp(f);
     return std::string(b.begin(), b.end());
   };
-  for (const auto& f : files_in(kCorpus / "csv")) EXPECT_EQ(message(text(f)), "") << f;
-  for (const auto& f : files_in(kHostile / "csv")) message(text(f));
+  const auto seeds = files_in(kCorpus / "csv");
+  ASSERT_FALSE(seeds.empty()) << "the seed folder is empty: the loop would pass without a file";
+  for (const auto& f : seeds) EXPECT_NO_THROW(parse(text(f))) << f;
+  // the regression file: a value past DBL_MAX
+  const auto hostile = files_in(kHostile / "csv");
+  ASSERT_EQ(hostile, std::vector<fs::path>{kHostile / "csv" / "overflow.csv"}) << "a regression file without its reason below";
+  refused(text(hostile[0]), "t.csv:2: column 'y': '1e999' overflows a double");
 }
 
 namespace {
@@ -392,7 +421,14 @@ TEST(HostileModel, HugeFiniteTablesNeverGiveANonFiniteMove) {
       ServoOptions o;
       o.tolerance = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(m->output_columns().size()), 1e-9);
       o.max_steps = 3;
-      run_servo(*m, cell, o);
+      const ServoSummary r = run_servo(*m, cell, o);
+      ASSERT_FALSE(r.trace.empty()) << f;
+      EXPECT_EQ(r.trace.front().status, s) << f << ": the loop saw another status than predict";
+      EXPECT_EQ(static_cast<std::size_t>(r.steps), cell.moves.size()) << f;
+      if (s == PredictStatus::bad_input) {
+        EXPECT_EQ(r.reason, StopReason::bad_input) << f << ": " << to_string(r.reason);
+        EXPECT_TRUE(cell.moves.empty()) << f << ": the loop moved on a refused frame";
+      }
       for (const auto& mv : cell.moves) EXPECT_TRUE(mv.allFinite()) << f << ": the loop sent a non-finite move";
     }
   }
@@ -414,11 +450,10 @@ TEST(HostileModel, MisalignedOrOverlappingArraysAreRefused) {
       for (const std::size_t moved : {offset + 4, offset + 1, offset >= 8 ? offset - 8 : offset + 8}) {
         Parts p = base;
         p.lines[i] = "array " + nm + " " + dtype + " " + std::to_string(rows) + " " + std::to_string(cols) + " " + std::to_string(moved);
-        try {
-          deserialise(join(p), "crafted.esk");
-          ADD_FAILURE() << f << ": array " << nm << " moved to offset " << moved << " was accepted";
-        } catch (const ModelFileError& e) {
-          const std::string msg = e.what();
+        SCOPED_TRACE(f.string() + ": array " + nm + " moved to offset " + std::to_string(moved));
+        const std::string msg = expect_error<ModelFileError>([&] { deserialise(join(p), "crafted.esk"); }, "model file 'crafted.esk': array '");
+        if (!msg.empty()) {
+          EXPECT_NE(msg.find("'" + nm + "'"), std::string::npos) << "the moved array is not named: " << msg;
           EXPECT_TRUE(msg.find("multiple of 8") != std::string::npos || msg.find("overlaps") != std::string::npos ||
                       msg.find("past the end") != std::string::npos)
               << msg;
@@ -443,32 +478,24 @@ SkillModel small_numeric_model(const fs::path& dir) {
   o.basis = {7};
   return SkillModel::fit(Dataset::open((dir / "f.csv").string()), o);
 }
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 }  // namespace
 
 // Review 2, fault 9: a model is written only to a new name or over a model file — never through a
 // FIFO or device (which once blocked for ever), never over the training data or an image.
 TEST(HostileFiles, ModelsAreSavedOnlyToANewNameOrOverAModel) {
-  const auto dir = temp_dir("hostile_save");
+  const TempDir dir("hostile_save");
   const SkillModel m = small_numeric_model(dir);
   const std::string csv = (dir / "f.csv").string();
   const auto before = slurp(csv);
-  EXPECT_NE(error_of([&] { m.save(csv); }).find("not an eigenskill model"), std::string::npos);
+  expect_error<ModelFileError>([&] { m.save(csv); }, "f.csv': exists and is not an eigenskill model");
   EXPECT_EQ(slurp(csv), before) << "the data file was replaced";
   const fs::path fifo = dir / "pipe.esk";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-  EXPECT_NE(error_of([&] { m.save(fifo.string()); }).find("not a regular file"), std::string::npos);  // and does not block
-  EXPECT_NE(error_of([&] { SkillModel::check_save_target(fifo.string()); }).find("not a regular file"), std::string::npos);
-  EXPECT_NE(error_of([&] { m.save("/dev/null"); }).find("not a regular file"), std::string::npos);
+  expect_error<ModelFileError>([&] { m.save(fifo.string()); }, "pipe.esk': exists and is not a regular file");  // and does not block
+  expect_error<ModelFileError>([&] { SkillModel::check_save_target(fifo.string()); }, "pipe.esk': exists and is not a regular file");
+  expect_error<ModelFileError>([&] { m.save("/dev/null"); }, "'/dev/null': exists and is not a regular file");
   const std::string nul = (dir / "m.esk").string() + std::string(1, '\0') + "x";
-  EXPECT_NE(error_of([&] { m.save(nul); }).find("NUL"), std::string::npos);
+  expect_error<ModelFileError>([&] { m.save(nul); }, "m.esk…': the name contains a NUL byte");
   EXPECT_FALSE(fs::exists(dir / "m.esk")) << "a name with a NUL byte was truncated";
   // a new name, then over the model it wrote; a name with a comma or a newline is a fine name
   for (const std::string name : {"m.esk", "a,b.esk", "line\nbreak.esk"}) {
@@ -476,14 +503,13 @@ TEST(HostileFiles, ModelsAreSavedOnlyToANewNameOrOverAModel) {
     m.save((dir / name).string());
     EXPECT_EQ(SkillModel::load((dir / name).string()).output_columns(), m.output_columns()) << name;
   }
-  EXPECT_NE(error_of([&] { SkillModel::load(nul); }).find("NUL"), std::string::npos);
-  fs::remove_all(dir);
+  expect_error<ModelFileError>([&] { SkillModel::load(nul); }, "m.esk…': the name contains a NUL byte");
 }
 
 // A writer killed between its temporary and the rename leaves `.NAME.eigenskill-XXXXXX`; the next write to
 // the same target removes it — but never a temporary a live writer still holds.
 TEST(HostileFiles, StaleTemporariesAreRemovedByTheNextWrite) {
-  const auto dir = temp_dir("hostile_stale");
+  const TempDir dir("hostile_stale");
   const SkillModel m = small_numeric_model(dir);
   std::ofstream(dir / ".m.esk.eigenskill-Ab3dE9") << "left by a writer that was killed";
   std::ofstream(dir / ".m.esk.eigenskill-live01") << "held by a live writer";
@@ -498,13 +524,12 @@ TEST(HostileFiles, StaleTemporariesAreRemovedByTheNextWrite) {
   EXPECT_TRUE(fs::exists(dir / ".other.esk.eigenskill-Zz9yY8"));
   EXPECT_TRUE(fs::exists(dir / ".m.esk.backup")) << "a file of the user's was taken for a temporary";
   ::close(held);
-  fs::remove_all(dir);
 }
 
 // A model whose own path contains "(scenario" is an ordinary model (the nesting limit once looked
 // at the file name).
 TEST(HostileFiles, AnyPathLoadsIncludingScenarioLikeNames) {
-  const auto dir = temp_dir("hostile_names");
+  const TempDir dir("hostile_names");
   {
     std::ofstream f(dir / "f.csv");
     f << "x,y\n";
@@ -520,5 +545,4 @@ TEST(HostileFiles, AnyPathLoadsIncludingScenarioLikeNames) {
   const std::string path = (dir / "grasp (scenario 1).esk").string();
   m.save(path);
   EXPECT_EQ(SkillModel::load(path).scenarios().size(), 1u);
-  fs::remove_all(dir);
 }
