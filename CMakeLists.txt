@@ -15,6 +15,9 @@ option(EIGENSKILL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanit
 option(EIGENSKILL_TESTS "Build the tests" ON)
 option(EIGENSKILL_BENCH "Build the benchmarks" ON)
 option(EIGENSKILL_FUZZ "Build the libFuzzer targets (clang; see make fuzz)" OFF)
+# Off: no MuJoCo/OSMesa at all — the library, the command without `sim` and `experiment` (servo
+# and collect drive a robot program), the Python module without eigenskill.Cell, and their tests.
+option(EIGENSKILL_SIM "Build the simulated robot cell (MuJoCo) and the paper's experiments" ON)
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -46,6 +49,9 @@ endif()
 # Shared libraries find each other next to the executable, in the build and the installed tree.
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# The shared libraries export what the public headers mark EIGENSKILL_EXPORT (eigenskill/export.hpp)
+# and nothing else: not detail::, not the private headers under src/, not Eigen's instantiations.
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
 
 # ---- the core library: image → dataset → preprocess → eigenspace → bspline → skill → servo.
 # Eigen and the standard library only; libpng and libjpeg-turbo decode images, privately.
@@ -63,10 +69,10 @@ add_library(eigenskill_objects OBJECT
   src/bspline/knot_adaptation.cpp src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp src/skill/crc32.cpp
   src/skill/options_table.cpp src/skill/novelty.cpp src/skill/nearest.cpp src/skill/projection.cpp src/skill/int8_dot.cpp
-  src/servo/servo.cpp src/servo/frame_files.cpp src/servo/robot_program.cpp)
+  src/servo/servo.cpp src/servo/trial.cpp src/servo/frame_files.cpp src/servo/robot_program.cpp)
 target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(eigenskill_objects PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES})
+target_link_libraries(eigenskill_objects PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES} nlohmann_json::nlohmann_json)  # JSON: header-only
 target_compile_features(eigenskill_objects PUBLIC cxx_std_20)
 # Eigen's memory layout must not depend on the SIMD level, or a consumer compiled with other
 # flags than the library frees Eigen's buffers the wrong way (a double free) or reads vectors at
@@ -84,6 +90,7 @@ target_link_libraries(eigenskill PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $
 set_target_properties(eigenskill PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                       SKIP_BUILD_RPATH ON INSTALL_RPATH "")  # needs no library of ours (see the command below)
 
+if(EIGENSKILL_SIM)
 # ---- the simulated robot cell (MuJoCo 2.2 offscreen through OSMesa)
 # Debian's mujocoConfig.cmake names a qhull include folder that the package does not ship,
 # so the library and header are found directly. Neither MuJoCo nor OSMesa is linked: the cell
@@ -117,6 +124,7 @@ add_library(eigenskill::experiments ALIAS eigenskill_experiments)
 set_target_properties(eigenskill_experiments PROPERTIES BUILD_WITH_INSTALL_RPATH ON INSTALL_RPATH "$ORIGIN" EXPORT_NAME experiments VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR})
 target_link_libraries(eigenskill_experiments PUBLIC eigenskill_sim)
+endif()
 
 add_library(eigenskill_report_objects OBJECT src/report/report.cpp)
 target_link_libraries(eigenskill_report_objects PUBLIC eigenskill_objects PRIVATE nlohmann_json::nlohmann_json)
@@ -131,21 +139,24 @@ target_link_libraries(eigenskill_report PUBLIC eigenskill)
 
 # ---- the command
 add_executable(eigenskill_cli
-  src/cli/main.cpp src/cli/common.cpp src/cli/sim.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
-  src/cli/inspect.cpp src/cli/servo.cpp src/cli/experiment.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/collect.cpp)
+  src/cli/main.cpp src/cli/common.cpp src/cli/train.cpp src/cli/predict.cpp src/cli/evaluate.cpp
+  src/cli/inspect.cpp src/cli/servo.cpp src/cli/report.cpp src/cli/serve.cpp src/cli/collect.cpp)
 # No RUNPATH at all: the command loads no shared library of ours. (CMake's computed build RUNPATH
 # for these targets held empty entries, i.e. the current folder: every start searched it first,
 # and a library planted there would have been loaded.)
 set_target_properties(eigenskill_cli PROPERTIES OUTPUT_NAME eigenskill SKIP_BUILD_RPATH ON INSTALL_RPATH "")
 # The command links the library's objects directly: one executable with no libraries of ours to
 # load and relocate at start-up (a one-shot `eigenskill predict` is dominated by start-up).
-target_sources(eigenskill_cli PRIVATE $<TARGET_OBJECTS:eigenskill_objects> $<TARGET_OBJECTS:eigenskill_sim_objects>
-               $<TARGET_OBJECTS:eigenskill_experiments_objects> $<TARGET_OBJECTS:eigenskill_report_objects>)
+target_sources(eigenskill_cli PRIVATE $<TARGET_OBJECTS:eigenskill_objects> $<TARGET_OBJECTS:eigenskill_report_objects>)
+if(EIGENSKILL_SIM)
+  target_sources(eigenskill_cli PRIVATE src/cli/sim.cpp src/cli/experiment.cpp $<TARGET_OBJECTS:eigenskill_sim_objects>
+                 $<TARGET_OBJECTS:eigenskill_experiments_objects>)
+endif()
 target_include_directories(eigenskill_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(eigenskill_cli PRIVATE EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 target_link_libraries(eigenskill_cli PRIVATE Eigen3::Eigen Threads::Threads ${EIGENSKILL_IMAGE_LIBRARIES} ${CMAKE_DL_LIBS}
                       CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
-target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(eigenskill_cli PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}" EIGENSKILL_WITH_SIM=$<BOOL:${EIGENSKILL_SIM}>)
 
 # ---- the Python module (pybind11 against Debian's /usr/bin/python3): build/python/eigenskill
 option(EIGENSKILL_PYTHON "Build the Python module" ON)
@@ -158,8 +169,8 @@ if(EIGENSKILL_PYTHON)
   set_target_properties(eigenskill_python PROPERTIES OUTPUT_NAME _eigenskill LIBRARY_OUTPUT_DIRECTORY ${EIGENSKILL_PYTHON_DIR}
                         BUILD_WITH_INSTALL_RPATH ON  # the build tree's and the installed layout, one RUNPATH
                         INSTALL_RPATH "$ORIGIN/../..:$ORIGIN/../../../../${CMAKE_INSTALL_LIBDIR}")
-  target_link_libraries(eigenskill_python PRIVATE eigenskill eigenskill_sim)
-  target_compile_definitions(eigenskill_python PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(eigenskill_python PRIVATE eigenskill $<$<BOOL:${EIGENSKILL_SIM}>:eigenskill_sim>)
+  target_compile_definitions(eigenskill_python PRIVATE EIGENSKILL_VERSION="${PROJECT_VERSION}" EIGENSKILL_WITH_SIM=$<BOOL:${EIGENSKILL_SIM}>)
   foreach(f __init__.py __init__.pyi py.typed)
     configure_file(python/eigenskill/${f} ${EIGENSKILL_PYTHON_DIR}/${f} COPYONLY)
   endforeach()
@@ -173,11 +184,21 @@ if(EIGENSKILL_PYTHON)
 endif()
 
 # ---- install + export: find_package(eigenskill) gives eigenskill::eigenskill, ::sim, ::experiments, ::report
-install(TARGETS eigenskill eigenskill_sim eigenskill_experiments eigenskill_report EXPORT eigenskillTargets
+set(EIGENSKILL_LIBRARIES eigenskill eigenskill_report)
+if(EIGENSKILL_SIM)
+  list(APPEND EIGENSKILL_LIBRARIES eigenskill_sim eigenskill_experiments)
+endif()
+install(TARGETS ${EIGENSKILL_LIBRARIES} EXPORT eigenskillTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS eigenskill_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY include/eigenskill DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY data/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/eigenskill)
+set(EIGENSKILL_NO_SIM_HEADERS "")
+if(NOT EIGENSKILL_SIM)
+  set(EIGENSKILL_NO_SIM_HEADERS PATTERN sim.hpp EXCLUDE PATTERN experiments.hpp EXCLUDE)
+endif()
+install(DIRECTORY include/eigenskill DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${EIGENSKILL_NO_SIM_HEADERS})
+if(EIGENSKILL_SIM)
+  install(DIRECTORY data/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/eigenskill)
+endif()
 install(FILES scripts/report.py DESTINATION ${CMAKE_INSTALL_DATADIR}/eigenskill)
 install(EXPORT eigenskillTargets NAMESPACE eigenskill:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/eigenskill)
 # The same targets from the build tree: CMAKE_PREFIX_PATH=build finds them without installing.

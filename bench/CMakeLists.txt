@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 add_executable(eigenskill_bench bench_main.cpp)
-target_link_libraries(eigenskill_bench PRIVATE eigenskill benchmark::benchmark)
+target_link_libraries(eigenskill_bench PRIVATE eigenskill_objects ${EIGENSKILL_IMAGE_LIBRARIES} benchmark::benchmark)  # it times internals too
 # Optional: the same fits with OpenCV's cv::PCA for the comparison in the issue notes.
 # (Debian's libopencv-core-dev ships no CMake config, so the library is found directly.)
 find_library(OPENCV_CORE opencv_core)

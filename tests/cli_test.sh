@@ -28,7 +28,14 @@ case "$CASE" in
 help)
   expect_exit 0 "eigenskill" "$E" --help
   expect_exit 0 "eigenskill 0" "$E" --version
-  for s in train predict serve evaluate inspect servo experiment report "sim collect" "sim view"; do
+  commands=(train predict serve evaluate inspect servo collect report)
+  if "$E" --help | grep -qE '^ +sim +'; then
+    commands+=(experiment "sim collect" "sim view")
+  else  # built with -DEIGENSKILL_SIM=OFF: the simulator's commands are absent, not broken
+    expect_exit 2 "sim" "$E" sim collect --out "$T/d"
+    expect_exit 2 "without the simulator" "$E" servo --model "$T/none.esk"
+  fi
+  for s in "${commands[@]}"; do
     # shellcheck disable=SC2086
     expect_exit 0 "Usage" "$E" $s --help
   done ;;

@@ -9,6 +9,8 @@
 // This module knows nothing of images: inputs are plain vectors.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <array>
 #include <cstdint>
@@ -23,7 +25,7 @@ namespace eigenskill {
 
 // A clamped knot vector for `count` basis functions of order `order` (degree order−1):
 // t_0 = … = t_{k−1} = a,  interior knots,  t_count = … = t_{count+k−1} = b.
-class KnotVector {
+class EIGENSKILL_EXPORT KnotVector {
  public:
   KnotVector() = default;
   // From all knots; throws OptionError unless finite, non-decreasing, clamped
@@ -63,7 +65,7 @@ class KnotVector {
 inline constexpr int kMaxInputs = 8;
 inline constexpr int kMaxOrder = 6;
 
-class BsplineController {
+class EIGENSKILL_EXPORT BsplineController {
  public:
   BsplineController() = default;
   // One knot vector per input (1..8 inputs), `outputs` >= 1. Refused before allocation when the
@@ -111,18 +113,18 @@ class BsplineController {
 
 // ---- training (§3.2 steps 4–7)
 enum class FitMethod { gd, lsq };
-std::string to_string(FitMethod m);
-FitMethod fit_method_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(FitMethod m);
+EIGENSKILL_EXPORT FitMethod fit_method_from_string(const std::string& s);  // throws OptionError
 
 // How the least-squares problem is solved (all reach the same minimiser):
 //  dense  LDLᵀ of the R×R normal equations — small grids;
 //  dual   the K×K Woodbury form with the smoothness diagonalised by DCTs — fewer samples than rules;
 //  cg     matrix-free Jacobi-preconditioned conjugate gradients — anything else.
 enum class LsqSolver { automatic, dense, dual, cg };
-std::string to_string(LsqSolver s);
-LsqSolver lsq_solver_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(LsqSolver s);
+EIGENSKILL_EXPORT LsqSolver lsq_solver_from_string(const std::string& s);  // throws OptionError
 
-struct TrainingOptions {
+struct EIGENSKILL_EXPORT TrainingOptions {
   FitMethod method = FitMethod::lsq;
   // Gradient descent (the paper): online per-sample LMS c_r += η e B_r(p). Because the basis is
   // a partition of unity, Σ_r B_r² <= 1, so any η in (0, 2) shrinks that sample's error.
@@ -158,7 +160,7 @@ struct TrainingOptions {
 };
 
 // What training did and why it stopped (Ceres' Solver::Summary).
-struct TrainingSummary {
+struct EIGENSKILL_EXPORT TrainingSummary {
   std::string method;             // "lsq", "gd-online", "gd-batch"
   Termination termination = Termination::completed;
   std::string message;            // e.g. "CG converged: relative residual 8.1e-07 <= 1e-06"
@@ -177,10 +179,10 @@ struct TrainingSummary {
 // Fits the control vertices (and, with adapt_knots, the interior knots) to P (samples × inputs)
 // → Y (samples × outputs). Throws OptionError for bad options or sizes, Error for non-finite
 // data, NumericalError when the fit produces NaN/Inf.
-TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
+EIGENSKILL_EXPORT TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                       const TrainingOptions& options);
 
 // Training RMS per output.
-Eigen::VectorXd rms_error(const BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
+EIGENSKILL_EXPORT Eigen::VectorXd rms_error(const BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
 
 }  // namespace eigenskill

@@ -3,6 +3,8 @@
 // knows the true pose error, which is kept apart (GroundTruth) so it can only score a stop.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <optional>
 
@@ -10,7 +12,7 @@
 
 namespace eigenskill {
 
-class Cell {
+class EIGENSKILL_EXPORT Cell {
  public:
   virtual ~Cell() = default;
   // One sensor pattern at the current pose (the images and sensor values the model takes).
@@ -23,7 +25,7 @@ class Cell {
 };
 
 // What only a simulator knows: the true displacement from the goal, in the model's output units.
-class GroundTruth {
+class EIGENSKILL_EXPORT GroundTruth {
  public:
   virtual ~GroundTruth() = default;
   virtual Eigen::VectorXd pose_error() const = 0;

@@ -6,6 +6,8 @@
 // before the next move, so an interrupted collection continues where it stopped (resume).
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <cstdint>
 #include <functional>
@@ -21,13 +23,13 @@ namespace eigenskill {
 
 // One axis a hand can be displaced along, in the goal pose's hand frame (x right, y forward,
 // z up [mm]; roll, pitch, theta = yaw [deg]): its name, the output column of its label and unit.
-struct PoseAxis {
+struct EIGENSKILL_EXPORT PoseAxis {
   std::string name, output, unit;
   int pose = 0;  // its place in (x y z roll pitch yaw)
 };
 // The axes named (x, y, z, roll, pitch, theta or yaw), in that order; throws OptionError naming
 // `field` for an unknown or repeated name.
-std::vector<PoseAxis> pose_axes(const std::vector<std::string>& names, const std::string& field = "dof");
+EIGENSKILL_EXPORT std::vector<PoseAxis> pose_axes(const std::vector<std::string>& names, const std::string& field = "dof");
 
 // Where the frames are taken: displacements from the goal within ±range per axis.
 enum class DesignKind {
@@ -36,10 +38,10 @@ enum class DesignKind {
   random,     // uniform in the box
   sobol,      // a Sobol low-discrepancy sequence (Joe & Kuo's direction numbers), digitally shifted by the seed
 };
-std::string to_string(DesignKind k);
-DesignKind design_kind_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(DesignKind k);
+EIGENSKILL_EXPORT DesignKind design_kind_from_string(const std::string& s);  // throws OptionError
 
-struct Design {
+struct EIGENSKILL_EXPORT Design {
   DesignKind kind = DesignKind::automatic;
   std::vector<int> grid;  // points per axis (empty: the caller's default)
   int samples = 0;        // random and sobol: the number of poses; grid: about this many
@@ -76,9 +78,9 @@ struct Design {
 };
 
 // A Sobol point set: n points in [0, 1)^dims, dims ≤ 12 (throws OptionError beyond).
-Eigen::MatrixXd sobol_points(std::size_t n, std::size_t dims, std::uint64_t seed);
+EIGENSKILL_EXPORT Eigen::MatrixXd sobol_points(std::size_t n, std::size_t dims, std::uint64_t seed);
 
-struct CollectPlan {
+struct EIGENSKILL_EXPORT CollectPlan {
   std::vector<std::string> outputs, units;  // the label columns (the move back to the goal) and their units
   Eigen::VectorXd range;                    // ±range per output
   Design design;
@@ -91,7 +93,7 @@ struct CollectPlan {
   std::optional<OptionError> check() const;
 };
 
-struct CollectReport {
+struct EIGENSKILL_EXPORT CollectReport {
   std::size_t frames = 0;        // frames in the dataset now
   std::size_t taken = 0;         // of them taken by this call
   std::size_t resumed_from = 0;  // frames already there when it resumed
@@ -111,7 +113,7 @@ struct CollectReport {
 // Then the check frames (Design::check_frames) into folder/check the same way, resumable too.
 // Frames' images must keep the size of the goal frame's. progress(done, total) after each frame;
 // stop() is asked between frames. Throws DatasetError, OptionError or the cell's errors.
-CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& folder,
+EIGENSKILL_EXPORT CollectReport collect(Cell& cell, const CollectPlan& plan, const std::string& folder,
                       const std::function<void(std::size_t, std::size_t)>& progress = {},
                       const std::function<bool()>& stop = {});
 

@@ -2,6 +2,8 @@
 // or a plain numeric CSV file. See docs/dataset-format.md.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <array>
 #include <cstdio>
@@ -22,7 +24,7 @@ namespace eigenskill {
 // the design (Sobol sets), never trained on (collect.hpp's Design::check_frames).
 inline constexpr const char* kCheckFolder = "check";
 
-class Dataset {
+class EIGENSKILL_EXPORT Dataset {
  public:
   // `path` is a folder holding labels.csv, or a .csv file. Throws DatasetError naming the file,
   // row and column of the first problem (bad header, non-numeric cell, wrong cell count).
@@ -85,7 +87,7 @@ class Dataset {
 // Writes a dataset folder incrementally: images as PNG next to labels.csv. The CSV is
 // written to labels.csv.tmp and renamed by finish(), so an interrupted run leaves no
 // half-written labels.csv. A folder that already holds a labels.csv is refused unless overwrite.
-class DatasetWriter {
+class EIGENSKILL_EXPORT DatasetWriter {
  public:
   DatasetWriter(const std::string& folder, std::vector<std::string> image_columns,
                 std::vector<std::string> numeric_columns, const std::vector<std::string>& default_outputs = {},

@@ -21,6 +21,8 @@
 // first such index), so the basis does not depend on the solver or on the order of the data.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <chrono>
 #include <cstdint>
@@ -38,10 +40,10 @@ struct SolverOutput;
 
 enum class Solver { automatic, exact, jacobi, randomized, krylov, gha };
 inline constexpr int kMaxComponents = 256;  // project() keeps its result on the stack
-std::string to_string(Solver s);
-Solver solver_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(Solver s);
+EIGENSKILL_EXPORT Solver solver_from_string(const std::string& s);  // throws OptionError
 
-struct EigenspaceOptions {
+struct EIGENSKILL_EXPORT EigenspaceOptions {
   int components = 8;             // n
   Solver solver = Solver::automatic;  // automatic: exact when min(k, m) <= 1000, else krylov
   int oversampling = 10;          // randomized and streaming: extra basis vectors p
@@ -58,7 +60,7 @@ struct EigenspaceOptions {
 };
 
 // How a fit went (Ceres' Solver::Summary): what ran, why it stopped, passes over the patterns.
-struct EigenspaceSummary {
+struct EIGENSKILL_EXPORT EigenspaceSummary {
   std::string solver;
   Termination termination = Termination::completed;
   std::string message;
@@ -68,7 +70,7 @@ struct EigenspaceSummary {
 
 // Source of patterns for fit_stream: rows of `batch` are patterns.
 template <typename T>
-class PatternStream {
+class EIGENSKILL_EXPORT PatternStream {
  public:
   virtual ~PatternStream() = default;
   virtual Eigen::Index dim() const = 0;
@@ -78,7 +80,7 @@ class PatternStream {
 };
 
 template <typename T>
-class BasicEigenspace {
+class EIGENSKILL_EXPORT BasicEigenspace {
  public:
   using Scalar = T;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
@@ -158,7 +160,7 @@ using EigenspaceD = BasicEigenspace<double>;
 
 // Adapter: an in-memory matrix as a PatternStream (tests, small data).
 template <typename T>
-class MatrixStream final : public PatternStream<T> {
+class EIGENSKILL_EXPORT MatrixStream final : public PatternStream<T> {
  public:
   using RowMatrix = typename BasicEigenspace<T>::RowMatrix;
   explicit MatrixStream(const RowMatrix& X) : X_(X) {}
@@ -184,11 +186,11 @@ class MatrixStream final : public PatternStream<T> {
 // busy-polling), then sleeps; a caller never waits for a sleeping or busy helper — it does the
 // whole pass itself — so calls further apart than `spin` gain nothing and pay a wake-up (a futex
 // call). The default is 1: no helper thread. Throws OptionError unless threads is 1 or 2.
-void set_online_threads(int threads, std::chrono::microseconds spin = std::chrono::microseconds(1000));
-int online_threads() noexcept;
+EIGENSKILL_EXPORT void set_online_threads(int threads, std::chrono::microseconds spin = std::chrono::microseconds(1000));
+EIGENSKILL_EXPORT int online_threads() noexcept;
 
 // Largest principal angle (radians) between the column spaces of two matrices with
 // orthonormal columns — how the solvers are compared with each other and with scikit-learn.
-double largest_principal_angle(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B);
+EIGENSKILL_EXPORT double largest_principal_angle(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B);
 
 }  // namespace eigenskill

@@ -6,20 +6,22 @@
 // per-frame call (SkillModel::predict) never throws: it returns a status.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include <stdexcept>
 #include <string>
 
 namespace eigenskill {
 
 // Base of every exception the library throws.
-class Error : public std::runtime_error {
+class EIGENSKILL_EXPORT Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
 
 // An option or argument is invalid. field() names it as in the options struct
 // ("SkillOptions.basis", "TrainingOptions.smoothness"), so a front end can name its own flag.
-class OptionError : public Error {
+class EIGENSKILL_EXPORT OptionError : public Error {
  public:
   OptionError(std::string field, const std::string& why) : Error(field + ": " + why), field_(std::move(field)) {}
   const std::string& field() const noexcept { return field_; }
@@ -28,23 +30,23 @@ class OptionError : public Error {
   std::string field_;
 };
 
-class ImageError : public Error {  // an image file or image geometry; names the file or argument
+class EIGENSKILL_EXPORT ImageError : public Error {  // an image file or image geometry; names the file or argument
  public:
   using Error::Error;
 };
-class DatasetError : public Error {  // a dataset folder or CSV; names the file, row and column
+class EIGENSKILL_EXPORT DatasetError : public Error {  // a dataset folder or CSV; names the file, row and column
  public:
   using Error::Error;
 };
-class ModelFileError : public Error {  // a model file; names the file and the field
+class EIGENSKILL_EXPORT ModelFileError : public Error {  // a model file; names the file and the field
  public:
   using Error::Error;
 };
-class NumericalError : public Error {  // a computation failed or produced NaN/Inf
+class EIGENSKILL_EXPORT NumericalError : public Error {  // a computation failed or produced NaN/Inf
  public:
   using Error::Error;
 };
-class SimError : public Error {  // the simulated cell: scene, camera, body, sensors, renderer
+class EIGENSKILL_EXPORT SimError : public Error {  // the simulated cell: scene, camera, body, sensors, renderer
  public:
   using Error::Error;
 };
@@ -55,6 +57,6 @@ enum class Termination {
   iteration_limit,  // the iteration cap was hit before the tolerance: the result may be inaccurate
   completed,        // a fixed amount of work was done (epochs, passes); no convergence test
 };
-std::string to_string(Termination t);
+EIGENSKILL_EXPORT std::string to_string(Termination t);
 
 }  // namespace eigenskill

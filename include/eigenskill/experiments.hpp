@@ -11,6 +11,8 @@
 // scored with the simulator's true pose error.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <array>
 #include <optional>
@@ -22,11 +24,12 @@
 #include "eigenskill/servo.hpp"
 #include "eigenskill/sim.hpp"
 #include "eigenskill/skill.hpp"
+#include "eigenskill/trial.hpp"
 
 namespace eigenskill::experiments {
 
 // ---- the paper's numbers
-struct PaperTable1Row {
+struct EIGENSKILL_EXPORT PaperTable1Row {
   const char* direction;
   std::array<double, 3> steps;  // 3, 5, 7 eigenvectors; NaN = "×" (could not correct)
 };
@@ -38,62 +41,33 @@ inline constexpr PaperTable1Row kPaperTable1[] = {{"above", {5.0, 1.4, 1.09}},
                                                   {"above left", {4.86, 2.2, 2.7}}};
 // Fig. 3 references for N = 11 (scipy.interpolate, tests/ref/bspline_ref.py): least squares on
 // uniform knots, the best free-knot fit, and the zero output.
-struct Fig3Reference {
+struct EIGENSKILL_EXPORT Fig3Reference {
   double lsq_uniform_rms = 5.400e-3, free_knots_rms = 1.188e-3, zero_rms = 0.6420;
 };
 inline constexpr Fig3Reference kFig3Reference{};
 
-// ---- one closed-loop trial in a simulated scenario
-struct TrialOptions {
-  ServoOptions servo;
-  std::string trace;  // file prefix for a Fig. 12 trace (PREFIX.csv + PREFIX_strip.png); empty: none
-};
-struct TrialSummary {
-  Eigen::VectorXd start;     // displacement from the goal [scenario units]
-  double contact_force = 0;  // hole: the force that established contact (§5.4) [N]
-  ServoSummary servo;
-  bool success = false;      // stopped by the observable criterion with the true error in tolerance
-  bool false_stop = false;   // stopped by the observable criterion with the true error out of tolerance
-  std::string outcome;       // the stop reason, or "false_stop"
-  std::string reason;        // why a bad_input stop could not use the frame
-  int clamped_steps() const {  // moves limited to ServoOptions::max_move
-    int n = 0;
-    for (const auto& s : servo.trace) n += s.clamped ? 1 : 0;
-    return n;
-  }
-};
+// ---- one closed-loop trial in a simulated scenario (eigenskill/trial.hpp on the simulated cell)
 // From `start`: hole — contact by force first, the force check confirms the stop.
-TrialSummary run_trial(const SkillModel& model, sim::ScenarioCell& cell, const Eigen::VectorXd& start,
+EIGENSKILL_EXPORT TrialSummary run_trial(const SkillModel& model, sim::ScenarioCell& cell, const Eigen::VectorXd& start,
                        const TrialOptions& options);
-// Uniform random start within ±range, outside the tolerance box.
-Eigen::VectorXd random_start(const Eigen::VectorXd& range, const Eigen::VectorXd& tolerance, std::mt19937_64& rng);
-
-// Success counts over trials.
-struct TrialStats {
-  int trials = 0, successes = 0, converged = 0, false_stops = 0;
-  int refused = 0;  // stopped without moving on: a frame the novelty tests refused
-  double mean_steps = -1;  // over successful trials; -1 when there is none
-  double success_rate() const { return trials ? static_cast<double>(successes) / trials : 0; }
-};
-TrialStats stats(const std::vector<TrialSummary>& trials);
 
 // ---- Fig. 3
-struct Fig3Options {
+struct EIGENSKILL_EXPORT Fig3Options {
   int basis = 11;
   int epochs = 2000;
   bool batch = false;
   std::vector<int> sweep = {7, 9, 11, 15, 21};
   std::optional<OptionError> check() const;
 };
-struct CurveError {
+struct EIGENSKILL_EXPORT CurveError {
   double rms = 0, max = 0;  // on x = j/2000, j = 0..2000
 };
-struct Fig3SweepRow {
+struct EIGENSKILL_EXPORT Fig3SweepRow {
   int basis = 0;
   double lsq_uniform_rms = 0, lsq_adapted_rms = 0;
   double gain() const { return lsq_uniform_rms / lsq_adapted_rms; }
 };
-struct Fig3Summary {
+struct EIGENSKILL_EXPORT Fig3Summary {
   Fig3Options options;
   CurveError zero, gd_uniform, gd_adapted;  // Fig. 3 (b), (c), (d)
   CurveError lsq_uniform, lsq_adapted;      // least squares on the uniform and on (d)'s knots
@@ -104,10 +78,10 @@ struct Fig3Summary {
   Eigen::MatrixXd curves;  // 501 rows: x, sin(2πx²), (b), (c), (d)
   std::string full_report() const;
 };
-Fig3Summary fig3(const Fig3Options& options);
+EIGENSKILL_EXPORT Fig3Summary fig3(const Fig3Options& options);
 
 // ---- Table 1
-struct Table1Options {
+struct EIGENSKILL_EXPORT Table1Options {
   int trials = 6;          // start poses per direction
   double magnitude = 3.0;  // start displacement [mm]
   int train_grid = 20;     // 20×20 = 400 training images (§5.3)
@@ -116,17 +90,17 @@ struct Table1Options {
   bool quick = false;      // a smaller grid and two trials (tests)
   std::optional<OptionError> check() const;
 };
-struct Table1Cell {
+struct EIGENSKILL_EXPORT Table1Cell {
   std::string direction;
   std::vector<TrialSummary> trials;
 };
-struct Table1Variant {
+struct EIGENSKILL_EXPORT Table1Variant {
   std::string name;
   std::string model;  // its model file
   double explained_variance = 0;
   std::vector<Table1Cell> cells;  // one per direction
 };
-struct Table1Summary {
+struct EIGENSKILL_EXPORT Table1Summary {
   std::string data;  // the training dataset folder
   int training_images = 0, trials_per_direction = 0;
   double start_displacement = 0;
@@ -136,10 +110,10 @@ struct Table1Summary {
   std::string fig12_trace;  // the trace prefix of the first 5-EV trial
   std::string full_report() const;
 };
-Table1Summary table1(const Table1Options& options, const ProgressFn& progress = {});
+EIGENSKILL_EXPORT Table1Summary table1(const Table1Options& options, const ProgressFn& progress = {});
 
 // ---- grasp (§4)
-struct GraspOptions {
+struct EIGENSKILL_EXPORT GraspOptions {
   int trials = 10;
   std::uint64_t seed = 1;
   std::string out;  // empty: a private temporary folder
@@ -152,7 +126,7 @@ struct GraspOptions {
   double stop_fraction = 1;  // ServoOptions::stop_fraction
   std::optional<OptionError> check() const;
 };
-struct GraspVariant {
+struct EIGENSKILL_EXPORT GraspVariant {
   std::string name, model;
   std::vector<TrialSummary> within, beyond;  // starts within the training range, and up to 1.5× beyond
   // issue 29: the model's own figures against frames at random poses it was not trained on
@@ -160,7 +134,7 @@ struct GraspVariant {
   Eigen::VectorXd stated_rms;   // FitSummary::validation_rms
   double stated_refusal = 0;    // Novelty::false_refusal
 };
-struct GraspSummary {
+struct EIGENSKILL_EXPORT GraspSummary {
   std::string data;
   int training_images = 0;
   std::string training_poses;  // how they were recorded, e.g. "7x7x7 over the range + 6x6x6 near the goal"
@@ -174,18 +148,18 @@ struct GraspSummary {
   std::string trace;  // the trace prefix of the first B-spline trial
   std::string full_report() const;
 };
-GraspSummary grasp(const GraspOptions& options, const ProgressFn& progress = {});
+EIGENSKILL_EXPORT GraspSummary grasp(const GraspOptions& options, const ProgressFn& progress = {});
 
 // ---- dof (issue 29): one skill per set of axes — 3 (the paper's), 4 (depth) and 6 — trained
 // with the defaults on the grasp cell, each held to its own figures on poses it was not trained on.
-struct DofOptions {
+struct EIGENSKILL_EXPORT DofOptions {
   int trials = 30;  // servo trials per case, from random starts within 0.8 of the range
   std::uint64_t seed = 1;
   std::string out;  // empty: a private temporary folder
   bool quick = false;  // smaller designs, at most 10 trials, 30 off-grid frames (tests)
   std::optional<OptionError> check() const;
 };
-struct DofCase {
+struct EIGENSKILL_EXPORT DofCase {
   std::vector<std::string> outputs, units;
   Eigen::VectorXd range, tolerance;
   std::string design;  // the training poses, e.g. "7x7x7x7 grid"
@@ -196,16 +170,16 @@ struct DofCase {
   double stated_refusal = 0;      // Novelty::false_refusal
   std::vector<TrialSummary> trials;
 };
-struct DofSummary {
+struct EIGENSKILL_EXPORT DofSummary {
   int offgrid_frames = 0;
   double start_fraction = 0.8;  // the starts: uniform within this × the range
   std::vector<DofCase> cases;
   std::string full_report() const;
 };
-DofSummary dof(const DofOptions& options, const ProgressFn& progress = {});
+EIGENSKILL_EXPORT DofSummary dof(const DofOptions& options, const ProgressFn& progress = {});
 
 // ---- novelty (docs/novelty.md)
-struct NoveltyOptions {
+struct EIGENSKILL_EXPORT NoveltyOptions {
   sim::Scenario scenario = sim::Scenario::grasp;
   int genuine = 200;           // held-out frames at random poses within the training range
   int per_class = 100;         // frames per unfamiliar class
@@ -217,14 +191,14 @@ struct NoveltyOptions {
   bool quick = false;          // a smaller grid and fewer frames (tests)
   std::optional<OptionError> check() const;
 };
-struct NoveltyClass {
+struct EIGENSKILL_EXPORT NoveltyClass {
   std::string name, description;
   bool genuine = false;
   std::vector<double> score;     // per frame: max(residual / its threshold, distance / its threshold); > 1 refused
   int by_residual = 0, by_distance = 0;  // refusals by each test
   double refusal_rate(double scale = 1) const;  // with both thresholds scaled by `scale`
 };
-struct NoveltySummary {
+struct EIGENSKILL_EXPORT NoveltySummary {
   std::string scenario, model;
   int training_images = 0;
   Novelty novelty;                     // the model's calibrated tests (without the arrays)
@@ -237,20 +211,19 @@ struct NoveltySummary {
   std::vector<double> scales;          // the trade-off: threshold scale s → refusal rate of each class
   std::string full_report() const;
 };
-NoveltySummary novelty(const NoveltyOptions& options, const ProgressFn& progress = {});
+EIGENSKILL_EXPORT NoveltySummary novelty(const NoveltyOptions& options, const ProgressFn& progress = {});
 
 // ---- JSON (what `eigenskill experiment --json` prints and `eigenskill report` reads)
-std::string to_json(const Fig3Summary& s);
-std::string to_json(const Table1Summary& s);
-std::string to_json(const GraspSummary& s);
-std::string to_json(const NoveltySummary& s);
-std::string to_json(const DofSummary& s);
-std::string to_json(const TrialSummary& t);
+EIGENSKILL_EXPORT std::string to_json(const Fig3Summary& s);
+EIGENSKILL_EXPORT std::string to_json(const Table1Summary& s);
+EIGENSKILL_EXPORT std::string to_json(const GraspSummary& s);
+EIGENSKILL_EXPORT std::string to_json(const NoveltySummary& s);
+EIGENSKILL_EXPORT std::string to_json(const DofSummary& s);
 // Writes fig3.json + fig3.csv, table1.json, grasp.json or novelty.json into `folder` (created if absent).
-void write(const Fig3Summary& s, const std::string& folder);
-void write(const Table1Summary& s, const std::string& folder);
-void write(const GraspSummary& s, const std::string& folder);
-void write(const NoveltySummary& s, const std::string& folder);  // novelty.json
-void write(const DofSummary& s, const std::string& folder);      // dof.json
+EIGENSKILL_EXPORT void write(const Fig3Summary& s, const std::string& folder);
+EIGENSKILL_EXPORT void write(const Table1Summary& s, const std::string& folder);
+EIGENSKILL_EXPORT void write(const GraspSummary& s, const std::string& folder);
+EIGENSKILL_EXPORT void write(const NoveltySummary& s, const std::string& folder);  // novelty.json
+EIGENSKILL_EXPORT void write(const DofSummary& s, const std::string& folder);      // dof.json
 
 }  // namespace eigenskill::experiments

@@ -1,6 +1,8 @@
 // eigenskill/frame.hpp — one sensor pattern: everything the robot senses at one time step.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include <span>
 #include <vector>
 
@@ -22,7 +24,7 @@ enum class PatternStatus {
 
 // A frame holds the images of one time step (hand camera, more cameras) and the numeric
 // sensor values (e.g. wrist force/torque) in the order the preprocessor was told.
-struct Frame {
+struct EIGENSKILL_EXPORT Frame {
   std::vector<Image8> images;
   std::vector<double> values;
   // Not ok: the source could not make this frame (a float image with NaN pixels, an image file of
@@ -33,7 +35,7 @@ struct Frame {
 
 // The same without owning anything: views of the caller's image buffers and values (the online
 // call reads frames this way; a Frame converts on the stack).
-struct FrameView {
+struct EIGENSKILL_EXPORT FrameView {
   std::span<const ImageView> images;
   std::span<const double> values;
 };

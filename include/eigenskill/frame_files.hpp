@@ -3,6 +3,8 @@
 // (review 2: eight paths to an 8192×8192 PNG once took 1.6 GB before the count was checked).
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -16,9 +18,9 @@ namespace eigenskill {
 // image(s) per frame"); a file that cannot be read or decoded, ImageError. A header of another size
 // or colour than the model takes sets frame.status (the frame is bad_input) and returns the reason,
 // naming both sizes; else "" with frame.images filled.
-std::string read_frame_images(const SkillModel& m, const std::vector<std::string>& paths, Frame& frame);
+EIGENSKILL_EXPORT std::string read_frame_images(const SkillModel& m, const std::vector<std::string>& paths, Frame& frame);
 // The same for image files held in memory, each named for messages.
-std::string decode_frame_images(const SkillModel& m, const std::vector<std::vector<std::uint8_t>>& files,
+EIGENSKILL_EXPORT std::string decode_frame_images(const SkillModel& m, const std::vector<std::vector<std::uint8_t>>& files,
                                 const std::vector<std::string>& names, Frame& frame);
 
 }  // namespace eigenskill

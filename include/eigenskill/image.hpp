@@ -2,6 +2,8 @@
 // region of interest (crop) and resize. The sensor patterns of the paper start here.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -14,7 +16,7 @@ namespace eigenskill {
 
 // Row-major, interleaved channels (1 = gray, 3 = RGB), top row first.
 template <typename T>
-struct BasicImage {
+struct EIGENSKILL_EXPORT BasicImage {
   int width = 0;
   int height = 0;
   int channels = 0;
@@ -40,7 +42,7 @@ using ImageF = BasicImage<float>;
 // A read-only view of pixels someone else owns — a camera buffer, a numpy array: 8-bit or float
 // samples, any row and pixel stride (in bytes), the channels of a pixel next to each other.
 // The online path reads frames through views, so a caller's buffer is never copied.
-struct ImageView {
+struct EIGENSKILL_EXPORT ImageView {
   enum class Sample : std::uint8_t { u8, f32 };
   const void* data = nullptr;
   Sample sample = Sample::u8;
@@ -69,7 +71,7 @@ struct ImageView {
 };
 
 // A rectangle in pixel coordinates: x, y of the top-left corner, width, height.
-struct Roi {
+struct EIGENSKILL_EXPORT Roi {
   int x = 0, y = 0, width = 0, height = 0;
   bool empty() const { return width <= 0 || height <= 0; }
   bool inside(int image_width, int image_height) const {  // in 64 bits: x + width cannot overflow
@@ -86,53 +88,53 @@ struct Roi {
 // The largest image the decoders accept, checked from the header before any pixel is allocated.
 // Default 2^26 pixels (64 megapixels, e.g. 8192 x 8192); the environment variable
 // EIGENSKILL_MAX_IMAGE_PIXELS overrides it at start-up, set_max_image_pixels at run time.
-std::uint64_t max_image_pixels();
-void set_max_image_pixels(std::uint64_t pixels);
+EIGENSKILL_EXPORT std::uint64_t max_image_pixels();
+EIGENSKILL_EXPORT void set_max_image_pixels(std::uint64_t pixels);
 
 // Reads PNG (libpng), JPEG (libjpeg-turbo) and binary PGM/PPM as 8-bit gray or RGB; only regular
 // files (a FIFO, device or folder is refused by name). PGM/PPM samples of 8 or 16 bits are scaled
 // by their maximum value; a file with fewer pixel bytes than its header promises, a PNG without
 // its end chunk and a JPEG with a cut-off or corrupt scan are refused. Alpha is composited on
 // black. Throws ImageError naming the file.
-Image8 read_image(const std::string& path);
-Image8 decode_image(std::span<const std::uint8_t> bytes, const std::string& name);  // the same from memory
+EIGENSKILL_EXPORT Image8 read_image(const std::string& path);
+EIGENSKILL_EXPORT Image8 decode_image(std::span<const std::uint8_t> bytes, const std::string& name);  // the same from memory
 
 // The size and channels an image file's header states, without decoding its pixels.
-struct ImageShape {
+struct EIGENSKILL_EXPORT ImageShape {
   int width = 0, height = 0, channels = 0;
 };
-ImageShape image_shape(std::span<const std::uint8_t> bytes, const std::string& name);  // throws ImageError
-std::string to_string(const ImageShape& s);  // "192x144 gray"
+EIGENSKILL_EXPORT ImageShape image_shape(std::span<const std::uint8_t> bytes, const std::string& name);  // throws ImageError
+EIGENSKILL_EXPORT std::string to_string(const ImageShape& s);  // "192x144 gray"
 // Reads an image only when its header states `expected`: else returns nullopt with what it states
 // in `found`, having decoded no pixel (a request naming a huge image costs its header, not its
 // pixels). The file may be at most a few times the size of such an image.
-std::optional<Image8> read_image(const std::string& path, const ImageShape& expected, ImageShape& found);
-std::optional<Image8> decode_image(std::span<const std::uint8_t> bytes, const std::string& name, const ImageShape& expected,
+EIGENSKILL_EXPORT std::optional<Image8> read_image(const std::string& path, const ImageShape& expected, ImageShape& found);
+EIGENSKILL_EXPORT std::optional<Image8> decode_image(std::span<const std::uint8_t> bytes, const std::string& name, const ImageShape& expected,
                                    ImageShape& found);  // the same from memory
 // Writes by extension: .png (gray or RGB), .pgm (gray), .ppm (RGB), through a fresh temporary file
 // in the target's folder renamed into place; the target must be a regular file or absent.
-void write_image(const std::string& path, const Image8& image);
+EIGENSKILL_EXPORT void write_image(const std::string& path, const Image8& image);
 
-Image8 crop(const Image8& image, const Roi& roi);
-ImageF crop(const ImageF& image, const Roi& roi);
+EIGENSKILL_EXPORT Image8 crop(const Image8& image, const Roi& roi);
+EIGENSKILL_EXPORT ImageF crop(const ImageF& image, const Roi& roi);
 // Bilinear resize (pixel centres aligned), any channel count.
-Image8 resize(const Image8& image, int width, int height);
-ImageF resize(const ImageF& image, int width, int height);
+EIGENSKILL_EXPORT Image8 resize(const Image8& image, int width, int height);
+EIGENSKILL_EXPORT ImageF resize(const ImageF& image, int width, int height);
 // ITU-R BT.601 luma of one RGB pixel — the one gray conversion of the library.
 constexpr float luma(float r, float g, float b) { return 0.299f * r + 0.587f * g + 0.114f * b; }
 // Luma of every pixel; a gray image is returned unchanged.
-Image8 to_gray(const Image8& image);
-ImageF to_float(const Image8& image);
+EIGENSKILL_EXPORT Image8 to_gray(const Image8& image);
+EIGENSKILL_EXPORT ImageF to_float(const Image8& image);
 // Clamps to [0, 255] and rounds.
-Image8 to_8bit(const ImageF& image);
+EIGENSKILL_EXPORT Image8 to_8bit(const ImageF& image);
 // An 8-bit copy of a view, float samples clamped to [0, 255] and rounded to nearest: the one 8-bit
 // conversion of every entry point (a dataset in memory, a Python robot's frames). nullopt when a
 // float sample is NaN or Inf.
-std::optional<Image8> to_image8(const ImageView& view);
+EIGENSKILL_EXPORT std::optional<Image8> to_image8(const ImageView& view);
 // Linear map of [min, max] to [0, 255] (for showing eigenvectors as pictures, Fig. 1c).
-Image8 to_8bit_scaled(const ImageF& image);
+EIGENSKILL_EXPORT Image8 to_8bit_scaled(const ImageF& image);
 // Images side by side, top-aligned, `gap` white columns between them (Fig. 12's strips); gray
 // images are drawn as RGB when any image is RGB.
-Image8 hstack(const std::vector<Image8>& images, int gap = 2);
+EIGENSKILL_EXPORT Image8 hstack(const std::vector<Image8>& images, int gap = 2);
 
 }  // namespace eigenskill

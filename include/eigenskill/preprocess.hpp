@@ -6,6 +6,8 @@
 // force/torque readings) are concatenated into one input vector.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <array>
 #include <optional>
@@ -20,19 +22,19 @@ namespace eigenskill {
 
 // §3.1 energy normalisation of one pattern. Returns false (and leaves g untouched) when f has no
 // energy or is not finite; g may alias f.
-bool normalise_energy(std::span<const float> f, float c, std::span<float> g);
+EIGENSKILL_EXPORT bool normalise_energy(std::span<const float> f, float c, std::span<float> g);
 
 enum class ImageFilter {
   none,      // brightness
   gradient,  // Sobel gradient magnitude: robust to slow lighting changes
 };
-std::string to_string(ImageFilter f);
-ImageFilter image_filter_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(ImageFilter f);
+EIGENSKILL_EXPORT ImageFilter image_filter_from_string(const std::string& s);  // throws OptionError
 
 // One image modality: which image of the frame, which part of it, how it is represented. The
 // steps run in this order on the camera's frame as it comes: crop (roi, in the frame's pixels),
 // shrink (resize, area averaging), gray or colour, filter — so an adapter sends its raw frame.
-struct ImageModality {
+struct EIGENSKILL_EXPORT ImageModality {
   int source = 0;                // index into Frame::images
   std::optional<Roi> roi;        // §5.1 region of interest (crop) before anything else
   // Area averaging to resize_width × resize_height (0: none): each pattern element is the mean
@@ -46,12 +48,12 @@ struct ImageModality {
 
 // Numeric sensor values (e.g. wrist force/torque): standardised with the training mean and
 // standard deviation, then multiplied by c·weight so one value weighs like one normed pixel.
-struct NumericModality {
+struct EIGENSKILL_EXPORT NumericModality {
   std::vector<int> indices;  // into Frame::values
   float weight = 1.0f;
 };
 
-struct PreprocessOptions {
+struct EIGENSKILL_EXPORT PreprocessOptions {
   float c = 1.0f;  // §3.1 constant; 1 gives per-element RMS 1
   std::vector<ImageModality> images{ImageModality{}};
   NumericModality numeric;
@@ -61,9 +63,9 @@ struct PreprocessOptions {
   std::optional<OptionError> check() const;  // the first invalid field, if any
 };
 
-std::string to_string(PatternStatus s);  // a sentence for messages
+EIGENSKILL_EXPORT std::string to_string(PatternStatus s);  // a sentence for messages
 
-class Preprocessor {
+class EIGENSKILL_EXPORT Preprocessor {
  public:
   Preprocessor() = default;
   explicit Preprocessor(PreprocessOptions options);

@@ -4,6 +4,8 @@
 // python3-matplotlib) draws them into a self-contained folder with an index.html.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include <optional>
 #include <string>
 #include <vector>
@@ -12,7 +14,7 @@
 
 namespace eigenskill::report {
 
-struct ReportOptions {
+struct EIGENSKILL_EXPORT ReportOptions {
   std::string out;                       // the report folder (created)
   std::vector<std::string> models;       // model files: summary, spectrum, eigenimages, manifolds, control surfaces
   std::vector<std::string> experiments;  // folders written by experiments (fig3, table1, grasp) or `servo --trace`
@@ -23,6 +25,6 @@ struct ReportOptions {
 
 // Writes the report; returns the path of its index.html. Throws Error naming the input that
 // cannot be used (every experiment folder must hold results).
-std::string write_report(const ReportOptions& options);
+EIGENSKILL_EXPORT std::string write_report(const ReportOptions& options);
 
 }  // namespace eigenskill::report

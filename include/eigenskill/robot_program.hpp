@@ -4,6 +4,8 @@
 // so can any C++ or Python program.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include <signal.h>
 #include <sys/types.h>
 
@@ -18,7 +20,7 @@ namespace eigenskill {
 
 // What eigenskill tells the program in its hello (protocol 2): the session's kind, the axes it
 // moves and, in a servo session, what the model takes.
-struct RobotGreeting {
+struct EIGENSKILL_EXPORT RobotGreeting {
   std::string mode = "servo";  // servo | collect
   std::vector<std::string> outputs, units, inputs;
   std::size_t images = 0;
@@ -29,7 +31,7 @@ struct RobotGreeting {
 // Every write has the same deadline as a read, and a failed write ends the session. After a
 // timeout, a lost pipe or an interrupt in the middle of an exchange the line is out of step: every
 // later request fails at once (an answer `error …` leaves it in step).
-class RobotProgram final : public Cell, public GroundTruth {
+class EIGENSKILL_EXPORT RobotProgram final : public Cell, public GroundTruth {
  public:
   static constexpr int kProtocol = 2;
   // Starts `/bin/sh -c command` and greets it with the model's outputs, units and inputs.

@@ -5,6 +5,8 @@
 // of tolerance), never to make it.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <optional>
 #include <string>
@@ -15,7 +17,7 @@
 
 namespace eigenskill {
 
-struct ServoOptions {
+struct EIGENSKILL_EXPORT ServoOptions {
   Eigen::VectorXd tolerance;  // per output [model units]: the pose error that is good enough
   // Stop when every |predicted correction| is within stop_fraction × tolerance: the margin absorbs
   // the prediction's own error, so a stop is inside the tolerance although the robot cannot see it.
@@ -42,9 +44,9 @@ enum class StopReason {
   workspace,      // the next move would leave the workspace box: stopped without making it
   dry_run,        // ServoOptions::dry_run: one prediction, no move
 };
-std::string to_string(StopReason r);
+EIGENSKILL_EXPORT std::string to_string(StopReason r);
 
-struct ServoStep {
+struct EIGENSKILL_EXPORT ServoStep {
   PredictStatus status = PredictStatus::ok;
   PatternStatus pattern = PatternStatus::ok;  // why, when the status is bad_input
   Eigen::VectorXd action;      // predicted correction (moved by gain × action unless the loop stopped here)
@@ -58,7 +60,7 @@ struct ServoStep {
   Frame frame;                    // only with keep_frames
 };
 
-struct ServoSummary {
+struct EIGENSKILL_EXPORT ServoSummary {
   StopReason reason = StopReason::step_limit;
   int steps = 0;                    // correction steps (moves) made
   std::vector<ServoStep> trace;     // one entry per sense → predict cycle
@@ -72,11 +74,11 @@ struct ServoSummary {
 // Writes a Fig. 12 trace: PREFIX.csv (one row per cycle: step, status, residual, moved, the true
 // error before the step where known, the predicted correction) and, when the frames were kept,
 // PREFIX_strip.png (the frames side by side, 2 px apart). Throws Error when it cannot write.
-void write_trace(const ServoSummary& s, const std::vector<std::string>& outputs, const std::string& prefix);
+EIGENSKILL_EXPORT void write_trace(const ServoSummary& s, const std::vector<std::string>& outputs, const std::string& prefix);
 
 // Runs the loop from the cell's current pose. Throws OptionError for bad options (e.g. a
 // tolerance without one entry per model output); exceptions of the cell pass through.
-ServoSummary run_servo(const SkillModel& model, Cell& cell, const ServoOptions& options,
+EIGENSKILL_EXPORT ServoSummary run_servo(const SkillModel& model, Cell& cell, const ServoOptions& options,
                        const GroundTruth* truth = nullptr);
 
 }  // namespace eigenskill

@@ -5,6 +5,8 @@
 // A user scene (MJCF) can be used instead by naming its camera, moved body and sensors.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <cstdint>
 #include <functional>
@@ -22,10 +24,10 @@
 namespace eigenskill::sim {
 
 enum class Scenario { grasp, hole };
-std::string to_string(Scenario s);
-Scenario scenario_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(Scenario s);
+EIGENSKILL_EXPORT Scenario scenario_from_string(const std::string& s);  // throws OptionError
 
-struct CellOptions {
+struct EIGENSKILL_EXPORT CellOptions {
   std::string scene;          // MJCF file; empty: the scenario's built-in scene
   std::string camera;         // empty: "handcam"
   std::string body;           // mocap body the robot moves; empty: the scenario's gripper
@@ -51,23 +53,23 @@ struct CellOptions {
 };
 
 // The displacement space of a scenario: names, units, training ranges, default tolerances.
-struct ScenarioSpec {
+struct EIGENSKILL_EXPORT ScenarioSpec {
   std::vector<std::string> outputs;  // motion columns: the move back to the goal
   std::vector<std::string> units;
   Eigen::VectorXd range;             // training displacements are within ±range
   Eigen::VectorXd tolerance;         // servo success
   std::vector<int> grid;             // default collect grid per axis
 };
-ScenarioSpec spec(Scenario s, const std::vector<std::string>& dof = {});  // throws OptionError for bad dof
+EIGENSKILL_EXPORT ScenarioSpec spec(Scenario s, const std::vector<std::string>& dof = {});  // throws OptionError for bad dof
 // The axes a model's output columns correct (dx → x, dth → theta, …); empty when a column is
 // not one of the cell's (d + axis name).
-std::vector<std::string> dof_of_outputs(const std::vector<std::string>& outputs);
-std::string builtin_scene(Scenario s);  // the path of the scenario's built-in MJCF scene
+EIGENSKILL_EXPORT std::vector<std::string> dof_of_outputs(const std::vector<std::string>& outputs);
+EIGENSKILL_EXPORT std::string builtin_scene(Scenario s);  // the path of the scenario's built-in MJCF scene
 
 // A robot cell of one scenario. Displacements and moves are in the spec's units (mm, deg)
 // in the world frame; the move that returns to the goal is −displacement. Throws SimError for a
 // scene it cannot load or render, OptionError for bad options.
-class ScenarioCell : public Cell, public GroundTruth {
+class EIGENSKILL_EXPORT ScenarioCell : public Cell, public GroundTruth {
  public:
   ScenarioCell(Scenario s, const CellOptions& options);
   ~ScenarioCell() override;
@@ -109,7 +111,7 @@ class ScenarioCell : public Cell, public GroundTruth {
 
 // The design of a collection (collect.hpp: grid, random or Sobol; more grids near the goal) and
 // what the simulated cell records of each frame.
-struct CollectOptions : Design {
+struct EIGENSKILL_EXPORT CollectOptions : Design {
   bool with_ft = true;     // write the wrist F/T columns fx..tz
   bool overwrite = false;  // replace a dataset already in the folder (else refused)
   bool resume = false;     // continue an interrupted collection in the folder
@@ -119,7 +121,7 @@ struct CollectOptions : Design {
 // through the design exactly as it moves a robot through the adapter protocol (so both write
 // the same dataset for the same design, bit for bit). Writes a dataset folder (labels.csv +
 // PNGs). progress(done, total) is called after each frame.
-CollectReport collect(ScenarioCell& cell, const CollectOptions& options, const std::string& folder,
+EIGENSKILL_EXPORT CollectReport collect(ScenarioCell& cell, const CollectOptions& options, const std::string& folder,
                       const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 }  // namespace eigenskill::sim

@@ -3,6 +3,8 @@
 // trained offline from a dataset recorded around the goal pose, applied online per frame.
 #pragma once
 
+#include "eigenskill/export.hpp"
+
 #include "eigenskill/eigen.hpp"
 #include <cstdint>
 #include <functional>
@@ -25,8 +27,8 @@ enum class ControllerKind {
   knn,      // parametric eigenspace (Murase & Nayar, the paper's ref. 5): nearest training projections
   linear,   // least squares on the components: the baseline a B-spline must beat
 };
-std::string to_string(ControllerKind k);
-ControllerKind controller_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(ControllerKind k);
+EIGENSKILL_EXPORT ControllerKind controller_from_string(const std::string& s);  // throws OptionError
 
 // The online projection: float eigenvectors on the preprocessed pattern, or fixed point —
 // integer sums straight over an 8-bit frame's bytes, the eigenvectors as integers with a scale per
@@ -39,8 +41,8 @@ enum class Projection {
   float32,
   fixed,
 };
-std::string to_string(Projection p);
-Projection projection_from_string(const std::string& s);  // throws OptionError
+EIGENSKILL_EXPORT std::string to_string(Projection p);
+EIGENSKILL_EXPORT Projection projection_from_string(const std::string& s);  // throws OptionError
 
 namespace detail {
 class QuantizedProjection;
@@ -48,7 +50,7 @@ class QuantizedProjection;
 
 // Everything SkillModel::fit can be told. The defaults are the command's and Python's: both set
 // these fields by name through skill_option_table() (train --NAME, SkillModel.fit(NAME=…)).
-struct SkillOptions {
+struct EIGENSKILL_EXPORT SkillOptions {
   // eigenspace.components: kAutoComponents (the default) — two more than the outputs, within 5..8
   // (the paper's 5 for its 3 axes). The patterns of a task with q axes lie on a q-dimensional
   // manifold: with fewer components than axes its poses cannot be told apart, and each axis wants
@@ -116,16 +118,16 @@ struct SkillOptions {
 
 // The options of SkillOptions by name: the one list the command line and the Python module are
 // built from, so both take the same names with the same defaults.
-struct OptionInfo {
+struct EIGENSKILL_EXPORT OptionInfo {
   std::string name;           // e.g. "components", "rate_decay" (the command spells it --rate-decay)
   std::string kind;           // int, float, text, flag, ints, names, roi, float-or-auto
   std::string default_value;  // as text, from SkillOptions{}
   std::string help;
 };
-const std::vector<OptionInfo>& skill_option_table();
+EIGENSKILL_EXPORT const std::vector<OptionInfo>& skill_option_table();
 // Sets the named option from text ("5", "11,7,7", "true", "auto"); throws OptionError naming it.
-void set_skill_option(SkillOptions& options, const std::string& name, const std::string& value);
-std::string get_skill_option(const SkillOptions& options, const std::string& name);
+EIGENSKILL_EXPORT void set_skill_option(SkillOptions& options, const std::string& name, const std::string& value);
+EIGENSKILL_EXPORT std::string get_skill_option(const SkillOptions& options, const std::string& name);
 
 enum class PredictStatus {
   ok,
@@ -133,7 +135,7 @@ enum class PredictStatus {
   unfamiliar_pattern,      // unlike anything seen in training (a novelty test refused it): do not move
   bad_input,               // wrong image size or channels, missing input, all-zero image, NaN/Inf
 };
-std::string to_string(PredictStatus s);
+EIGENSKILL_EXPORT std::string to_string(PredictStatus s);
 
 // Which novelty test refused a frame.
 enum class NoveltyTest {
@@ -141,10 +143,10 @@ enum class NoveltyTest {
   residual,  // too far from the eigenspace (DFFS): the eigenvectors cannot describe the frame
   distance,  // inside it but far from every training projection (DIFS): a combination never seen
 };
-std::string to_string(NoveltyTest t);
+EIGENSKILL_EXPORT std::string to_string(NoveltyTest t);
 
 // The calibrated novelty tests of a model (docs/novelty.md).
-struct Novelty {
+struct EIGENSKILL_EXPORT Novelty {
   int components = 0;             // N: the eigenvectors the tests look in (the first n feed the controller)
   double residual_threshold = 0;  // refuse when the distance from that eigenspace exceeds this
   double distance_threshold = 0;  // … or the distance to the nearest training projection in it (0: test off)
@@ -159,7 +161,7 @@ class SkillModel;
 
 // The result of one online prediction (ruckig's OutputParameter): sized once by
 // SkillModel::make_prediction(), then filled by predict() without allocating.
-class Prediction {
+class EIGENSKILL_EXPORT Prediction {
  public:
   PredictStatus status = PredictStatus::bad_input;
   PatternStatus pattern = PatternStatus::ok;  // why, when status is bad_input
@@ -179,7 +181,7 @@ class Prediction {
 };
 
 // The controller half of the cascade (a B-spline, knn or linear map from components to actions).
-class Controller {
+class EIGENSKILL_EXPORT Controller {
  public:
   virtual ~Controller() = default;
   virtual ControllerKind kind() const = 0;
@@ -191,17 +193,17 @@ class Controller {
 };
 
 class BsplineSkillController;
-std::unique_ptr<Controller> make_knn(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y, int neighbours);
-std::unique_ptr<Controller> make_linear(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
+EIGENSKILL_EXPORT std::unique_ptr<Controller> make_knn(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y, int neighbours);
+EIGENSKILL_EXPORT std::unique_ptr<Controller> make_linear(const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
 
-struct FitProgress {
+struct EIGENSKILL_EXPORT FitProgress {
   std::string stage;  // "load", "eigenspace", "controller", "validation"
   std::size_t done = 0, total = 0;
 };
 using ProgressFn = std::function<void(const FitProgress&)>;
 
 // Offline evaluation of a model on a dataset (held-out RMS and max error per output).
-struct EvaluationSummary {
+struct EIGENSKILL_EXPORT EvaluationSummary {
   std::vector<std::string> outputs;
   Eigen::VectorXd rms, max_error;
   // rms's 90% interval over these frames (bootstrap: 1,000 resamples, a fixed seed): how far another
@@ -212,7 +214,7 @@ struct EvaluationSummary {
 };
 
 // How the cascade was fitted: the stages' summaries, the cross-validated error, the data.
-struct FitSummary {
+struct EIGENSKILL_EXPORT FitSummary {
   std::size_t frames = 0;
   EigenspaceSummary eigenspace;  // empty solver when there is no eigenspace
   TrainingSummary controller;    // method "knn"/"linear" for the other controllers
@@ -245,7 +247,7 @@ struct FitSummary {
   std::string full() const;  // text, without times: equal fits give equal text
 };
 
-class SkillModel {
+class EIGENSKILL_EXPORT SkillModel {
  public:
   SkillModel();
   SkillModel(const SkillModel&);
@@ -339,7 +341,7 @@ class SkillModel {
 };
 
 // The B-spline controller inside a skill model.
-class BsplineSkillController final : public Controller {
+class EIGENSKILL_EXPORT BsplineSkillController final : public Controller {
  public:
   explicit BsplineSkillController(BsplineController c) : c_(std::move(c)) {}
   ControllerKind kind() const override { return ControllerKind::bspline; }
@@ -354,8 +356,8 @@ class BsplineSkillController final : public Controller {
 };
 
 // Model file I/O, exposed for tests of its error paths.
-std::vector<std::uint8_t> serialise(const SkillModel& model);
-SkillModel deserialise(std::span<const std::uint8_t> bytes, const std::string& name);
-std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
+EIGENSKILL_EXPORT std::vector<std::uint8_t> serialise(const SkillModel& model);
+EIGENSKILL_EXPORT SkillModel deserialise(std::span<const std::uint8_t> bytes, const std::string& name);
+EIGENSKILL_EXPORT std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
 
 }  // namespace eigenskill

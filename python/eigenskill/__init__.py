@@ -18,7 +18,6 @@ The simulated cell (MuJoCo, loaded on first use) reproduces the paper's experime
 """
 from ._eigenskill import (  # noqa: F401
     BsplineController,
-    Cell,
     collect,
     DatasetError,
     Eigenspace,
@@ -33,6 +32,7 @@ from ._eigenskill import (  # noqa: F401
     SimError,
     SkillModel,
     __version__,
+    has_sim,
     online_threads,
     option_table,
     run_servo,
@@ -40,7 +40,11 @@ from ._eigenskill import (  # noqa: F401
 )
 
 __all__ = [
-    "BsplineController", "Cell", "DatasetError", "Eigenspace", "Error", "Frame", "ImageError", "ModelFileError",
+    "BsplineController", "DatasetError", "Eigenspace", "Error", "Frame", "ImageError", "ModelFileError",
     "NumericalError", "OptionError", "Prediction", "SimError", "SkillModel", "online_threads", "option_table",
-    "run_servo", "set_online_threads",
+    "run_servo", "set_online_threads", "has_sim",
 ]
+if has_sim:  # False in a build with -DEIGENSKILL_SIM=OFF: no simulated cell
+    from ._eigenskill import Cell  # noqa: F401
+
+    __all__.append("Cell")

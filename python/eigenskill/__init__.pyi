@@ -5,6 +5,7 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+has_sim: bool  # False: built with -DEIGENSKILL_SIM=OFF (no Cell)
 
 ImageArray = npt.NDArray[Union[np.uint8, np.float32]]  # (H, W) or (H, W, C)
 

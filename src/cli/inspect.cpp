@@ -41,7 +41,8 @@ void run(const InspectArgs& a) {
   if (s.validation_rms.size()) j["validation_rms"] = to_json(s.validation_rms);
   if (m.has_eigenspace()) {
     const auto& e = m.eigenspace();
-    j["eigenspace"] = {{"components", e.components()},
+    j["components"] = m.components();  // n, the controller's inputs, as in train --json (docs/glossary.md)
+    j["eigenspace"] = {{"components", e.components()},  // N: the eigenvectors it holds (the novelty tests use all)
                        {"dim", e.dim()},
                        {"samples", e.samples()},
                        {"solver", e.solver()},

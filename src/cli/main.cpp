@@ -20,7 +20,9 @@ int main(int argc, char** argv) {
     void (*add)(CLI::App*);
   };
   const Subcommand subcommands[] = {
+#if EIGENSKILL_WITH_SIM
       {"sim", "the simulated robot cell (MuJoCo, offscreen): collect a dataset, view a frame", cli::register_sim},
+#endif
       {"collect", "record a training dataset on your robot through the adapter protocol (§4.2, §7); resumable",
        cli::register_collect},
       {"train", "fit the cascade preprocess → eigenspace → controller on a dataset", cli::register_train},
@@ -30,9 +32,12 @@ int main(int argc, char** argv) {
       {"evaluate", "held-out RMS and max error per output", cli::register_evaluate},
       {"inspect", "eigenvalues, explained variance, grid, knots, fuzzy rules and how the model was fitted",
        cli::register_inspect},
-      {"servo", "closed loop in the simulated cell: sense → predict → move until the predicted correction is inside the tolerance",
+      {"servo", "closed loop in the simulated cell or around your robot (--robot): sense → predict → move until the "
+                "predicted correction is inside the tolerance",
        cli::register_servo},
+#if EIGENSKILL_WITH_SIM
       {"experiment", "the paper's experiments end to end: fig3, table1, grasp; and dof, novelty", cli::register_experiment},
+#endif
       {"report", "figures like the paper's and an index.html", cli::register_report},
   };
   // The subcommand being run: the first argument that is not a flag of the command itself.

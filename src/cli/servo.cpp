@@ -7,15 +7,21 @@
 #include <fstream>
 #include <random>
 
+#include "common.hpp"
+#include "eigenskill/robot_program.hpp"
+#include "eigenskill/trial.hpp"
+#if EIGENSKILL_WITH_SIM
 #include "cell_args.hpp"
 #include "eigenskill/experiments.hpp"
-#include "eigenskill/robot_program.hpp"
+#endif
 
 namespace eigenskill::cli {
 namespace fs = std::filesystem;
 namespace {
 struct ServoArgs {
+#if EIGENSKILL_WITH_SIM
   CellArgs cell;
+#endif
   std::string model, start, tolerance, trace, robot, max_move, workspace;
   int trials = 0, max_steps = 20, online_threads = 1;
   double range_scale = 0.8, gain = 1.0, stop_fraction = 1.0, robot_timeout = 30;
@@ -38,12 +44,14 @@ Eigen::VectorXd motion_limit(const std::string& text, const SkillModel& m, doubl
   return Eigen::VectorXd();  // a model without a spread of labels: no default limit
 }
 
+#if EIGENSKILL_WITH_SIM
 void check_model_fits(const SkillModel& m, const sim::ScenarioSpec& sp, const std::string& scenario) {
   if (m.output_columns() != sp.outputs)
     throw UsageError("servo: the model's outputs (" + fmt::format("{}", fmt::join(m.output_columns(), ",")) + ") are not the " +
                      scenario + " scenario's (" + fmt::format("{}", fmt::join(sp.outputs, ",")) +
                      "); train on a dataset collected with --scenario " + scenario);
 }
+#endif
 
 // A tolerance below what the model expects to get wrong on new frames (its cross-validated RMS) is a
 // request it cannot meet: stops inside it are partly luck (issue 29: 7 false stops in 30 without a word).
@@ -90,15 +98,16 @@ std::string trace_prefix(const ServoArgs& a, int i) {
   return a.trace.empty() ? "" : (fs::path(a.trace) / fmt::format("trial_{:03d}", i)).string();
 }
 
+#if EIGENSKILL_WITH_SIM
 // Trials in the simulated cell, from random starts (or --start).
-std::vector<experiments::TrialSummary> in_simulation(ServoArgs a, const SkillModel& m, ServoOptions& so,
+std::vector<TrialSummary> in_simulation(ServoArgs a, const SkillModel& m, ServoOptions& so,
                                                      std::vector<std::string>& units, std::string& rule) {
   if (a.cell.dof.empty() && a.cell.scenario == "grasp")  // the axes the model corrects
     a.cell.dof = util::join(sim::dof_of_outputs(m.output_columns()));
   auto cell = a.cell.make();
   const auto& sp = cell->spec();
   check_model_fits(m, sp, a.cell.scenario);
-  experiments::TrialOptions to;
+  TrialOptions to;
   to.servo = servo_options(a, m, a.tolerance.empty() ? sp.tolerance : parse_vector(a.tolerance, sp.tolerance.size(), "--tolerance"));
   so = to.servo;
   units = sp.units;
@@ -106,10 +115,10 @@ std::vector<experiments::TrialSummary> in_simulation(ServoArgs a, const SkillMod
          (cell->scenario() == sim::Scenario::hole && so.confirm ? ", confirmed by the force check" : "");
   std::mt19937_64 rng(a.cell.seed);
   const int n = !a.start.empty() ? 1 : a.trials ? a.trials : 10;
-  std::vector<experiments::TrialSummary> trials;
+  std::vector<TrialSummary> trials;
   Progress bar("servo");
   for (int i = 0; i < n; ++i) {
-    const Eigen::VectorXd start = a.start.empty() ? experiments::random_start(sp.range * a.range_scale, so.tolerance, rng)
+    const Eigen::VectorXd start = a.start.empty() ? random_start(sp.range * a.range_scale, so.tolerance, rng)
                                                   : parse_vector(a.start, sp.range.size(), "--start");
     to.trace = trace_prefix(a, i);
     trials.push_back(experiments::run_trial(m, *cell, start, to));
@@ -117,9 +126,10 @@ std::vector<experiments::TrialSummary> in_simulation(ServoArgs a, const SkillMod
   }
   return trials;
 }
+#endif
 
 // Trials around a robot program; it sets each trial up itself ("start N").
-std::vector<experiments::TrialSummary> with_robot(const ServoArgs& a, const SkillModel& m, ServoOptions& so,
+std::vector<TrialSummary> with_robot(const ServoArgs& a, const SkillModel& m, ServoOptions& so,
                                                   std::vector<std::string>& units, std::string& rule,
                                                   std::string& session_error) {
   if (a.tolerance.empty())
@@ -128,25 +138,15 @@ std::vector<experiments::TrialSummary> with_robot(const ServoArgs& a, const Skil
   so = servo_options(a, m, parse_vector(a.tolerance, static_cast<Eigen::Index>(m.output_columns().size()), "--tolerance"));
   units = m.output_units();
   rule = "predicted correction inside the tolerance" + std::string(so.confirm ? " (confirmed where the robot can check)" : "");
-  std::vector<experiments::TrialSummary> trials;
+  std::vector<TrialSummary> trials;
   // every finished trial is kept (and its trace written) whatever happens to the robot program later
   try {
     RobotProgram robot(a.robot, m, a.robot_timeout);
     const int n = a.trials ? a.trials : 1;
     for (int i = 0; i < n; ++i) {
       robot.start(i);
-      experiments::TrialSummary t;
-      ServoOptions o = so;
-      o.keep_frames = !a.trace.empty();
-      const GroundTruth* truth = robot.knows_truth() ? &robot : nullptr;
-      if (truth) t.start = robot.pose_error();
-      t.servo = run_servo(m, robot, o, truth);
-      t.false_stop = t.servo.false_stop(so.tolerance);
-      t.success = t.servo.converged() && (!truth || t.servo.truly_within(so.tolerance));
-      t.outcome = t.false_stop ? "false_stop" : to_string(t.servo.reason);
-      if (!t.servo.trace.empty() && t.servo.reason == StopReason::bad_input)
-        t.reason = robot.last_refusal().empty() ? to_string(t.servo.trace.back().pattern) : robot.last_refusal();
-      if (!a.trace.empty()) write_trace(t.servo, m.output_columns(), trace_prefix(a, i));
+      TrialSummary t = run_trial(m, robot, {so, trace_prefix(a, i)}, robot.knows_truth() ? &robot : nullptr);
+      if (t.servo.reason == StopReason::bad_input && !robot.last_refusal().empty()) t.reason = robot.last_refusal();
       trials.push_back(std::move(t));
     }
   } catch (const Error& e) {
@@ -160,6 +160,10 @@ std::string joined(const Eigen::VectorXd& v) {
 }
 
 void run(const ServoArgs& a) {
+#if !EIGENSKILL_WITH_SIM
+  if (a.robot.empty())
+    throw UsageError("servo: this eigenskill was built without the simulator (-DEIGENSKILL_SIM=OFF): drive your robot with --robot CMD");
+#endif
   set_online_threads(a.online_threads);
   const SkillModel m = SkillModel::load(a.model);
   if (a.trials < 0) throw UsageError("--trials must be >= 1");
@@ -168,9 +172,18 @@ void run(const ServoArgs& a) {
   std::vector<std::string> units;
   std::string rule;
   std::string session_error;
+#if EIGENSKILL_WITH_SIM
   const auto trials = a.robot.empty() ? in_simulation(a, m, so, units, rule) : with_robot(a, m, so, units, rule, session_error);
-  const auto st = experiments::stats(trials);
-  nlohmann::json j{{"scenario", a.robot.empty() ? a.cell.scenario : "robot"},
+#else
+  const auto trials = with_robot(a, m, so, units, rule, session_error);
+#endif
+  const auto st = stats(trials);
+#if EIGENSKILL_WITH_SIM
+  const std::string scenario = a.robot.empty() ? a.cell.scenario : "robot";
+#else
+  const std::string scenario = "robot";
+#endif
+  nlohmann::json j{{"scenario", scenario},
                    {"model", a.model},
                    {"outputs", m.output_columns()},
                    {"units", units},
@@ -185,7 +198,7 @@ void run(const ServoArgs& a) {
                    {"workspace", so.workspace.size() ? to_json(so.workspace) : nlohmann::json(nullptr)}};
   if (!session_error.empty()) j["session_error"] = session_error;  // the trials before it are kept
   for (std::size_t i = 0; i < trials.size(); ++i) {
-    auto t = nlohmann::json::parse(experiments::to_json(trials[i]));
+    auto t = nlohmann::json::parse(to_json(trials[i]));
     if (!a.trace.empty()) t["trace"] = fmt::format("trial_{:03d}", i);
     j["trials"].push_back(t);
   }
@@ -223,7 +236,9 @@ void run(const ServoArgs& a) {
 void register_servo(CLI::App* s) {
   auto a = std::make_shared<ServoArgs>();
   s->add_option("--model", a->model, "model file")->required();
+#if EIGENSKILL_WITH_SIM
   a->cell.add_to(s, true);
+#endif
   s->add_option("--robot", a->robot,
                 "run the loop around your robot: the program CMD speaks the line protocol of docs/robot-adapter.md "
                 "(sense → image paths [+ values], move → done); e.g. --robot 'python3 my_adapter.py'");

@@ -16,21 +16,7 @@ json vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data
 json curve(const CurveError& e) { return {{"rms", e.rms}, {"max", e.max}}; }
 json nan_is_null(double v) { return std::isnan(v) ? json(nullptr) : json(v); }
 
-json trial(const TrialSummary& t) {
-  json j{{"start", vec(t.start)},
-         {"stop", to_string(t.servo.reason)},
-         {"outcome", t.outcome},
-         {"steps", t.servo.steps},
-         {"success", t.success},
-         {"false_stop", t.false_stop},
-         {"true_error", t.servo.true_error.size() ? vec(t.servo.true_error) : json(nullptr)}};
-  if (t.contact_force > 0) j["contact_force"] = t.contact_force;
-  if (!t.reason.empty()) j["reason"] = t.reason;
-  if (t.clamped_steps()) j["clamped_steps"] = t.clamped_steps();
-  if (t.servo.reason == StopReason::dry_run && !t.servo.trace.empty()) j["would_move"] = vec(t.servo.trace.back().move);
-  if (!t.servo.trace.empty() && t.servo.trace.back().confirmed) j["confirmed"] = *t.servo.trace.back().confirmed;
-  return j;
-}
+json trial(const TrialSummary& t) { return json::parse(eigenskill::to_json(t)); }
 
 json group(const std::vector<TrialSummary>& trials) {
   const TrialStats st = stats(trials);
@@ -190,8 +176,6 @@ std::string to_json(const Table1Summary& s) { return util::json_text(table1_json
 std::string to_json(const GraspSummary& s) { return util::json_text(grasp_json(s), 2); }
 std::string to_json(const NoveltySummary& s) { return util::json_text(novelty_json(s), 2); }
 std::string to_json(const DofSummary& s) { return util::json_text(dof_json(s), 2); }
-std::string to_json(const TrialSummary& t) { return util::json_text(trial(t), 2); }
-
 void write(const Fig3Summary& s, const std::string& folder) {
   save(fig3_json(s), folder, "fig3.json");
   std::ofstream csv(fs::path(folder) / "fig3.csv");

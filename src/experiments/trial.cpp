@@ -1,49 +1,17 @@
-// One closed-loop trial in a simulated scenario: the servo loop stops on what the robot observes
-// (§3.3); the simulator's true pose error only scores the stop.
-#include <algorithm>
-
+// One closed-loop trial in a simulated scenario: the scenario's set-up (the start pose; the hole's
+// contact by force, §5.4), then eigenskill::run_trial scored with the simulator's true pose error.
 #include "eigenskill/experiments.hpp"
 
 namespace eigenskill::experiments {
 
 TrialSummary run_trial(const SkillModel& model, sim::ScenarioCell& cell, const Eigen::VectorXd& start,
                        const TrialOptions& o) {
-  TrialSummary t;
-  t.start = start;
   cell.set_displacement(start);
-  if (cell.scenario() == sim::Scenario::hole) t.contact_force = cell.establish_contact();  // §5.4 force control first
-  ServoOptions so = o.servo;
-  so.keep_frames = !o.trace.empty();
-  t.servo = run_servo(model, cell, so, &cell);
-  t.false_stop = t.servo.false_stop(so.tolerance);
-  t.success = t.servo.converged() && t.servo.truly_within(so.tolerance);
-  t.outcome = t.false_stop ? "false_stop" : to_string(t.servo.reason);
-  if (t.servo.reason == StopReason::bad_input && !t.servo.trace.empty()) t.reason = to_string(t.servo.trace.back().pattern);
-  if (!o.trace.empty()) write_trace(t.servo, model.output_columns(), o.trace);
+  const double force = cell.scenario() == sim::Scenario::hole ? cell.establish_contact() : 0;
+  TrialSummary t = eigenskill::run_trial(model, cell, o, &cell);
+  t.start = start;
+  t.contact_force = force;
   return t;
-}
-
-Eigen::VectorXd random_start(const Eigen::VectorXd& range, const Eigen::VectorXd& tol, std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> u(-1, 1);
-  Eigen::VectorXd d(range.size());
-  do {
-    for (Eigen::Index i = 0; i < d.size(); ++i) d[i] = range[i] * u(rng);
-  } while ((d.cwiseAbs().array() <= tol.array()).all());
-  return d;
-}
-
-TrialStats stats(const std::vector<TrialSummary>& trials) {
-  TrialStats s;
-  double steps = 0;
-  for (const auto& t : trials) {
-    ++s.trials;
-    s.converged += t.servo.converged();
-    s.false_stops += t.false_stop;
-    s.refused += t.servo.reason == StopReason::unfamiliar;
-    if (t.success) ++s.successes, steps += t.servo.steps;
-  }
-  if (s.successes) s.mean_steps = steps / s.successes;
-  return s;
 }
 
 }  // namespace eigenskill::experiments

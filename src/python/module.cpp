@@ -16,7 +16,9 @@
 
 #include "eigenskill/robot_program.hpp"
 #include "eigenskill/servo.hpp"
+#if EIGENSKILL_WITH_SIM
 #include "eigenskill/sim.hpp"
+#endif
 #include "eigenskill/skill.hpp"
 
 namespace py = pybind11;
@@ -346,6 +348,7 @@ py::dict summary_dict(const SkillModel& m) {
   return d;
 }
 
+#if EIGENSKILL_WITH_SIM
 // The simulated cell behind a Python Cell, checked to exist: Cell.__new__(Cell) without __init__
 // makes an instance whose C++ object was never built.
 sim::ScenarioCell& cell_of(py::handle self) {
@@ -355,6 +358,7 @@ sim::ScenarioCell& cell_of(py::handle self) {
     throw Error("this Cell was never made: use eigenskill.Cell(scenario, ...)");
   return self.cast<sim::ScenarioCell&>();
 }
+#endif
 
 // A robot program behind a Python RobotProgram, checked to exist as Cell is (cell_of).
 RobotProgram& program_of(py::handle self) {
@@ -619,6 +623,7 @@ PYBIND11_MODULE(_eigenskill, mod) {
         return to_numpy(f.images[0]);
       });
 
+#if EIGENSKILL_WITH_SIM
   py::class_<sim::ScenarioCell>(mod, "Cell", "The simulated robot cell (MuJoCo, offscreen): scenario 'grasp' (§4) or 'hole' (§5).")
       .def(py::init([](const std::string& scenario, const std::string& scene, const std::string& camera, const std::string& body,
                        double noise, double light_jitter, double actuation_noise, double screw_turn, bool rgb, std::uint64_t seed,
@@ -668,6 +673,8 @@ PYBIND11_MODULE(_eigenskill, mod) {
           py::arg("range_scale") = 1.0, py::arg("with_ft") = true, py::arg("seed") = 1, py::arg("overwrite") = false,
           py::arg("design") = "auto", py::arg("resume") = false,
           "record a dataset by systematic perturbation around the goal (§4.2); returns the number of frames");
+#endif
+  mod.attr("has_sim") = bool(EIGENSKILL_WITH_SIM);  // False: built with -DEIGENSKILL_SIM=OFF, no eigenskill.Cell
 
   py::class_<RobotProgram>(mod, "RobotProgram",
                            "a robot behind the line protocol of docs/robot-adapter.md: the program is started through "
@@ -744,11 +751,13 @@ PYBIND11_MODULE(_eigenskill, mod) {
          double stop_fraction, bool confirm, bool keep_frames) {
               ServoOptions o;
         o.max_steps = max_steps, o.gain = gain, o.stop_fraction = stop_fraction, o.confirm = confirm, o.keep_frames = keep_frames;
+#if EIGENSKILL_WITH_SIM
         if (py::isinstance<sim::ScenarioCell>(cell)) {
           auto& c = cell_of(cell);
           o.tolerance = tolerance.value_or(c.spec().tolerance);
           return servo_dict(run_servo(m, c, o, &c));
         }
+#endif
         if (py::isinstance<RobotProgram>(cell)) {  // a program of the line protocol: its frames checked against m
           auto& r = program_of(cell);
           if (!tolerance) throw OptionError("tolerance", "give the tolerance per output for a robot");

@@ -12,6 +12,8 @@ import pytest
 
 import eigenskill as es
 
+needs_sim = pytest.mark.skipif(not es.has_sim, reason="built with -DEIGENSKILL_SIM=OFF: no simulated cell")
+
 BUILD = os.environ["EIGENSKILL_BUILD"]
 E = os.path.join(BUILD, "eigenskill")
 STUB = os.path.join(os.path.dirname(es.__file__), "__init__.pyi")
@@ -184,6 +186,7 @@ def test_the_stub_lists_every_option_with_the_commands_default():
         assert stub[o["name"]] in want, (o["name"], stub[o["name"]], o["default"])
 
 
+@needs_sim
 def test_a_python_robot_loop_around_the_simulated_cell_converges(tmp_path):
     cell = es.Cell("grasp")
     cell.collect(str(tmp_path / "d"), grid=[5, 5, 5], range_scale=0.3)  # ±4.5 mm, ±6°
@@ -226,6 +229,7 @@ def test_a_python_robot_loop_around_the_simulated_cell_converges(tmp_path):
     assert r["converged"] and robot.moves == r["steps"] and r["true_error"] is not None
 
 
+@needs_sim
 def test_the_cell_takes_more_axes_and_ranges():
     cell = es.Cell("grasp", dof=["x", "y", "z", "theta"], range=[10, 10, 10, 15])
     assert cell.spec["outputs"] == ["dx", "dy", "dz", "dth"] and cell.spec["units"] == ["mm", "mm", "mm", "deg"]

@@ -70,9 +70,10 @@ def test_a_model_is_made_only_by_fit_or_load():
                 pass
             else:
                 raise AssertionError(f"{cls.__name__}.__new__ made an empty object")
-        c = es.Cell.__new__(es.Cell)  # never initialised: every use refuses
-        for use in (c.sense, lambda: c.move(np.zeros(3)), c.pose_error, lambda: c.spec, lambda: es.run_servo(m, c)):
-            refused(use, "never made")
+        if es.has_sim:
+            c = es.Cell.__new__(es.Cell)  # never initialised: every use refuses
+            for use in (c.sense, lambda: c.move(np.zeros(3)), c.pose_error, lambda: c.spec, lambda: es.run_servo(m, c)):
+                refused(use, "never made")
         assert m.eigenspace.components >= 3 and m.controller.rules > 0 and m.predict(frame(0, 0)).status
     """)
 
