@@ -60,7 +60,7 @@ TEST(Basis, ClosedFormLowOrders) {
 }
 
 TEST(Basis, MatchesScipyBSpline) {
-  const auto dir = temp_dir("bspline_ref");
+  const TempDir dir("bspline_ref");
   const std::vector<KnotVector> cases = {KnotVector(3, {0, 0, 0, 0.1, 0.25, 0.25, 0.7, 1, 1, 1}),
                                          KnotVector(4, {-2, -2, -2, -2, -1, 0.5, 3, 3, 3, 3}),
                                          KnotVector::uniform(3, 11, 0, 1), KnotVector(5, {0, 0, 0, 0, 0, 1, 1, 1, 1, 1})};
@@ -81,7 +81,6 @@ TEST(Basis, MatchesScipyBSpline) {
       for (int j = 0; j < k.count(); ++j) EXPECT_NEAR(all[static_cast<std::size_t>(j)], ref(i, j), 1e-12) << c << " " << i << " " << j;
     }
   }
-  std::filesystem::remove_all(dir);
 }
 
 TEST(Basis, DerivativesMatchFiniteDifferences) {
@@ -146,14 +145,20 @@ TEST(Controller, ReproducesAnyFunctionInItsSplineSpace) {
 
 TEST(Controller, EvaluateIsTheExplicitTensorProductSum) {
   // Each evaluation path: mixed orders with the last input's generic taps, order 3 last (the
-  // unrolled taps), and eight order-3 inputs — 3^7 combinations of the leading terms, more than the
-  // table holds, so the odometer. firing() must list the same rules and strengths.
+  // unrolled taps), eight order-3 inputs — 3^7 combinations of the leading terms, more than the
+  // table holds, so the odometer — and trailing inputs whose every basis function fires (count ==
+  // order), weighted as one contiguous run by a kernel: short (4), long (24, 27), and every input
+  // full. firing() must list the same rules and strengths.
   std::mt19937_64 rng(8);
   std::uniform_real_distribution<double> u(-1, 2);
   const std::vector<std::vector<std::pair<int, int>>> grids = {  // (order, count) per input
       {{3, 5}, {3, 4}, {2, 3}, {4, 6}},
       {{2, 4}, {4, 5}, {3, 3}, {3, 5}},
-      {{3, 4}, {3, 3}, {3, 3}, {3, 4}, {3, 3}, {3, 3}, {3, 3}, {3, 4}}};
+      {{3, 4}, {3, 3}, {3, 3}, {3, 4}, {3, 3}, {3, 3}, {3, 3}, {3, 4}},
+      {{3, 5}, {2, 4}, {2, 2}},
+      {{2, 3}, {3, 4}, {2, 2}, {4, 4}},
+      {{3, 5}, {3, 4}, {3, 4}, {3, 3}, {3, 3}, {3, 3}},
+      {{3, 3}, {2, 2}, {3, 3}, {3, 3}}};
   for (const auto& g : grids) {
     std::vector<KnotVector> knots;
     for (const auto& [order, count] : g) knots.push_back(random_knots(order, count, rng));
@@ -480,17 +485,14 @@ TEST(Controller, InputsOutsideTheKnotRangeAreClampedAndReported) {
   const double nan_in[2] = {NAN, 0};
   c.evaluate(nan_in, y_out);
   EXPECT_TRUE(std::isnan(y_out[0]));
-  EXPECT_THROW(c.evaluate(Eigen::VectorXd::Zero(3)), Error);
+  expect_error<Error>([&] { c.evaluate(Eigen::VectorXd::Zero(3)); }, "an input of 3 values, the controller takes 2");
 }
 
 TEST(Controller, OverCapGridsAndBadTrainingDataAreRefused) {
   std::vector<KnotVector> big(8, KnotVector::uniform(3, 11, 0, 1));
-  try {
-    BsplineController c(big, 3);
-    FAIL();
-  } catch (const OptionError& e) {
-    EXPECT_NE(std::string(e.what()).find("cap"), std::string::npos) << e.what();
-  }
+  expect_error<OptionError>([&] { BsplineController c(big, 3); },
+                            "SkillOptions.basis: the grid 11x11x11x11x11x11x11x11 with 3 outputs needs 4906 MiB of control "
+                            "vertices, over the cap of 1024 MiB; use fewer basis functions");
   // the paper's largest grid, 11×5×7×7×5×5×3×3 = 606,375 rules, fits in the default cap
   std::vector<KnotVector> paper;
   for (int n : {11, 5, 7, 7, 5, 5, 3, 3}) paper.push_back(KnotVector::uniform(3, n, 0, 1));
@@ -502,10 +504,10 @@ TEST(Controller, OverCapGridsAndBadTrainingDataAreRefused) {
   Eigen::MatrixXd P(3, 1), Y(2, 1);
   P.setZero();
   Y.setZero();
-  EXPECT_THROW(train(small, P, Y, {}), Error);
+  expect_error<Error>([&] { train(small, P, Y, {}); }, "train: 3 input rows but 2 output rows");
   Eigen::MatrixXd Yn(3, 1);
   Yn << 0, NAN, 1;
-  EXPECT_THROW(train(small, P, Yn, {}), Error);
+  expect_error<Error>([&] { train(small, P, Yn, {}); }, "train: the samples contain NaN or Inf");
   TrainingOptions bad;
   bad.method = FitMethod::gd;
   bad.rate = 2.5;

@@ -124,7 +124,7 @@ class Recorder final : public Cell {
 }  // namespace
 
 TEST(Collect, LabelsAreTheMovesBackAndTheRobotEndsAtTheGoal) {
-  const auto dir = temp_dir("collect_lib");
+  const TempDir dir("collect_lib");
   CollectPlan plan;
   plan.outputs = {"dx", "dy"};
   plan.units = {"mm", "mm"};
@@ -147,10 +147,13 @@ TEST(Collect, LabelsAreTheMovesBackAndTheRobotEndsAtTheGoal) {
   }
   EXPECT_EQ(d.unit("dx"), "mm");
   // a frame that cannot be taken: the robot is moved back, the frames before it are kept, resume goes on
-  const auto dir2 = temp_dir("collect_lib_fail");
+  const TempDir dir2("collect_lib_fail");
   Recorder broken;
   broken.fail_sense_at = 4;  // the goal frame and three poses, then the camera goes
-  EXPECT_THROW(collect(broken, plan, dir2.string()), Error);
+  // collect's own Error (the cell's, with where it stopped and what it did): no subclass to name
+  expect_error<Error>([&] { collect(broken, plan, dir2.string()); },
+                      "camera unplugged — at frame 3 of 6; 3 frames are on disk (continue with --resume). "
+                      "The robot was moved back to the goal");
   EXPECT_TRUE(broken.at.isZero(1e-12));
   EXPECT_EQ(Dataset::open(dir2.string()).size(), 3u);
   plan.resume = true;
@@ -160,8 +163,6 @@ TEST(Collect, LabelsAreTheMovesBackAndTheRobotEndsAtTheGoal) {
   EXPECT_EQ(resumed.taken, 3u);
   std::ifstream a(dir / "labels.csv"), b(dir2 / "labels.csv");
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {}));
-  std::filesystem::remove_all(dir);
-  std::filesystem::remove_all(dir2);
 }
 
 TEST(Collect, CheckFramesFollowTheDesignAtSobolPosesAndResume) {
@@ -193,7 +194,7 @@ TEST(Collect, CheckFramesFollowTheDesignAtSobolPosesAndResume) {
   grid.check_frames = -2;
   EXPECT_TRUE(grid.check(2).has_value());
 
-  const auto dir = temp_dir("collect_check");
+  const TempDir dir("collect_check");
   CollectPlan plan;
   plan.outputs = {"dx", "dy"};
   plan.units = {"mm", "mm"};
@@ -225,10 +226,12 @@ TEST(Collect, CheckFramesFollowTheDesignAtSobolPosesAndResume) {
   }
   EXPECT_EQ(c.default_outputs(), d.default_outputs());
   // a camera that fails in the check part: the design's frames stay, resume finishes the check set
-  const auto dir2 = temp_dir("collect_check_fail");
+  const TempDir dir2("collect_check_fail");
   Recorder broken;
   broken.fail_sense_at = 10;  // the goal, six poses, the return; the check goal, one pose; then the camera goes
-  EXPECT_THROW(collect(broken, plan, dir2.string()), Error);
+  expect_error<Error>([&] { collect(broken, plan, dir2.string()); },
+                      "the check frames (" + (dir2 / "check").string() +
+                          "), after the 6 frames of the design: camera unplugged — at frame 1 of 5; 1 frames are on disk");
   EXPECT_TRUE(broken.at.isZero(1e-12));
   EXPECT_EQ(Dataset::open((dir2 / "check").string()).size(), 1u);
   plan.resume = true;
@@ -240,6 +243,4 @@ TEST(Collect, CheckFramesFollowTheDesignAtSobolPosesAndResume) {
     std::ifstream a(dir / f), b(dir2 / f);
     EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {})) << f;
   }
-  std::filesystem::remove_all(dir);
-  std::filesystem::remove_all(dir2);
 }

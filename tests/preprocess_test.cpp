@@ -35,7 +35,7 @@ TEST(Preprocess, AllZeroAndNonFiniteAreErrorsNotNaN) {
   Frame zero{{Image8(8, 6, 1, 0)}, {}};
   std::vector<float> out(static_cast<std::size_t>(p.dim()));
   EXPECT_EQ(p.apply(zero, out), PatternStatus::no_energy);
-  EXPECT_THROW(p.apply(zero), Error);
+  expect_error<Error>([&] { p.apply(zero); }, "pattern has no energy (all-zero image)");
   Frame wrong{{Image8(9, 6, 1, 10)}, {}};
   EXPECT_EQ(p.apply(wrong, out), PatternStatus::wrong_size);
   EXPECT_EQ(p.apply(Frame{{Image8(8, 6, 3, 10)}, {}}, out), PatternStatus::wrong_channels);  // same size, RGB
