@@ -307,12 +307,10 @@ TEST(NoveltyCalibration, MaxFlopsBoundsTheSearch) {
   const Images set(163);
   SkillOptions o = small_options(5);
   o.training.max_flops = 1e3;  // below even building the trees: refused before any work
-  try {
-    SkillModel::fit(set.data, o);
-    ADD_FAILURE() << "a calibration over the cap ran";
-  } catch (const OptionError& e) {
-    EXPECT_EQ(e.field(), "TrainingOptions.max_flops");
-    const std::string what = e.what();
+  // an OptionError's message is its field(), ": " and the reason
+  std::string what = expect_error<OptionError>([&] { SkillModel::fit(set.data, o); }, "TrainingOptions.max_flops: ");
+  if (!what.empty()) {
+    EXPECT_EQ(what.rfind("TrainingOptions.max_flops: ", 0), 0u) << what;
     EXPECT_NE(what.find("163 frames"), std::string::npos) << what;
     EXPECT_NE(what.find("would take at least"), std::string::npos) << what;
     EXPECT_NE(what.find("novelty components"), std::string::npos) << what;
@@ -325,12 +323,9 @@ TEST(NoveltyCalibration, MaxFlopsBoundsTheSearch) {
     least += NearestTree::least_evaluations(163 - held_out, held_out);
   }
   o.training.max_flops = 1.5 * 3 * 12 * least;  // 3 operations per coordinate, 12 coordinates
-  try {
-    SkillModel::fit(set.data, o);
-    ADD_FAILURE() << "a calibration over the cap ran to its end";
-  } catch (const OptionError& e) {
-    EXPECT_EQ(e.field(), "TrainingOptions.max_flops");
-    const std::string what = e.what();
+  what = expect_error<OptionError>([&] { SkillModel::fit(set.data, o); }, "TrainingOptions.max_flops: ");
+  if (!what.empty()) {
+    EXPECT_EQ(what.rfind("TrainingOptions.max_flops: ", 0), 0u) << what;
     EXPECT_NE(what.find("163 frames"), std::string::npos) << what;
     EXPECT_NE(what.find("passed"), std::string::npos) << what;
   }

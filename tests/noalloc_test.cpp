@@ -24,7 +24,7 @@ using namespace eigenskill;
 using namespace testing_helpers;
 
 TEST(NoAlloc, PredictAllocatesNothing) {
-  const auto dir = temp_dir("noalloc");
+  const TempDir dir("noalloc");
   DatasetWriter w(dir.string(), {"image"}, {"dx", "dy", "fz"}, {"dx", "dy"});
   for (int i = 0; i < 60; ++i) {
     const double x = (i % 8) / 3.5 - 1, y = (i / 8) / 3.5 - 1;
@@ -48,6 +48,5 @@ TEST(NoAlloc, PredictAllocatesNothing) {
     EXPECT_EQ(g_allocations.load(), 0) << to_string(kind);
     EXPECT_EQ(p.status, PredictStatus::ok);
   }
-  std::filesystem::remove_all(dir);
 }
 #endif

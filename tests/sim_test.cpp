@@ -64,7 +64,7 @@ TEST(Sim, HoleRoiIsFoundAroundTheHole) {
 }
 
 TEST(Sim, LabelsAgreeWithTheCommandedPoses) {
-  const auto dir = temp_dir("sim_collect");
+  const TempDir dir("sim_collect");
   ScenarioCell cell(Scenario::grasp, {});
   CollectOptions c;
   c.grid = {2, 3, 2};
@@ -83,7 +83,6 @@ TEST(Sim, LabelsAgreeWithTheCommandedPoses) {
   cell.set_displacement(-y.row(4).transpose());
   EXPECT_EQ(d.load_frame(4, {}).images[0].pixels, cell.sense().images[0].pixels);
   EXPECT_NEAR(d.numeric({"fz"})(0, 0), 0.12 * 9.81, 1e-3);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(Sim, BadScenesAndOptionsAreRefused) {
@@ -167,7 +166,7 @@ TEST(Sim, DepthShowsAsThePartsScale) {
 // The loop stops on what the robot observes — the predicted correction inside the tolerance,
 // confirmed by the force check — and the simulator's true error scores every stop.
 TEST(Sim, ObservableStopOnTheHoleCellAgreesWithTheTruth) {
-  const auto dir = temp_dir("sim_servo");
+  const TempDir dir("sim_servo");
   ScenarioCell cell(Scenario::hole, {});
   CollectOptions c;
   c.grid = {14, 14};
@@ -198,5 +197,4 @@ TEST(Sim, ObservableStopOnTheHoleCellAgreesWithTheTruth) {
   }
   EXPECT_GE(ok, 5);
   EXPECT_EQ(false_stops, 0);
-  std::filesystem::remove_all(dir);
 }

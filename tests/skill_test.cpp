@@ -6,6 +6,8 @@
 #include <fstream>
 #include <limits>
 #include <numeric>
+#include <source_location>
+#include <string_view>
 
 #include "../src/skill/novelty.hpp"
 #include "eigenskill/servo.hpp"
@@ -37,13 +39,13 @@ void make_dataset(const std::filesystem::path& dir, int n, std::uint64_t seed, b
 
 struct Fixture : ::testing::Test {
   static void SetUpTestSuite() {
-    dir = new std::filesystem::path(temp_dir("skill"));
+    dir = new TempDir("skill");
     make_dataset(*dir / "train", 343, 1, true);
     make_dataset(*dir / "test", 60, 2, false);
   }
   static void TearDownTestSuite() {
-    std::filesystem::remove_all(*dir);
     delete dir;
+    dir = nullptr;
   }
   static SkillOptions options(ControllerKind kind, int n = 3) {
     SkillOptions o;
@@ -52,9 +54,9 @@ struct Fixture : ::testing::Test {
     o.basis = {7, 7, 7, 5, 5};
     return o;
   }
-  static std::filesystem::path* dir;
+  static TempDir* dir;
 };
-std::filesystem::path* Fixture::dir = nullptr;
+TempDir* Fixture::dir = nullptr;
 }  // namespace
 
 TEST_F(Fixture, BsplineBeatsKnnAndLinearOnHeldOutData) {
@@ -164,53 +166,55 @@ TEST_F(Fixture, UnfamiliarAndBadPatternsAreFlagged) {
 TEST_F(Fixture, CorruptModelFilesAreRefusedWithAReason) {
   const Dataset train = Dataset::open((*dir / "train").string());
   const auto bytes = serialise(SkillModel::fit(train, options(ControllerKind::linear)));
-  auto message = [&](std::vector<std::uint8_t> b) {
-    try {
-      deserialise(b, "m.esk");
-    } catch (const ModelFileError& e) {
-      return std::string(e.what());
+  // b must be refused with a ModelFileError that names the file ("m.esk") and says why
+  auto refused = [](const std::vector<std::uint8_t>& b, std::string_view why,
+                    std::source_location at = std::source_location::current()) {
+    const std::string m = expect_error<ModelFileError>([&] { deserialise(b, "m.esk"); }, why, at);
+    if (!m.empty()) {
+      EXPECT_NE(m.find("m.esk"), std::string::npos) << "line " << at.line() << ": " << m;
     }
-    return std::string();
   };
-  EXPECT_EQ(message(bytes), "");
+  EXPECT_NO_THROW(deserialise(bytes, "m.esk"));
   auto wrong_magic = bytes;
   wrong_magic[0] = 'X';
-  EXPECT_NE(message(wrong_magic).find("magic"), std::string::npos);
+  refused(wrong_magic, "not an eigenskill model (wrong magic)");
   auto newer = bytes;
   newer[8] = 9;
-  EXPECT_NE(message(newer).find("newer"), std::string::npos);
+  refused(newer, "format version 9 is newer than this eigenskill reads (4); upgrade eigenskill");
   auto truncated = bytes;
   truncated.resize(bytes.size() / 2);
-  EXPECT_NE(message(truncated).find("m.esk"), std::string::npos);
-  EXPECT_NE(message(std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + 10)).find("truncated"), std::string::npos);
+  refused(truncated, "checksum mismatch: the file is corrupt or truncated");
+  refused(std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + 10), "truncated (10 bytes)");
   for (std::size_t at : {std::size_t{40}, bytes.size() / 2, bytes.size() - 10}) {
+    SCOPED_TRACE("bit flipped at " + std::to_string(at));
     auto flipped = bytes;
     flipped[at] ^= 0x10;
-    EXPECT_NE(message(flipped).find("checksum"), std::string::npos) << at;
+    refused(flipped, "checksum mismatch");
   }
-  EXPECT_THROW(SkillModel::load((*dir / "absent.esk").string()), ModelFileError);
+  expect_error<ModelFileError>([&] { SkillModel::load((*dir / "absent.esk").string()); }, "absent.esk': cannot open");
 }
 
 TEST_F(Fixture, BadTrainingRequestsAreRefused) {
   const Dataset train = Dataset::open((*dir / "train").string());
   SkillOptions o = options(ControllerKind::bspline);
   o.outputs = {"dx", "nope"};
-  EXPECT_THROW(SkillModel::fit(train, o), DatasetError);
+  expect_error<DatasetError>([&] { SkillModel::fit(train, o); }, "no numeric column 'nope' (numeric columns: dx,dy,dth)");
   o = options(ControllerKind::bspline);
   o.basis = {7, 7};
-  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
+  expect_error<OptionError>([&] { SkillModel::fit(train, o); }, "SkillOptions.basis: 2 counts for 3 controller inputs");
   o = options(ControllerKind::bspline, 0);
-  EXPECT_THROW(SkillModel::fit(train, o), OptionError);  // images need PCA
+  expect_error<OptionError>([&] { SkillModel::fit(train, o); },  // images need PCA
+                            "EigenspaceOptions.components: 0 (no PCA) works on numeric inputs only, but the dataset has images");
   o = options(ControllerKind::bspline, 9);
-  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
+  expect_error<OptionError>([&] { SkillModel::fit(train, o); }, "EigenspaceOptions.components: must be auto (-1) or in 0..8");
   o = options(ControllerKind::bspline);
   o.inputs = {"dx"};
   o.outputs = {"dx"};
-  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
+  expect_error<OptionError>([&] { SkillModel::fit(train, o); }, "SkillOptions.outputs: column 'dx' is both an input and an output");
 }
 
 TEST(SkillNumeric, PlainCsvWithoutPca) {
-  const auto dir = temp_dir("skill_csv");
+  const TempDir dir("skill_csv");
   {
     std::ofstream f(dir / "f.csv");
     f << "x1,x2,y\n";
@@ -229,7 +233,6 @@ TEST(SkillNumeric, PlainCsvWithoutPca) {
   m.save((dir / "m.esk").string());
   const SkillModel l = SkillModel::load((dir / "m.esk").string());
   EXPECT_EQ(l.evaluate(d).rms[0], r.rms[0]);
-  std::filesystem::remove_all(dir);
 }
 
 // §6 local scenarios that narrow some outputs only (scenario_outputs): the fine model takes the
@@ -238,7 +241,7 @@ TEST(SkillNumeric, PlainCsvWithoutPca) {
 // whole-range model is fitted on the frames outside the fine range, and its answers hold dz (0):
 // dz is the fine model's to answer.
 TEST(SkillNumeric, ScenarioOutputsNarrowOnlyTheNamedOutputs) {
-  const auto dir = temp_dir("skill_scenario_outputs");
+  const TempDir dir("skill_scenario_outputs");
   {
     std::ofstream f(dir / "f.csv");
     f << "x,z,dx,dz\n";
@@ -290,13 +293,7 @@ TEST(SkillNumeric, ScenarioOutputsNarrowOnlyTheNamedOutputs) {
   EXPECT_EQ(r.scenario, 0);
   EXPECT_EQ(both.fit_summary().frames, 81u + 205u) << "scenarios that narrow every output: the whole-range model takes all";
   o.scenario_outputs = {"dq"};
-  try {
-    SkillModel::fit(d, o);
-    ADD_FAILURE() << "an unknown output was accepted";
-  } catch (const OptionError& e) {
-    EXPECT_NE(std::string(e.what()).find("'dq' is not one of the outputs (dx, dz)"), std::string::npos) << e.what();
-  }
-  std::filesystem::remove_all(dir);
+  expect_error<OptionError>([&] { SkillModel::fit(d, o); }, "'dq' is not one of the outputs (dx, dz)");
 }
 
 namespace {
@@ -319,7 +316,7 @@ void write_smooth_csv(const std::filesystem::path& file, int n, double noise, st
 // numeric 7×7 fit comes within 10% of the best test RMS any smoothness gives on that grid
 // (found by a scan of 14 values on the exact test set); with the known domain too.
 TEST(SkillNumeric, DefaultSmoothnessIsNearTheBestForTheGrid) {
-  const auto dir = temp_dir("skill_gcv");
+  const TempDir dir("skill_gcv");
   write_smooth_csv(dir / "train.csv", 400, 0.05, 3);
   write_smooth_csv(dir / "test.csv", 4000, 0, 4);
   const Dataset train = Dataset::open((dir / "train.csv").string()), test = Dataset::open((dir / "test.csv").string());
@@ -337,13 +334,12 @@ TEST(SkillNumeric, DefaultSmoothnessIsNearTheBestForTheGrid) {
     EXPECT_LT(by_default, 1.10 * best) << (domain ? "with" : "without") << " the domain";
     EXPECT_GT(by_default, 0.999 * best);  // the scan picked on the test set itself: the default cannot be clearly better
   }
-  std::filesystem::remove_all(dir);
 }
 
 // --domain: the knots span exactly the given range; training values outside it and unknown
 // inputs are refused by name.
 TEST(SkillNumeric, KnownDomainSetsTheKnotRange) {
-  const auto dir = temp_dir("skill_domain");
+  const TempDir dir("skill_domain");
   write_smooth_csv(dir / "train.csv", 200, 0.0, 5);
   const Dataset d = Dataset::open((dir / "train.csv").string());
   SkillOptions o;
@@ -358,20 +354,16 @@ TEST(SkillNumeric, KnownDomainSetsTheKnotRange) {
   EXPECT_LT(b.knots()[0].knots().front(), 0.0);  // x1: the data range widened by the margin
   EXPECT_GT(b.knots()[0].knots().front(), -0.06);
   o.domain = {{"x2", 0.2, 1}};  // the data reach below 0.2
-  EXPECT_THROW(SkillModel::fit(d, o), OptionError);
+  const std::string outside =
+      expect_error<OptionError>([&] { SkillModel::fit(d, o); }, "SkillOptions.domain: input 'x2' has training values in ");
+  EXPECT_NE(outside.find("outside its domain 0.2:1"), std::string::npos) << outside;
   o.domain = {{"x3", 0, 1}};
-  try {
-    SkillModel::fit(d, o);
-    ADD_FAILURE() << "an unknown input was accepted";
-  } catch (const OptionError& e) {
-    EXPECT_NE(std::string(e.what()).find("x1,x2"), std::string::npos) << e.what();
-  }
+  expect_error<OptionError>([&] { SkillModel::fit(d, o); }, "SkillOptions.domain: 'x3' is not a controller input (x1,x2)");
   o.domain = {{"x1", 1, 0}};
   EXPECT_TRUE(o.check().has_value());
-  EXPECT_THROW(set_skill_option(o, "domain", "x1=0"), OptionError);
+  expect_error<OptionError>([&] { set_skill_option(o, "domain", "x1=0"); }, "domain: 'x1=0' is not NAME=LO:HI");
   set_skill_option(o, "domain", "x1=0:1,x2=-1:2");
   EXPECT_EQ(get_skill_option(o, "domain"), "x1=0:1,x2=-1:2");
-  std::filesystem::remove_all(dir);
 }
 
 // --auto: every candidate is tried and scored by its own k-fold validation error; the one kept
@@ -402,7 +394,8 @@ TEST_F(Fixture, AutoSelectKeepsTheCandidateWithTheLeastValidationError) {
   const SkillModel p = SkillModel::fit(train, plain);
   EXPECT_EQ(p.fit_summary().validation_rms, m.fit_summary().validation_rms);
   o.controller = ControllerKind::knn;
-  EXPECT_THROW(SkillModel::fit(train, o), OptionError);
+  expect_error<OptionError>([&] { SkillModel::fit(train, o); },
+                            "SkillOptions.auto_select: chooses the B-spline's eigenvectors and basis; use it with --controller bspline");
 }
 
 namespace {
@@ -466,7 +459,7 @@ TEST_F(Fixture, ServoLoopStopsOnThePredictedCorrection) {
   ServoOptions bad = so;
   bad.tolerance = Eigen::VectorXd::Constant(2, 0.1);
   TextureCell cell(Eigen::Vector3d::Zero());
-  EXPECT_THROW(run_servo(m, cell, bad), OptionError);
+  expect_error<OptionError>([&] { run_servo(m, cell, bad); }, "ServoOptions.tolerance: 2 values for a model with 3 outputs");
 }
 
 TEST_F(Fixture, ServoLoopNeverMovesOnARefusedFrame) {
@@ -551,7 +544,7 @@ TEST_F(Fixture, NoveltyTestsAreCalibratedOnHeldOutFrames) {
 // Calibrated between the samples too, random off-grid poses are accepted at about the stated rate,
 // a checkerboard (another scene) is still refused, and the stated validation error is not 10× low.
 TEST(Novelty, FramesBetweenGridPointsAreAcceptedAtTheStatedRate) {
-  const auto dir = temp_dir("skill_between");
+  const TempDir dir("skill_between");
   auto write = [&](const std::string& name, bool grid) {
     DatasetWriter w((dir / name).string(), {"image"}, {"dx", "dy", "dz"});
     std::mt19937_64 rng(name == "train" ? 1 : 2);
@@ -585,7 +578,6 @@ TEST(Novelty, FramesBetweenGridPointsAreAcceptedAtTheStatedRate) {
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) other.at(x, y) = static_cast<std::uint8_t>(((x / 6 + y / 6) % 2) ? 230 : 20);
   EXPECT_EQ(m.predict(Frame{{other}, {}}, p), PredictStatus::unfamiliar_pattern);
-  std::filesystem::remove_all(dir);
 }
 
 // The cascade of docs/robot-adapter.md on images: a coarse 7×7×5 grid and a fine 5×5×5 one near
@@ -593,7 +585,7 @@ TEST(Novelty, FramesBetweenGridPointsAreAcceptedAtTheStatedRate) {
 // The fine model answers near the goal whatever z is; far from it the coarse model answers and holds
 // dz (0); another scene is refused; the answers survive save and load.
 TEST(SkillImages, APartialCascadeAnswersNearTheGoalAtAnyDepth) {
-  const auto dir = temp_dir("skill_cascade");
+  const TempDir dir("skill_cascade");
   {
     DatasetWriter w((dir / "train").string(), {"image"}, {"dx", "dy", "dz"});
     auto add = [&](double x, double y, double z) { w.add(Frame{{texture(W, H, 4 * x, 4 * y, 0.01 * z)}, {}}, {-x, -y, -z}); };
@@ -627,7 +619,6 @@ TEST(SkillImages, APartialCascadeAnswersNearTheGoalAtAnyDepth) {
       for (int x = 0; x < W; ++x) other.at(x, y) = static_cast<std::uint8_t>(((x / 6 + y / 6) % 2) ? 230 : 20);
     EXPECT_EQ(model->predict(Frame{{other}, {}}, p), PredictStatus::unfamiliar_pattern);
   }
-  std::filesystem::remove_all(dir);
 }
 
 // Between the samples of a grid, closed form: projections equal to the poses (a linear camera) on
@@ -770,7 +761,8 @@ TEST_F(Fixture, Int8ProjectionAgreesWithFloat) {
   SkillOptions g = o;
   g.projection = Projection::fixed;
   g.preprocess.images[0].filter = ImageFilter::gradient;
-  EXPECT_THROW(SkillModel::fit(train, g), OptionError);
+  expect_error<OptionError>([&] { SkillModel::fit(train, g); },
+                            "SkillOptions.projection: fixed point reads the images' bytes as they are: it cannot be used with --filter gradient");
 }
 
 TEST_F(Fixture, StreamingFitMatchesTheInMemoryFit) {
@@ -813,7 +805,7 @@ TEST(SkillThreads, TwoOnlineThreadsPredictTheBitsOfOne) {
     ~Reset() { set_online_threads(1); }
   } reset;
   constexpr int BW = 256, BH = 192;
-  const auto dir = std::filesystem::path(temp_dir("threads"));
+  const TempDir dir("threads");
   {
     DatasetWriter w(dir.string(), {"image"}, {"dx", "dy"});
     for (int i = 0; i < 36; ++i) {
@@ -850,13 +842,12 @@ TEST(SkillThreads, TwoOnlineThreadsPredictTheBitsOfOne) {
       }
     set_online_threads(1);
   }
-  std::filesystem::remove_all(dir);
 }
 
 // Frames of two distinct images span one direction: a controller on 3 components gets 2 of no
 // variance, which the fit summary counts and warns of; frames that vary along 3 or more get none.
 TEST(SkillFit, WarnsOfControllerComponentsWithoutVariance) {
-  const auto dir = std::filesystem::path(temp_dir("flat"));
+  const TempDir dir("flat");
   {
     DatasetWriter w(dir.string(), {"image"}, {"dx"});
     for (int i = 0; i < 30; ++i) w.add(Frame{{texture(64, 48, i % 2 ? 4.0 : -4.0, 0, 0)}, {}}, {i % 2 ? 1.0 : -1.0});
@@ -869,20 +860,18 @@ TEST(SkillFit, WarnsOfControllerComponentsWithoutVariance) {
   const SkillModel flat = SkillModel::fit(Dataset::open(dir.string()), o);
   EXPECT_EQ(flat.fit_summary().flat_components, 2);
   EXPECT_NE(flat.fit_summary().full().find("carry no variance"), std::string::npos);
-  const std::string file = (std::filesystem::path(temp_dir("flat_model")) / "m.eskill").string();
+  const std::string file = (dir / "m.eskill").string();
   flat.save(file);
   EXPECT_EQ(SkillModel::load(file).fit_summary().flat_components, 2);  // counted again at load
-  std::filesystem::remove_all(std::filesystem::path(file).parent_path());
-  std::filesystem::remove_all(dir);
+  const TempDir varied_dir("varied");
   {
-    DatasetWriter w(dir.string(), {"image"}, {"dx"});
+    DatasetWriter w(varied_dir.string(), {"image"}, {"dx"});
     for (int i = 0; i < 30; ++i) w.add(Frame{{texture(64, 48, -4 + 0.3 * i, 2 - 0.1 * i, 0.02 * i)}, {}}, {0.1 * i});
     w.finish();
   }
-  const SkillModel varied = SkillModel::fit(Dataset::open(dir.string()), o);
+  const SkillModel varied = SkillModel::fit(Dataset::open(varied_dir.string()), o);
   EXPECT_EQ(varied.fit_summary().flat_components, 0);
   EXPECT_EQ(varied.fit_summary().full().find("carry no variance"), std::string::npos);
-  std::filesystem::remove_all(dir);
 }
 
 TEST_F(Fixture, AModelCarriesItsResizeAndTakesTheCamerasFrame) {
@@ -1012,5 +1001,6 @@ TEST_F(Fixture, ACheckSetStatesTheFiguresTheModelKeepsOnIt) {
     std::ofstream(*dir / "check" / "labels.csv") << text;
   }
   make_dataset(*dir / "tiny", 5, 4, false);
-  EXPECT_THROW(SkillModel::fit(train, Dataset::open((*dir / "tiny").string()), o), DatasetError);
+  expect_error<DatasetError>([&] { SkillModel::fit(train, Dataset::open((*dir / "tiny").string()), o); },
+                             "tiny: 5 check frames; a check set needs at least 10");
 }
