@@ -23,13 +23,11 @@ struct Reference {
 };
 
 Reference reference(const Eigen::MatrixXd& X, int n, const std::string& name) {
-  const auto dir = temp_dir(name);
+  const TempDir dir(name);
   write_matrix(dir / "X.bin", X);
   run_python("pca_ref.py", (dir / "X.bin").string() + " " + std::to_string(n) + " " + dir.string());
-  Reference r{read_matrix(dir / "sk_vecs.bin"), read_matrix(dir / "sk_vals.bin"), read_matrix(dir / "np_vecs.bin"),
-              read_matrix(dir / "np_vals.bin")};
-  std::filesystem::remove_all(dir);
-  return r;
+  return Reference{read_matrix(dir / "sk_vecs.bin"), read_matrix(dir / "sk_vals.bin"), read_matrix(dir / "np_vecs.bin"),
+                   read_matrix(dir / "np_vals.bin")};
 }
 
 EigenspaceOptions with(Solver s, int n) {
@@ -197,18 +195,100 @@ TEST_P(EverySolver, OrthonormalOnDataOfLowerRankThanTheSpace) {
   check_rank_deficient<float>(GetParam(), 1);
   if (GetParam().name == "gha") {
     const RowMatrixD X = RowMatrixD::Constant(50, 300, 3.0);
-    EXPECT_THROW(EigenspaceD::fit(X, with(Solver::gha, 3)), Error);
+    expect_error<Error>([&] { EigenspaceD::fit(X, with(Solver::gha, 3)); }, "eigenspace: the patterns do not vary (all equal)");
     return;
   }
   check_rank_deficient<double>(GetParam(), 0);
   check_rank_deficient<float>(GetParam(), 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Solvers, EverySolver,
-                         ::testing::Values(SolverCase{"exact", 1e-9, 1e-9}, SolverCase{"jacobi", 1e-8, 1e-9},
-                                           SolverCase{"randomized", 1e-3, 1e-3}, SolverCase{"krylov", 1e-7, 1e-9}, SolverCase{"streaming", 1e-3, 1e-3},
-                                           SolverCase{"gha", 1e-2, 0.02}),
+namespace {
+const std::vector<SolverCase> kSolvers = {SolverCase{"exact", 1e-9, 1e-9},      SolverCase{"jacobi", 1e-8, 1e-9},
+                                          SolverCase{"randomized", 1e-3, 1e-3}, SolverCase{"krylov", 1e-7, 1e-9},
+                                          SolverCase{"streaming", 1e-3, 1e-3},  SolverCase{"gha", 1e-2, 0.02}};
+}  // namespace
+INSTANTIATE_TEST_SUITE_P(Solvers, EverySolver, ::testing::ValuesIn(kSolvers),
                          [](const ::testing::TestParamInfo<SolverCase>& p) { return p.param.name; });
+
+// The battery in both scalars, for every solver: the models run in float (Eigenspace), the
+// battery above in double. Against the double exact eigenspace: orthonormal, descending, the sign
+// convention, the subspace and eigenvalues to the solver's accuracy (or float's, whichever is
+// coarser), and project / reconstruct / residual consistent with one another.
+namespace {
+template <typename T>
+BasicEigenspace<T> fit_as(const std::string& solver, const typename BasicEigenspace<T>::RowMatrix& X, int n) {
+  if (solver == "streaming") {
+    MatrixStream<T> stream(X);
+    return BasicEigenspace<T>::fit_stream(stream, with(Solver::automatic, n), 37);
+  }
+  return BasicEigenspace<T>::fit(X, with(solver_from_string(solver), n));
+}
+template <typename T>
+class EveryScalar : public ::testing::Test {};
+using Scalars = ::testing::Types<double, float>;
+class ScalarName {
+ public:
+  template <typename T>
+  static std::string GetName(int) {
+    return std::is_same_v<T, float> ? "float" : "double";
+  }
+};
+}  // namespace
+TYPED_TEST_SUITE(EveryScalar, Scalars, ScalarName);
+
+TYPED_TEST(EveryScalar, EverySolverHoldsTheBatteryAndProjectsConsistently) {
+  using T = TypeParam;
+  using Space = BasicEigenspace<T>;
+  constexpr bool f32 = std::is_same_v<T, float>;
+  constexpr int n = 8;
+  const double unit = f32 ? 1e-5 : 1e-12;  // rounding of products of unit vectors
+  const double rel = f32 ? 1e-5 : 1e-9;    // relative rounding of a projection or residual
+  const RowMatrixD Xd = spectrum_data(300, 500, 11);
+  const typename Space::RowMatrix X = Xd.template cast<T>();
+  const auto exact = EigenspaceD::fit(Xd, with(Solver::exact, n));
+  for (const SolverCase& c : kSolvers) {
+    SCOPED_TRACE(c.name);
+    const Space e = fit_as<T>(c.name, X, n);
+    EXPECT_EQ(e.solver(), c.name);
+    const Eigen::MatrixXd A = e.eigenvectors().template cast<double>();
+    ASSERT_EQ(A.cols(), n);
+    EXPECT_LE((A.transpose() * A - Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff(), unit);
+    for (int j = 0; j < n; ++j) {
+      if (j > 0) {
+        EXPECT_GE(e.eigenvalues()[j - 1], e.eigenvalues()[j]) << j;
+      }
+      Eigen::Index i = 0;
+      A.col(j).cwiseAbs().maxCoeff(&i);
+      EXPECT_GT(A(i, j), 0) << "largest component of a_" << j + 1 << " must be positive";
+    }
+    const double angle = largest_principal_angle(A, exact.eigenvectors());
+    const double values =
+        (e.eigenvalues().template cast<double>() - exact.eigenvalues()).cwiseQuotient(exact.eigenvalues()).cwiseAbs().maxCoeff();
+    EXPECT_LE(angle, std::max(c.angle, f32 ? 1e-5 : 0.0));  // float: 5e-7 rad at most here
+    EXPECT_LE(values, std::max(c.values, f32 ? 1e-5 : 0.0));
+    std::mt19937_64 rng(1);
+    std::normal_distribution<double> nd;
+    for (int t = 0; t < 5; ++t) {
+      typename Space::Vector x = X.row(t).transpose();
+      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += static_cast<T>(nd(rng));  // off the eigenspace
+      const typename Space::Vector p = e.project(x);
+      const double direct = (x.template cast<double>() - e.reconstruct(p).template cast<double>()).norm();
+      typename Space::Vector p2(n);
+      const double fast = e.project(x.data(), p2.data());
+      EXPECT_NEAR(fast, direct, rel * (1 + direct)) << t;
+      EXPECT_NEAR(double(e.residual(x)), direct, rel * (1 + direct)) << t;
+      EXPECT_LE((p - p2).template cast<double>().cwiseAbs().maxCoeff(), rel * (1 + p.template cast<double>().norm())) << t;
+      // a point of the eigenspace has no residual and projects back onto p
+      const typename Space::Vector y = e.reconstruct(p);
+      EXPECT_LE(double(e.residual(y)), rel * (1 + y.template cast<double>().norm())) << t;
+      EXPECT_LE((e.project(y) - p).template cast<double>().cwiseAbs().maxCoeff(), rel * (1 + p.template cast<double>().norm())) << t;
+    }
+    const auto P = e.project_all(X);
+    const typename Space::Vector p3 = e.project(typename Space::Vector(X.row(3).transpose()));
+    EXPECT_LE((P.row(3).transpose().template cast<double>() - p3.template cast<double>()).cwiseAbs().maxCoeff(),
+              rel * (1 + p3.template cast<double>().norm()));
+  }
+}
 
 TEST(Eigenspace, ProjectReconstructResidualConsistent) {
   const RowMatrixD X = spectrum_data(100, 70, 8);
@@ -528,22 +608,17 @@ TEST(Eigenspace, ExplainedVarianceSumsToOneWithAllComponents) {
 
 TEST(Eigenspace, BadInputIsRefusedWithAReason) {
   RowMatrixD one = spectrum_data(1, 10, 1);
-  EXPECT_THROW(EigenspaceD::fit(one, with(Solver::exact, 1)), Error);
+  expect_error<Error>([&] { EigenspaceD::fit(one, with(Solver::exact, 1)); }, "eigenspace: need at least 2 patterns, got 1");
   RowMatrixD X = spectrum_data(10, 5, 1);
-  try {
-    EigenspaceD::fit(X, with(Solver::exact, 6));
-    FAIL();
-  } catch (const OptionError& e) {
-    EXPECT_NE(std::string(e.what()).find("fewer components"), std::string::npos) << e.what();
-  }
+  expect_error<OptionError>([&] { EigenspaceD::fit(X, with(Solver::exact, 6)); }, "EigenspaceOptions.components: 6 components need more than 5 (k−1 = 9 patterns, m = 5 values); use fewer components");
   X(3, 2) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_THROW(EigenspaceD::fit(X, with(Solver::exact, 2)), Error);
+  expect_error<Error>([&] { EigenspaceD::fit(X, with(Solver::exact, 2)); }, "eigenspace: the patterns contain NaN or Inf");
   EigenspaceOptions bad = with(Solver::gha, 2);
   bad.gha_rate = 3;
-  EXPECT_THROW(EigenspaceD::fit(spectrum_data(10, 5, 1), bad), OptionError);
-  EXPECT_THROW(solver_from_string("jacobian-ish"), OptionError);
+  expect_error<OptionError>([&] { EigenspaceD::fit(spectrum_data(10, 5, 1), bad); }, "EigenspaceOptions.gha_rate: must be in (0, 2)");
+  expect_error<OptionError>([&] { solver_from_string("jacobian-ish"); }, "EigenspaceOptions.solver: 'jacobian-ish' is not one of auto, exact");
   const auto e = EigenspaceD::fit(spectrum_data(10, 5, 1), with(Solver::exact, 2));
-  EXPECT_THROW(e.project(Eigen::VectorXd::Zero(4)), Error);
+  expect_error<Error>([&] { e.project(Eigen::VectorXd::Zero(4)); }, "eigenspace: a pattern of 4 values, the eigenspace has 5");
 }
 
 // symmetric_eigen against Eigen's SelfAdjointEigenSolver and the definition S u = λ u: random,
@@ -668,16 +743,17 @@ TEST(Eigenspace, FitRowsOfFoldsMatchesFittingTheirRows) {
   const auto b = EigenspaceD::fit(Th, with(Solver::exact, 4));
   EXPECT_TRUE((a.basis().array() == b.basis().array()).all());
   EXPECT_EQ(unused.size(), 0);
-  EXPECT_THROW(EigenspaceD::fit_rows(X, {0, 1, 120}, with(Solver::exact, 1), gram), Error);
-  EXPECT_THROW(EigenspaceD::fit_rows(X, {0, -1, 2}, with(Solver::exact, 1), gram), Error);
-  EXPECT_THROW(EigenspaceD::fit_rows(X, {4}, with(Solver::exact, 1), gram), Error);  // one pattern
+  expect_error<Error>([&] { EigenspaceD::fit_rows(X, {0, 1, 120}, with(Solver::exact, 1), gram); }, "fit_rows: row 120 is not one of the 120 patterns");
+  expect_error<Error>([&] { EigenspaceD::fit_rows(X, {0, -1, 2}, with(Solver::exact, 1), gram); }, "fit_rows: row -1 is not one of the 120 patterns");
+  expect_error<Error>([&] { EigenspaceD::fit_rows(X, {4}, with(Solver::exact, 1), gram); }, "eigenspace: need at least 2 patterns, got 1");  // one pattern
+  const std::string not_its_gram = "fit_rows: `gram` is not the Gram matrix of these patterns (made for another X?)";
   Eigen::MatrixXd other = gram;  // made for other patterns of the same count
   EigenspaceD::fit_rows(RowMatrixD(2 * X), every, with(Solver::exact, 2), other = Eigen::MatrixXd());
-  EXPECT_THROW(EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other), Error);
-  EXPECT_THROW(EigenspaceD::fit_rows(X, every, with(Solver::exact, 2), other), Error);
+  expect_error<Error>([&] { EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other); }, not_its_gram);
+  expect_error<Error>([&] { EigenspaceD::fit_rows(X, every, with(Solver::exact, 2), other); }, not_its_gram);
   const RowMatrixD reversed = X.colwise().reverse();  // the same patterns in another order
   EigenspaceD::fit_rows(reversed, every, with(Solver::exact, 2), other = Eigen::MatrixXd());
-  EXPECT_THROW(EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other), Error);
+  expect_error<Error>([&] { EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other); }, not_its_gram);
 }
 
 // set_online_threads(2): the float projection's pass split over the caller and a helper thread
