@@ -110,14 +110,6 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-// Deprecated: use TempDir, which removes its folder. (Kept until every test has moved.)
-inline std::filesystem::path temp_dir(const std::string& name) {
-  auto p = std::filesystem::temp_directory_path() / ("eigenskill_test_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(p);
-  std::filesystem::create_directories(p);
-  return p;
-}
-
 // Raw matrix file: int64 rows, int64 cols, then rows×cols float64 in row-major order.
 inline void write_matrix(const std::filesystem::path& path, const Eigen::MatrixXd& m) {
   std::ofstream out(path, std::ios::binary);
