@@ -1,12 +1,13 @@
 # eigenskill — the two entry points of the README, plus helpers.
 BUILD      ?= build
+NOSIM_BUILD ?= build-nosim
 ASAN_BUILD ?= build-asan
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 30
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-.PHONY: all deps build test demo asan fuzz bench report clean
+.PHONY: all deps build test demo asan nosim fuzz bench report clean
 
 all: build
 
@@ -35,6 +36,12 @@ asan: deps
 	@cd $(ASAN_BUILD) && LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp ASAN_OPTIONS=detect_leaks=1 \
 	  ctest --output-on-failure -j $(JOBS) -LE slow
 
+# The library, the command and the Python module built and tested without MuJoCo (-DEIGENSKILL_SIM=OFF).
+nosim: deps
+	@cmake -S . -B $(NOSIM_BUILD) -DCMAKE_BUILD_TYPE=Release -DEIGENSKILL_SIM=OFF -DEIGENSKILL_BENCH=OFF >/dev/null
+	@cmake --build $(NOSIM_BUILD) -j $(JOBS) -- --no-print-directory
+	@cd $(NOSIM_BUILD) && ctest --output-on-failure -j $(JOBS)
+
 # libFuzzer targets (model loader, image decoders, CSV parser) under ASan + UBSan, each run for
 # FUZZ_SECONDS over its seed corpus (fuzz/corpus); longer: make fuzz FUZZ_SECONDS=3600.
 fuzz:
@@ -53,4 +60,4 @@ bench: build
 	@$(BUILD)/bench/eigenskill_bench --benchmark_min_time=0.2
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)
+	rm -rf $(BUILD) $(NOSIM_BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 #include <vector>
 
@@ -136,25 +137,26 @@ std::vector<KnotVector> grid(const std::vector<int>& counts) {
   for (int c : counts) k.push_back(KnotVector::uniform(3, c, -1, 1));
   return k;
 }
-const std::vector<std::vector<int>> kGrids = {{11, 7, 7}, {11, 7, 7, 5, 5}, {11, 5, 7, 7, 5, 5, 3, 3}};
+// the paper's 3 components, the default 5, an 8-input grid, and the default for 6 outputs (8 components)
+const std::vector<std::vector<int>> kGrids = {{11, 7, 7}, {11, 7, 7, 5, 5}, {11, 5, 7, 7, 5, 5, 3, 3}, {11, 7, 7, 5, 5, 3, 3, 3}};
 
 void BM_ControllerEvaluate(benchmark::State& st) {
   const auto& counts = kGrids[static_cast<std::size_t>(st.range(0))];
-  BsplineController c(grid(counts), 3);
+  BsplineController c(grid(counts), st.range(0) == 3 ? 6 : 3);
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-1, 1);
   for (Eigen::Index i = 0; i < c.control_vertices().size(); ++i) c.control_vertices().data()[i] = u(rng);
   std::vector<double> pts(1024 * counts.size());
   for (double& v : pts) v = u(rng);
-  double y[3];
+  double y[6];
   std::size_t i = 0;
   for (auto _ : st) {
     c.evaluate(&pts[(i++ % 1024) * counts.size()], y);
     benchmark::DoNotOptimize(y);
   }
-  st.SetLabel(std::to_string(c.rules()) + " rules");
+  st.SetLabel(std::to_string(c.rules()) + " rules, " + std::to_string(c.outputs()) + " outputs");
 }
-BENCHMARK(BM_ControllerEvaluate)->DenseRange(0, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ControllerEvaluate)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
 
 void training_data(std::size_t inputs, Eigen::MatrixXd& P, Eigen::MatrixXd& Y) {
   std::mt19937_64 rng(2);
@@ -199,6 +201,7 @@ BENCHMARK(BM_TrainGradientDescent2000)->DenseRange(0, 2)->Unit(benchmark::kMilli
 const std::string& skill_dataset() {
   static const std::string dir = [] {
     const std::string d = "/tmp/eigenskill_bench_dataset";
+    std::filesystem::remove_all(d);  // the same frames each run (a second run found the first's folder)
     DatasetWriter w(d, {"image"}, {"dx", "dy", "dth"});
     std::mt19937_64 rng(4);
     std::uniform_real_distribution<double> u(-1, 1);
@@ -273,12 +276,14 @@ BENCHMARK(BM_NoveltySearch)->ArgNames({"k", "brute"})->Args({10000, 0})->Args({1
 BENCHMARK(BM_NoveltySearch)->ArgNames({"k", "brute"})->Args({100000, 1})->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // predict of one 8-bit frame: preprocess, project (float or fixed point), novelty tests, controller.
-void BM_SkillPredict(benchmark::State& st, Projection projection, int novelty_components = 20, int threads = 1) {
+void BM_SkillPredict(benchmark::State& st, Projection projection, int novelty_components = 20, int threads = 1,
+                     int components = 5) {
   const OnlineThreads online(threads);
   const Dataset d = Dataset::open(skill_dataset());
   SkillOptions o = skill_options();
   o.projection = projection;
   o.novelty_components = novelty_components;
+  if (components != 5) o.eigenspace.components = components, o.basis = {};  // the default basis counts for n
   const SkillModel m = SkillModel::fit(d, o);
   const Frame f = m.load_frame(d, 17);
   Prediction p = m.make_prediction();
@@ -294,6 +299,8 @@ void BM_SkillPredict(benchmark::State& st, Projection projection, int novelty_co
 BENCHMARK_CAPTURE(BM_SkillPredict, float, Projection::float32)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_SkillPredict, fixed, Projection::fixed)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_SkillPredict, auto, Projection::automatic)->Unit(benchmark::kMicrosecond);
+// 8 components, the default for 6 outputs (11x7x7x5x5x3x3x3 rules)
+BENCHMARK_CAPTURE(BM_SkillPredict, auto_8components, Projection::automatic, 20, 1, 8)->Unit(benchmark::kMicrosecond);
 // the cost of the novelty eigenvectors: the distance test in the controller's 5-eigenvector space
 BENCHMARK_CAPTURE(BM_SkillPredict, fixed_novelty5, Projection::fixed, 5)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_SkillPredict, float_novelty5, Projection::float32, 5)->Unit(benchmark::kMicrosecond);

@@ -32,7 +32,8 @@ help)
   if "$E" --help | grep -qE '^ +sim +'; then
     commands+=(experiment "sim collect" "sim view")
   else  # built with -DEIGENSKILL_SIM=OFF: the simulator's commands are absent, not broken
-    expect_exit 2 "sim" "$E" sim collect --out "$T/d"
+    expect_exit 2 "built without it (-DEIGENSKILL_SIM=OFF)" "$E" sim collect --out "$T/d"
+    expect_exit 2 "built without it" "$E" experiment fig3
     expect_exit 2 "without the simulator" "$E" servo --model "$T/none.esk"
   fi
   for s in "${commands[@]}"; do

@@ -128,21 +128,42 @@ void for_each_firing(const Terms& t, int n, const std::array<Eigen::Index, kMaxI
   }
 }
 
-// y_o = Σ_rules strength · v_o for the firing rules of the leading inputs expanded into a table
-// (term by term, no odometer), then per output one pass of gathers over it in four partial sums
-// (in a fixed order). false when the table would exceed kTable.
-constexpr int kTable = 256;  // e.g. 3^5 for five order-3 inputs; more falls back to the odometer
-bool evaluate_by_table(const Terms& t, int n, const std::array<Eigen::Index, kMaxInputs>& strides,
-                       const Eigen::MatrixXd& V, double* y) noexcept {
+// y_o = Σ_rules strength · v_o, gathered in contiguous blocks. The trailing inputs whose every basis
+// function fires (count == order: one knot span) and the input before them span one contiguous run
+// of L vertices for each combination of the other, leading inputs' terms: the run is weighted by a
+// kernel K (the outer product of those inputs' basis values) and the leading terms are expanded into
+// a table (weights W, offsets O) — per output M dot products of length L. With no such trailing input
+// L is the last input's order (3 taps, unrolled as before); an 8-component model's 3,3,3 tail makes
+// L = 81 and M = 81 instead of 2,187 gathers of 3. false when the table would exceed kTable.
+constexpr int kTable = 256;    // e.g. 3^5 for five leading order-3 inputs; more falls back to the odometer
+constexpr int kKernel = 1024;  // the longest contiguous run weighted at once
+bool evaluate_by_table(const Terms& t, int n, const std::vector<KnotVector>& knots,
+                       const std::array<Eigen::Index, kMaxInputs>& strides, const Eigen::MatrixXd& V, double* y) noexcept {
+  // the kernel: the taps of input g − 1 times the full trailing inputs g..n−1 (as many as fit in kKernel)
+  int g = n;
+  Eigen::Index full = 1;
+  while (g > 1 && knots[static_cast<std::size_t>(g - 1)].count() == t.order[g - 1] &&
+         full * knots[static_cast<std::size_t>(g - 1)].count() * t.order[g - 2] <= kKernel)
+    full *= knots[static_cast<std::size_t>(--g)].count();
+  const int d = g - 1;  // the input whose taps lead the run
   int M = 1;
-  for (int j = 0; j < n - 1; ++j) {
+  for (int j = 0; j < d; ++j) {
     M *= t.order[j];
     if (M > kTable) return false;
+  }
+  double K[kKernel];
+  int L = t.order[d];
+  for (int i = 0; i < L; ++i) K[i] = t.B[d][i];
+  for (int j = d + 1; j < n; ++j) {  // K ⊗ B[j], the later input varying fastest as in the vertex layout
+    const int k = t.order[j];
+    for (int i = L - 1; i >= 0; --i)
+      for (int r = k - 1; r >= 0; --r) K[i * k + r] = K[i] * t.B[j][r];
+    L *= k;
   }
   double W[kTable];
   Eigen::Index O[kTable];
   W[0] = 1, O[0] = t.base, M = 1;
-  for (int j = 0; j < n - 1; ++j) {  // the terms of input j times the table so far; term 0 last (in place)
+  for (int j = 0; j < d; ++j) {  // the terms of input j times the table so far; term 0 last (in place)
     const auto stride = strides[static_cast<std::size_t>(j)];
     for (int s = t.order[j] - 1; s >= 0; --s)
       for (int m = 0; m < M; ++m) {
@@ -151,18 +172,19 @@ bool evaluate_by_table(const Terms& t, int n, const std::array<Eigen::Index, kMa
       }
     M *= t.order[j];
   }
-  const double* b = t.B[n - 1];
-  const int k = t.order[n - 1];
+  const Eigen::Map<const Eigen::VectorXd> kernel(K, L);
   for (Eigen::Index o = 0; o < V.cols(); ++o) {
     const double* v = V.col(o).data();
     double s[4] = {0, 0, 0, 0};
     for (int m = 0; m < M; ++m) {
       const double* r = v + O[m];
       double a = 0;
-      if (k == 3)  // order 3, the paper's and the default: the taps unrolled
-        a = b[0] * r[0] + b[1] * r[1] + b[2] * r[2];
+      if (L == 3)  // order 3 and no full trailing input, the paper's case: the taps unrolled
+        a = K[0] * r[0] + K[1] * r[1] + K[2] * r[2];
+      else if (L <= 8)
+        for (int i = 0; i < L; ++i) a += K[i] * r[i];
       else
-        for (int i = 0; i < k; ++i) a += b[i] * r[i];
+        a = kernel.dot(Eigen::Map<const Eigen::VectorXd>(r, L));  // SIMD over the run
       s[m & 3] += W[m] * a;
     }
     y[o] = (s[0] + s[1]) + (s[2] + s[3]);
@@ -180,7 +202,7 @@ std::uint32_t BsplineController::evaluate(const double* p, double* y) const noex
       return ~0u >> (32 - inputs());
     }
   const Terms t = firing_terms(knots_, strides_, p);
-  if (evaluate_by_table(t, inputs(), strides_, vertices_, y)) return t.outside;
+  if (evaluate_by_table(t, inputs(), knots_, strides_, vertices_, y)) return t.outside;
   const double* V = vertices_.data();
   const Eigen::Index R = vertices_.rows();
   for_each_firing(t, inputs(), strides_, [&](Eigen::Index off, double w, const double* b, int k) {

@@ -44,6 +44,13 @@ int main(int argc, char** argv) {
   std::string wanted;
   for (int i = 1; i < argc && wanted.empty(); ++i)
     if (argv[i][0] != '-') wanted = argv[i];
+#if !EIGENSKILL_WITH_SIM
+  if (wanted == "sim" || wanted == "experiment") {
+    std::cerr << "eigenskill: '" << wanted << "' needs the simulated cell, and this eigenskill was built without it "
+              << "(-DEIGENSKILL_SIM=OFF); rebuild with -DEIGENSKILL_SIM=ON\n";
+    return cli::kExitUsage;
+  }
+#endif
   for (const auto& c : subcommands) {
     CLI::App* s = app.add_subcommand(c.name, c.description);
     if (wanted == c.name) c.add(s);

@@ -214,6 +214,10 @@ void run(const ServoArgs& a) {
   fmt::print("servo {} with {}: tolerance {} {}; stop: {}\n", j["scenario"].get<std::string>(), a.model,
              fmt::join(std::vector<double>(so.tolerance.data(), so.tolerance.data() + so.tolerance.size()), "/"),
              fmt::join(units, "/"), rule);
+  if (trials.empty()) {  // the session failed before a trial finished: no empty table
+    fmt::print("  no trial finished\n");
+    return;
+  }
   fmt::print("  {:>5} {:>28} {:>6} {:>28} {}\n", "trial", "start", "steps", "true error at the stop", "outcome");
   for (std::size_t i = 0; i < trials.size(); ++i) {
     const auto& t = trials[i];

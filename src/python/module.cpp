@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "eigenskill/collect.hpp"
 #include "eigenskill/robot_program.hpp"
 #include "eigenskill/servo.hpp"
 #if EIGENSKILL_WITH_SIM
