@@ -69,10 +69,11 @@ add_library(eigenskill_objects OBJECT
   src/bspline/knot_adaptation.cpp src/bspline/training.cpp
   src/skill/skill.cpp src/skill/controllers.cpp src/skill/model_file.cpp src/skill/crc32.cpp
   src/skill/options_table.cpp src/skill/novelty.cpp src/skill/nearest.cpp src/skill/projection.cpp src/skill/int8_dot.cpp
-  src/servo/servo.cpp src/servo/trial.cpp src/servo/frame_files.cpp src/servo/robot_program.cpp)
+  src/servo/servo.cpp src/servo/trial.cpp src/servo/frame_files.cpp src/servo/robot_program.cpp
+  src/json/json.cpp)
 target_include_directories(eigenskill_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(eigenskill_objects PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES} nlohmann_json::nlohmann_json)  # JSON: header-only
+target_link_libraries(eigenskill_objects PRIVATE ${EIGENSKILL_IMAGE_LIBRARIES} nlohmann_json::nlohmann_json)  # src/json only, header-only
 target_compile_features(eigenskill_objects PUBLIC cxx_std_20)
 # Eigen's memory layout must not depend on the SIMD level, or a consumer compiled with other
 # flags than the library frees Eigen's buffers the wrong way (a double free) or reads vectors at

@@ -77,16 +77,19 @@ for m in manifest["models"]:
         rows += [["novelty tests look in", f"{nv['components']} eigenvectors"],
                  ["refused when farther from that eigenspace than", fmt(nv["residual_threshold"])],
                  ["… or farther from every training projection than", fmt(nv["distance_threshold"])],
-                 ["expected false refusals (held-out training frames)",
-                  f"{100 * nv['false_refusal']:.2f}% ({nv['folds']}-fold)" if nv["folds"] else "– (calibrated on the training frames)"]]
+                 ["expected false refusals (genuine frames)",
+                  f"{100 * nv['false_refusal']:.2f}% ({nv['check_frames']} check frames)" if nv["check_frames"]
+                  else f"{100 * nv['false_refusal']:.2f}% ({nv['folds']}-fold held-out frames)" if nv["folds"]
+                  else "– (calibrated on the training frames)"]]
     if m.get("grid"):
         rows.append(["B-spline grid", f"{m['grid']} = {m['rules']} rules"])
-    rows.append(["controller fit", m["fit"]])
+    fit = m["fit"]
+    rows.append(["controller fit", f"{fit['method']}: {fit['termination']} ({fit['message']})"])
     for i, o in enumerate(m["outputs"]):
         u = f" {units[o]}" if units[o] else ""
-        rows.append([f"training RMS {o}", fmt(m["training_rms"][i]) + u if m["training_rms"] else "–"])
-        if m["validation_rms"]:
-            rows.append([f"expected error {o} ({m['validation_folds']}-fold validation)", fmt(m["validation_rms"][i]) + u])
+        rows.append([f"training RMS {o}", fmt(fit["training_rms"][i]) + u if fit["training_rms"] else "–"])
+        if fit["validation_rms"]:
+            rows.append([f"expected error {o} ({fit['validation_source']})", fmt(fit["validation_rms"][i]) + u])
         if m.get("holdout"):
             rows.append([f"held-out RMS {o}", fmt(m["holdout"]["rms"][i]) + u])
     for k, sc in enumerate(m.get("scenarios", [])):

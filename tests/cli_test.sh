@@ -176,8 +176,9 @@ servo_depth)
   "$E" -q train --data "$T/d" --check none --components 7 --basis 7,5,5,3,3,3,3 --out "$T/f.esk" --json >"$T/f.json" || fail "train"
   py "
 import json; t=json.load(open('$T/t.json')); f=json.load(open('$T/f.json'))
-assert t['validation_frames'] == 64 and t['novelty']['check_frames'] == 64, t
-assert f['validation_frames'] == 0 and f['validation_folds'] == 5, f" || fail "check set: $(head -c 2000 "$T/t.json")"
+assert t['fit']['validation_frames'] == 64 and t['novelty']['check_frames'] == 64, t
+assert 'check frames' in t['fit']['validation_source'] and t['fit']['validation_rms'], t
+assert f['fit']['validation_frames'] == 0 and f['fit']['validation_folds'] == 5, f" || fail "check set: $(head -c 2000 "$T/t.json")"
   servo --model "$T/d.esk" --range 10,10,10,15 --stop-fraction 0.5 --trials 8 --json >"$T/s.json" || fail "servo"
   py "
 import json; j=json.load(open('$T/s.json'))

@@ -156,6 +156,8 @@ struct EIGENSKILL_EXPORT Novelty {
   Eigen::MatrixXd projections;    // k × N training projections (the distance test)
   Eigen::MatrixXd held_out;       // k × 2: each training frame's residual and distance with its fold held out
 };
+// The calibration as JSON (docs/json.md): components, folds, check_frames, the two thresholds, false_refusal.
+EIGENSKILL_EXPORT std::string to_json(const Novelty& novelty);
 
 class SkillModel;
 
@@ -246,6 +248,8 @@ struct EIGENSKILL_EXPORT FitSummary {
   std::vector<Candidate> candidates;
   std::string full() const;  // text, without times: equal fits give equal text
 };
+// The fit as JSON (docs/json.md): what every front end reports of it (train, inspect, the report, Python).
+EIGENSKILL_EXPORT std::string to_json(const FitSummary& summary);
 
 class EIGENSKILL_EXPORT SkillModel {
  public:

@@ -37,8 +37,7 @@ void run(const InspectArgs& a) {
          {"pattern_channels", b.channels}, {"pattern_size", b.size}});
   }
   j["fingerprint"] = fmt::format("{:016x}", m.data_fingerprint());
-  j["training_rms"] = to_json(s.training_rms);
-  if (s.validation_rms.size()) j["validation_rms"] = to_json(s.validation_rms);
+  j["fit"] = nlohmann::json::parse(to_json(s));
   if (m.has_eigenspace()) {
     const auto& e = m.eigenspace();
     j["components"] = m.components();  // n, the controller's inputs, as in train --json (docs/glossary.md)
@@ -51,13 +50,8 @@ void run(const InspectArgs& a) {
                        {"spectrum", to_json(e.spectrum())},
                        {"explained_variance_ratio", to_json(e.explained_variance_ratio())}};
     const auto& nv = m.novelty();
-    j["novelty"] = {{"components", nv.components},
-                    {"folds", nv.folds},
-                    {"check_frames", nv.check_frames},
-                    {"residual_threshold", nv.residual_threshold},
-                    {"distance_threshold", nv.distance_threshold},
-                    {"false_refusal", nv.false_refusal},
-                    {"unfamiliar_factor", m.options().unfamiliar_factor}};
+    j["novelty"] = nlohmann::json::parse(to_json(nv));
+    j["novelty"]["unfamiliar_factor"] = m.options().unfamiliar_factor;  // the option that scales both thresholds
     j["projection"] = {{"path", to_string(m.projection())},
                        {"deviation_of_range", s.projection_deviation},
                        {"deviation_of_validation_rms", s.projection_of_error},

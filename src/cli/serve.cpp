@@ -122,7 +122,9 @@ class Answerer {
             {"images", m_.image_columns().size()},
             {"image_shapes", shapes},  // width, height, channels of each image the model takes
             {"inputs", m_.input_columns()},
-            {"components", m_.controller().inputs()}};
+            {"components", m_.controller().inputs()},
+            {"novelty", nlohmann::ordered_json::parse(to_json(m_.novelty()))},  // what the model states of itself
+            {"fit", nlohmann::ordered_json::parse(to_json(m_.fit_summary()))}};
   }
   SkillModel m_;
   Prediction p_;

@@ -71,31 +71,10 @@ void run(const TrainArgs& a, const CLI::App* cmd) {
     j["solver"] = m.eigenspace().solver();
     j["components"] = m.components();
     j["explained_variance"] = to_json(m.eigenspace().explained_variance_ratio().head(m.components()));
-    j["novelty"] = {{"components", m.novelty().components},
-                    {"residual_threshold", m.novelty().residual_threshold},
-                    {"distance_threshold", m.novelty().distance_threshold},
-                    {"false_refusal", m.novelty().false_refusal},
-                    {"folds", m.novelty().folds},
-                    {"check_frames", m.novelty().check_frames}};
+    j["novelty"] = nlohmann::json::parse(to_json(m.novelty()));
     j["pattern_size"] = m.eigenspace().dim();
-    j["eigenspace_termination"] = to_string(s.eigenspace.termination);
-    j["flat_components"] = s.flat_components;
   }
-  j["termination"] = to_string(s.controller.termination);
-  j["termination_message"] = s.controller.message;
-  j["training_rms"] = to_json(s.training_rms);
-  if (s.validation_rms.size()) {
-    j["validation_rms"] = to_json(s.validation_rms);
-    j["validation_folds"] = s.validation_folds;
-    j["validation_frames"] = s.validation_frames;
-    j["validation_source"] = s.validation_source();
-  }
-  if (!s.candidates.empty()) {
-    j["auto"] = nlohmann::json::array();
-    for (const auto& c : s.candidates)
-      j["auto"].push_back({{"components", c.components}, {"basis", c.basis}, {"validation_rms", to_json(c.validation_rms)},
-                           {"score", c.score}, {"chosen", c.chosen}});
-  }
+  j["fit"] = nlohmann::json::parse(to_json(s));
   j["scenarios"] = nlohmann::json::array();
   for (const auto& sc : m.scenarios())
     j["scenarios"].push_back({{"fraction", sc.fraction},

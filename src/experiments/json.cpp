@@ -150,17 +150,11 @@ json novelty_json(const NoveltySummary& s) {
                        {"refusal_curve", curve},
                        {"scores", scores}});
   }
-  const auto& nv = s.novelty;
   return {{"experiment", "novelty"},
           {"scenario", s.scenario},
           {"model", s.model},
           {"training_images", s.training_images},
-          {"novelty",
-           {{"components", nv.components},
-            {"folds", nv.folds},
-            {"residual_threshold", nv.residual_threshold},
-            {"distance_threshold", nv.distance_threshold},
-            {"false_refusal", nv.false_refusal}}},
+          {"novelty", json::parse(to_json(s.novelty))},
           {"classes", classes},
           {"scales", s.scales},
           {"servo", {{"runs", s.servo_runs}, {"moved", s.servo_moved}, {"moved_on_refused", s.servo_moved_on_refused}}},

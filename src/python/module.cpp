@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <initializer_list>
 #include <sstream>
 
 #include "eigenskill/collect.hpp"
@@ -333,20 +334,17 @@ SkillModel fit(py::object data, py::object images, py::object outputs, py::objec
   return SkillModel::fit(d, o);
 }
 
-py::dict summary_dict(const SkillModel& m) {
-  const auto& s = m.fit_summary();
-  py::dict d;
-  d["frames"] = s.frames;
-  d["training_rms"] = s.training_rms;
-  d["validation_rms"] = s.validation_rms;
-  d["validation_folds"] = s.validation_folds;
-  d["validation_frames"] = s.validation_frames;
-  d["method"] = s.controller.method;
-  d["termination"] = to_string(s.controller.termination);
-  d["message"] = s.controller.message;
-  d["smoothness"] = s.controller.smoothness;
-  d["eigenspace"] = s.eigenspace.brief();
+// A library JSON object as a dict (one renderer for every front end, docs/json.md); the listed
+// per-output figures as numpy arrays, as a Python user computes with them.
+py::dict json_dict(const std::string& text, std::initializer_list<const char*> arrays = {}) {
+  py::dict d = py::module_::import("json").attr("loads")(text);
+  py::object asarray = py::module_::import("numpy").attr("asarray");
+  for (const char* k : arrays) d[k] = asarray(d[k], py::arg("dtype") = "float64");
   return d;
+}
+
+py::dict summary_dict(const SkillModel& m) {
+  return json_dict(to_json(m.fit_summary()), {"training_rms", "validation_rms", "smoothness"});
 }
 
 #if EIGENSKILL_WITH_SIM
@@ -568,11 +566,9 @@ PYBIND11_MODULE(_eigenskill, mod) {
       .def_property_readonly(
           "novelty",
           [](const SkillModel& m) {
-            const auto& nv = m.novelty();
-            return py::dict(py::arg("components") = nv.components, py::arg("folds") = nv.folds,
-                            py::arg("residual_threshold") = nv.residual_threshold,
-                            py::arg("distance_threshold") = nv.distance_threshold,
-                            py::arg("false_refusal") = nv.false_refusal, py::arg("held_out") = nv.held_out);
+            py::dict d = json_dict(to_json(m.novelty()));
+            d["held_out"] = m.novelty().held_out;  // the calibration distances, k × 2
+            return d;
           },
           "the calibrated novelty tests: thresholds, the expected false-refusal rate, the held-out calibration distances")
       .def_property_readonly("eigenspace", [](const SkillModel& m) -> py::object {

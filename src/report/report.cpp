@@ -114,23 +114,14 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
          {"inputs", m.input_columns()},
          {"frames", s.frames ? s.frames : static_cast<std::size_t>(m.training_projections().rows())},
          {"components", m.has_eigenspace() ? m.components() : 0},
-         {"training_rms", vec(s.training_rms)},
-         {"validation_rms", vec(s.validation_rms)},
-         {"validation_folds", s.validation_folds},
-         {"validation_frames", s.validation_frames},
-         {"fit", s.controller.method + ": " + to_string(s.controller.termination) + " (" + s.controller.message + ")"}};
+         {"fit", json::parse(to_json(s))}};
   if (m.has_eigenspace()) {
     const auto& e = m.eigenspace();
     j["dim"] = e.dim();
     j["solver"] = e.summary().brief();
     j["explained_variance"] = m.explained_variance();
     const auto& nv = m.novelty();
-    j["novelty"] = {{"components", nv.components},
-                    {"folds", nv.folds},
-                    {"check_frames", nv.check_frames},
-                    {"residual_threshold", nv.residual_threshold},
-                    {"distance_threshold", nv.distance_threshold},
-                    {"false_refusal", nv.false_refusal}};
+    j["novelty"] = json::parse(to_json(nv));
     if (nv.held_out.rows()) {  // the calibration: each training frame's novelty distances when held out
       std::ofstream nc(dir / "novelty_held_out.csv");
       nc << "residual,distance\n";

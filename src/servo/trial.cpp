@@ -1,10 +1,6 @@
 // One closed-loop trial on any cell, and its scoring (eigenskill/trial.hpp).
 #include "eigenskill/trial.hpp"
 
-#include <nlohmann/json.hpp>  // header-only, private: the library links nothing for it
-
-#include "../util/json_text.hpp"
-
 namespace eigenskill {
 
 TrialSummary run_trial(const SkillModel& model, Cell& cell, const TrialOptions& o, const GroundTruth* truth) {
@@ -42,24 +38,6 @@ TrialStats stats(const std::vector<TrialSummary>& trials) {
   }
   if (s.successes) s.mean_steps = steps / s.successes;
   return s;
-}
-
-std::string to_json(const TrialSummary& t) {
-  using nlohmann::json;
-  auto vec = [](const Eigen::VectorXd& v) { return json(std::vector<double>(v.data(), v.data() + v.size())); };
-  json j{{"start", vec(t.start)},
-         {"stop", to_string(t.servo.reason)},
-         {"outcome", t.outcome},
-         {"steps", t.servo.steps},
-         {"success", t.success},
-         {"false_stop", t.false_stop},
-         {"true_error", t.servo.true_error.size() ? vec(t.servo.true_error) : json(nullptr)}};
-  if (t.contact_force > 0) j["contact_force"] = t.contact_force;
-  if (!t.reason.empty()) j["reason"] = t.reason;
-  if (t.clamped_steps()) j["clamped_steps"] = t.clamped_steps();
-  if (t.servo.reason == StopReason::dry_run && !t.servo.trace.empty()) j["would_move"] = vec(t.servo.trace.back().move);
-  if (!t.servo.trace.empty() && t.servo.trace.back().confirmed) j["confirmed"] = *t.servo.trace.back().confirmed;
-  return util::json_text(j, 2);
 }
 
 }  // namespace eigenskill

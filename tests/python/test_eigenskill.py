@@ -107,6 +107,31 @@ def test_predict_equals_the_command_line_bit_for_bit(data, tmp_path):
     assert np.array_equal(batch["action"], np.array([[c["action"]["dx"], c["action"]["dy"]] for c in cli]))
 
 
+def test_every_front_end_reports_the_fit_and_the_novelty_with_the_same_keys(data, tmp_path):
+    """One renderer per result (docs/json.md): train --json, inspect --json, the report's data and the
+    Python module carry the fit summary and the novelty calibration with one key set and equal values."""
+    folder, _, _ = data
+    model = str(tmp_path / "m.esk")
+    run = lambda *a: subprocess.run([E, "-q", *a], check=True, capture_output=True, text=True).stdout  # noqa: E731
+    train = json.loads(run("train", "--data", str(folder), "--components", "4", "--basis", "7,7,5,5", "--out", model, "--json"))
+    inspect = json.loads(run("inspect", "--model", model, "--json"))
+    run("report", "--model", model, "--out", str(tmp_path / "r"))
+    report = json.load(open(tmp_path / "r" / "data" / "manifest.json"))["models"][0]
+    m = es.SkillModel.load(model)
+    fit_keys = set(train["fit"])
+    assert {"termination", "message", "training_rms", "validation_rms", "validation_source"} <= fit_keys, fit_keys
+    assert set(inspect["fit"]) == fit_keys and set(report["fit"]) == fit_keys and set(m.fit_summary) == fit_keys
+    nv_keys = set(train["novelty"])
+    assert nv_keys == {"components", "folds", "check_frames", "residual_threshold", "distance_threshold", "false_refusal"}
+    assert set(inspect["novelty"]) == nv_keys | {"unfamiliar_factor"} and set(report["novelty"]) == nv_keys
+    assert set(m.novelty) == nv_keys | {"held_out"}
+    for k in nv_keys:  # the same calibration, whoever reports it
+        assert train["novelty"][k] == inspect["novelty"][k] == report["novelty"][k] == m.novelty[k], k
+    for k in ("training_rms", "validation_rms"):
+        assert train["fit"][k] == report["fit"][k] == list(m.fit_summary[k]), k
+    assert train["components"] == inspect["components"] == report["components"] == m.components == 4
+
+
 def test_two_online_threads_predict_the_bits_of_one(data):
     _, images, labels = data
     big = np.stack([np.kron(img, np.ones((4, 4), np.uint8)) for img in images])  # 192×144: the projection is shared
