@@ -485,7 +485,7 @@ TEST(Controller, InputsOutsideTheKnotRangeAreClampedAndReported) {
   const double nan_in[2] = {NAN, 0};
   c.evaluate(nan_in, y_out);
   EXPECT_TRUE(std::isnan(y_out[0]));
-  expect_error<Error>([&] { c.evaluate(Eigen::VectorXd::Zero(3)); }, "an input of 3 values, the controller takes 2");
+  expect_error<OptionError>([&] { c.evaluate(Eigen::VectorXd::Zero(3)); }, "an input of 3 values, the controller takes 2");
 }
 
 TEST(Controller, OverCapGridsAndBadTrainingDataAreRefused) {
@@ -504,10 +504,10 @@ TEST(Controller, OverCapGridsAndBadTrainingDataAreRefused) {
   Eigen::MatrixXd P(3, 1), Y(2, 1);
   P.setZero();
   Y.setZero();
-  expect_error<Error>([&] { train(small, P, Y, {}); }, "train: 3 input rows but 2 output rows");
+  expect_error<OptionError>([&] { train(small, P, Y, {}); }, "train: 3 input rows but 2 output rows");
   Eigen::MatrixXd Yn(3, 1);
   Yn << 0, NAN, 1;
-  expect_error<Error>([&] { train(small, P, Yn, {}); }, "train: the samples contain NaN or Inf");
+  expect_error<NumericalError>([&] { train(small, P, Yn, {}); }, "train: the samples contain NaN or Inf");
   TrainingOptions bad;
   bad.method = FitMethod::gd;
   bad.rate = 2.5;

@@ -195,7 +195,7 @@ TEST_P(EverySolver, OrthonormalOnDataOfLowerRankThanTheSpace) {
   check_rank_deficient<float>(GetParam(), 1);
   if (GetParam().name == "gha") {
     const RowMatrixD X = RowMatrixD::Constant(50, 300, 3.0);
-    expect_error<Error>([&] { EigenspaceD::fit(X, with(Solver::gha, 3)); }, "eigenspace: the patterns do not vary (all equal)");
+    expect_error<NumericalError>([&] { EigenspaceD::fit(X, with(Solver::gha, 3)); }, "eigenspace: the patterns do not vary (all equal)");
     return;
   }
   check_rank_deficient<double>(GetParam(), 0);
@@ -608,17 +608,17 @@ TEST(Eigenspace, ExplainedVarianceSumsToOneWithAllComponents) {
 
 TEST(Eigenspace, BadInputIsRefusedWithAReason) {
   RowMatrixD one = spectrum_data(1, 10, 1);
-  expect_error<Error>([&] { EigenspaceD::fit(one, with(Solver::exact, 1)); }, "eigenspace: need at least 2 patterns, got 1");
+  expect_error<OptionError>([&] { EigenspaceD::fit(one, with(Solver::exact, 1)); }, "eigenspace: need at least 2 patterns, got 1");
   RowMatrixD X = spectrum_data(10, 5, 1);
   expect_error<OptionError>([&] { EigenspaceD::fit(X, with(Solver::exact, 6)); }, "EigenspaceOptions.components: 6 components need more than 5 (k−1 = 9 patterns, m = 5 values); use fewer components");
   X(3, 2) = std::numeric_limits<double>::quiet_NaN();
-  expect_error<Error>([&] { EigenspaceD::fit(X, with(Solver::exact, 2)); }, "eigenspace: the patterns contain NaN or Inf");
+  expect_error<NumericalError>([&] { EigenspaceD::fit(X, with(Solver::exact, 2)); }, "eigenspace: the patterns contain NaN or Inf");
   EigenspaceOptions bad = with(Solver::gha, 2);
   bad.gha_rate = 3;
   expect_error<OptionError>([&] { EigenspaceD::fit(spectrum_data(10, 5, 1), bad); }, "EigenspaceOptions.gha_rate: must be in (0, 2)");
   expect_error<OptionError>([&] { solver_from_string("jacobian-ish"); }, "EigenspaceOptions.solver: 'jacobian-ish' is not one of auto, exact");
   const auto e = EigenspaceD::fit(spectrum_data(10, 5, 1), with(Solver::exact, 2));
-  expect_error<Error>([&] { e.project(Eigen::VectorXd::Zero(4)); }, "eigenspace: a pattern of 4 values, the eigenspace has 5");
+  expect_error<OptionError>([&] { e.project(Eigen::VectorXd::Zero(4)); }, "eigenspace: a pattern of 4 values, the eigenspace has 5");
 }
 
 // symmetric_eigen against Eigen's SelfAdjointEigenSolver and the definition S u = λ u: random,
@@ -743,17 +743,17 @@ TEST(Eigenspace, FitRowsOfFoldsMatchesFittingTheirRows) {
   const auto b = EigenspaceD::fit(Th, with(Solver::exact, 4));
   EXPECT_TRUE((a.basis().array() == b.basis().array()).all());
   EXPECT_EQ(unused.size(), 0);
-  expect_error<Error>([&] { EigenspaceD::fit_rows(X, {0, 1, 120}, with(Solver::exact, 1), gram); }, "fit_rows: row 120 is not one of the 120 patterns");
-  expect_error<Error>([&] { EigenspaceD::fit_rows(X, {0, -1, 2}, with(Solver::exact, 1), gram); }, "fit_rows: row -1 is not one of the 120 patterns");
-  expect_error<Error>([&] { EigenspaceD::fit_rows(X, {4}, with(Solver::exact, 1), gram); }, "eigenspace: need at least 2 patterns, got 1");  // one pattern
+  expect_error<OptionError>([&] { EigenspaceD::fit_rows(X, {0, 1, 120}, with(Solver::exact, 1), gram); }, "fit_rows: row 120 is not one of the 120 patterns");
+  expect_error<OptionError>([&] { EigenspaceD::fit_rows(X, {0, -1, 2}, with(Solver::exact, 1), gram); }, "fit_rows: row -1 is not one of the 120 patterns");
+  expect_error<OptionError>([&] { EigenspaceD::fit_rows(X, {4}, with(Solver::exact, 1), gram); }, "eigenspace: need at least 2 patterns, got 1");  // one pattern
   const std::string not_its_gram = "fit_rows: `gram` is not the Gram matrix of these patterns (made for another X?)";
   Eigen::MatrixXd other = gram;  // made for other patterns of the same count
   EigenspaceD::fit_rows(RowMatrixD(2 * X), every, with(Solver::exact, 2), other = Eigen::MatrixXd());
-  expect_error<Error>([&] { EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other); }, not_its_gram);
-  expect_error<Error>([&] { EigenspaceD::fit_rows(X, every, with(Solver::exact, 2), other); }, not_its_gram);
+  expect_error<OptionError>([&] { EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other); }, not_its_gram);
+  expect_error<OptionError>([&] { EigenspaceD::fit_rows(X, every, with(Solver::exact, 2), other); }, not_its_gram);
   const RowMatrixD reversed = X.colwise().reverse();  // the same patterns in another order
   EigenspaceD::fit_rows(reversed, every, with(Solver::exact, 2), other = Eigen::MatrixXd());
-  expect_error<Error>([&] { EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other); }, not_its_gram);
+  expect_error<OptionError>([&] { EigenspaceD::fit_rows(X, some, with(Solver::exact, 2), other); }, not_its_gram);
 }
 
 // set_online_threads(2): the float projection's pass split over the caller and a helper thread

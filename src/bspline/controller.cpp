@@ -49,16 +49,16 @@ BsplineController::BsplineController(std::vector<KnotVector> knots, int outputs,
 BsplineController::BsplineController(std::vector<KnotVector> knots, Eigen::MatrixXd vertices) : knots_(std::move(knots)) {
   const Eigen::Index rules = layout(static_cast<int>(vertices.cols()), std::numeric_limits<std::size_t>::max());
   if (vertices.rows() != rules)
-    throw Error("controller: " + std::to_string(vertices.rows()) + " control vertices for a grid of " +
+    throw OptionError("controller", std::to_string(vertices.rows()) + " control vertices for a grid of " +
                 std::to_string(rules) + " rules");
   vertices_ = std::move(vertices);
 }
 
 void BsplineController::set_knots(std::vector<KnotVector> knots) {
-  if (knots.size() != knots_.size()) throw Error("controller: wrong number of knot vectors");
+  if (knots.size() != knots_.size()) throw OptionError("controller", "wrong number of knot vectors");
   for (std::size_t j = 0; j < knots.size(); ++j)
     if (knots[j].count() != knots_[j].count() || knots[j].order() != knots_[j].order())
-      throw Error("controller: new knots must keep the count and order of the old");
+      throw OptionError("controller", "new knots must keep the count and order of the old");
   knots_ = std::move(knots);
 }
 
@@ -72,10 +72,10 @@ std::vector<int> BsplineController::term_indices(Eigen::Index rule) const {
 }
 
 Eigen::Index BsplineController::rule_index(const std::vector<int>& idx) const {
-  if (idx.size() != knots_.size()) throw Error("controller: a rule needs one term index per input");
+  if (idx.size() != knots_.size()) throw OptionError("controller", "a rule needs one term index per input");
   Eigen::Index r = 0;
   for (std::size_t j = 0; j < idx.size(); ++j) {
-    if (idx[j] < 0 || idx[j] >= knots_[j].count()) throw Error("controller: term index out of range");
+    if (idx[j] < 0 || idx[j] >= knots_[j].count()) throw OptionError("controller", "term index out of range");
     r += idx[j] * strides_[j];
   }
   return r;
@@ -229,7 +229,7 @@ int BsplineController::firing(const double* p, Eigen::Index* rules, double* stre
 
 Eigen::VectorXd BsplineController::evaluate(const Eigen::VectorXd& p) const {
   if (p.size() != inputs())
-    throw Error("controller: an input of " + std::to_string(p.size()) + " values, the controller takes " +
+    throw OptionError("controller", "an input of " + std::to_string(p.size()) + " values, the controller takes " +
                 std::to_string(inputs()));
   Eigen::VectorXd y(outputs());
   evaluate(p.data(), y.data());
@@ -238,7 +238,7 @@ Eigen::VectorXd BsplineController::evaluate(const Eigen::VectorXd& p) const {
 
 Eigen::MatrixXd BsplineController::evaluate_all(const Eigen::MatrixXd& P) const {
   if (P.cols() != inputs())
-    throw Error("controller: inputs of " + std::to_string(P.cols()) + " columns, the controller takes " +
+    throw OptionError("controller", "inputs of " + std::to_string(P.cols()) + " columns, the controller takes " +
                 std::to_string(inputs()));
   Eigen::MatrixXd Y(P.rows(), outputs());
   Eigen::VectorXd p(inputs()), y(outputs());

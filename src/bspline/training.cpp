@@ -49,7 +49,7 @@ std::optional<OptionError> TrainingOptions::check() const {
 
 Eigen::VectorXd rms_error(const BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y) {
   if (P.rows() != Y.rows() || P.cols() != c.inputs() || Y.cols() != c.outputs())
-    throw Error("rms_error: the sizes of P and Y do not match the controller");
+    throw OptionError("rms_error", "the sizes of P and Y do not match the controller");
   return detail::rms_of(detail::design(c, P), c.control_vertices(), Y);
 }
 
@@ -58,12 +58,12 @@ TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eige
   const auto t0 = std::chrono::steady_clock::now();
   if (auto bad = opt.check()) throw *bad;
   if (P.rows() != Y.rows())
-    throw Error("train: " + std::to_string(P.rows()) + " input rows but " + std::to_string(Y.rows()) + " output rows");
-  if (P.rows() < 1) throw Error("train: no samples");
+    throw OptionError("train", std::to_string(P.rows()) + " input rows but " + std::to_string(Y.rows()) + " output rows");
+  if (P.rows() < 1) throw OptionError("train", "no samples");
   if (P.cols() != c.inputs() || Y.cols() != c.outputs())
-    throw Error("train: the data have " + std::to_string(P.cols()) + " inputs and " + std::to_string(Y.cols()) +
+    throw OptionError("train", "the data have " + std::to_string(P.cols()) + " inputs and " + std::to_string(Y.cols()) +
                 " outputs, the controller " + std::to_string(c.inputs()) + " and " + std::to_string(c.outputs()));
-  if (!P.allFinite() || !Y.allFinite()) throw Error("train: the samples contain NaN or Inf");
+  if (!P.allFinite() || !Y.allFinite()) throw NumericalError("train: the samples contain NaN or Inf");
   if (const double flops = detail::training_flops(c, P.rows(), Y.cols(), opt); flops > opt.max_flops) {
     std::string grid;
     for (const auto& k : c.knots()) grid += (grid.empty() ? "" : "x") + std::to_string(k.count());

@@ -47,7 +47,7 @@ std::string EigenspaceSummary::brief() const {
 namespace {
 // Refuses k patterns of m values too few for n components.
 void check_sizes(Index k, Index m, Index n) {
-  if (k < 2) throw Error("eigenspace: need at least 2 patterns, got " + std::to_string(k));
+  if (k < 2) throw OptionError("eigenspace", "need at least 2 patterns, got " + std::to_string(k));
   if (n > std::min(k - 1, m))
     throw OptionError("EigenspaceOptions.components",
                       std::to_string(n) + " components need more than " + std::to_string(std::min(k - 1, m)) +
@@ -91,7 +91,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_rows(const Eigen::Ref<const RowMatrix
   for (Index t = 0; t < ks; ++t) {
     const Index r = rows[static_cast<std::size_t>(t)];
     if (r < 0 || r >= k)
-      throw Error("eigenspace: fit_rows: row " + std::to_string(r) + " is not one of the " + std::to_string(k) + " patterns");
+      throw OptionError("eigenspace", "fit_rows: row " + std::to_string(r) + " is not one of the " + std::to_string(k) + " patterns");
     all = all && r == t;
   }
   RowMatrix copy;
@@ -128,7 +128,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_rows(const Eigen::Ref<const RowMatrix
     same = same && std::abs(G(t, t) - want) <= 1e-3 * (want + typical) + 1e-300;
   }
   if (!same)
-    throw Error("eigenspace: fit_rows: `gram` is not the Gram matrix of these patterns (made for another X?); pass an "
+    throw OptionError("eigenspace", "fit_rows: `gram` is not the Gram matrix of these patterns (made for another X?); pass an "
                 "empty matrix for each new X");
   return made(detail::solve_exact_gram<T>(Xs, stats.mean, G, opt), stats.mean, stats.total_variance, ks);
 }
@@ -326,7 +326,7 @@ T BasicEigenspace<T>::project(const T* x, T* p) const noexcept {
 template <typename T>
 typename BasicEigenspace<T>::Vector BasicEigenspace<T>::project(const Eigen::Ref<const Vector>& x) const {
   if (x.size() != dim())
-    throw Error("eigenspace: a pattern of " + std::to_string(x.size()) + " values, the eigenspace has " +
+    throw OptionError("eigenspace", "a pattern of " + std::to_string(x.size()) + " values, the eigenspace has " +
                 std::to_string(dim()));
   Vector xc = x;
   Vector p(components());
@@ -337,7 +337,7 @@ typename BasicEigenspace<T>::Vector BasicEigenspace<T>::project(const Eigen::Ref
 template <typename T>
 typename BasicEigenspace<T>::Matrix BasicEigenspace<T>::project_all(const Eigen::Ref<const RowMatrix>& X) const {
   if (X.cols() != dim())
-    throw Error("eigenspace: patterns of " + std::to_string(X.cols()) + " values, the eigenspace has " +
+    throw OptionError("eigenspace", "patterns of " + std::to_string(X.cols()) + " values, the eigenspace has " +
                 std::to_string(dim()));
   Matrix P = X * eigenvectors();
   P.rowwise() -= atm_.transpose();
@@ -347,7 +347,7 @@ typename BasicEigenspace<T>::Matrix BasicEigenspace<T>::project_all(const Eigen:
 template <typename T>
 typename BasicEigenspace<T>::Vector BasicEigenspace<T>::reconstruct(const Eigen::Ref<const Vector>& p) const {
   if (p.size() != components())
-    throw Error("eigenspace: " + std::to_string(p.size()) + " components, the eigenspace has " +
+    throw OptionError("eigenspace", std::to_string(p.size()) + " components, the eigenspace has " +
                 std::to_string(components()));
   return mean() + eigenvectors() * p;
 }
@@ -362,7 +362,7 @@ template class BasicEigenspace<float>;
 template class BasicEigenspace<double>;
 
 double largest_principal_angle(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B) {
-  if (A.rows() != B.rows()) throw Error("principal angle: the bases have different dimensions");
+  if (A.rows() != B.rows()) throw OptionError("principal angle", "the bases have different dimensions");
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(A.transpose() * B);
   const double smin = svd.singularValues().minCoeff();
   // arccos loses accuracy near 1; use the sine of the angle via the residual of B off A.

@@ -28,7 +28,7 @@ SolverOutput<T> solve_gha(const Eigen::Ref<const RowMat<T>>& X, const Eigen::Vec
     if (!(lambda1 > 0)) break;
     v = w / w.norm();
   }
-  if (!(lambda1 > 0)) throw Error("eigenspace: the patterns do not vary (all equal)");
+  if (!(lambda1 > 0)) throw NumericalError("eigenspace: the patterns do not vary (all equal)");
   std::vector<Index> order(static_cast<std::size_t>(k));
   std::iota(order.begin(), order.end(), 0);
   const Index b = std::min<Index>(o.gha_batch, k);

@@ -771,7 +771,7 @@ ColumnStats column_stats(const RowMat& X) {
 }
 
 inline void check_finite_rows(bool ok) {
-  if (!ok) throw Error("eigenspace: the patterns contain NaN or Inf");
+  if (!ok) throw NumericalError("eigenspace: the patterns contain NaN or Inf");
 }
 
 }  // namespace eigenskill::detail

@@ -39,7 +39,7 @@ BasicEigenspace<T> BasicEigenspace<T>::fit_stream(PatternStream<T>& src, const E
       }
     }
     if (first) {
-      if (k < 2) throw Error("eigenspace: the stream has fewer than 2 patterns");
+      if (k < 2) throw OptionError("eigenspace", "the stream has fewer than 2 patterns");
       if (n > std::min(k - 1, m))
         throw OptionError("EigenspaceOptions.components", std::to_string(n) + " components need more than " +
                                                               std::to_string(k) + " patterns");
