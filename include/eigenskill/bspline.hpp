@@ -183,6 +183,9 @@ EIGENSKILL_EXPORT TrainingSummary train(BsplineController& c, const Eigen::Matri
                       const TrainingOptions& options);
 
 // Training RMS per output.
+// "11x7x7": the basis counts of the inputs, the shape of the grid of rules (inspect, messages, the report).
+EIGENSKILL_EXPORT std::string grid_text(const std::vector<KnotVector>& knots);
+
 EIGENSKILL_EXPORT Eigen::VectorXd rms_error(const BsplineController& c, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y);
 
 }  // namespace eigenskill

@@ -22,15 +22,13 @@ Eigen::Index BsplineController::layout(int outputs, std::size_t cap) {
     throw OptionError("BsplineController.knots", std::to_string(n) + " inputs; need 1.." + std::to_string(kMaxInputs));
   if (outputs < 1) throw OptionError("BsplineController.outputs", "need at least one output");
   std::vector<int> counts;
-  std::string grid;
   for (const auto& k : knots_) {
     if (k.order() < 1) throw OptionError("BsplineController.knots", "an input has no knot vector");
     counts.push_back(k.count());
-    grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
   }
   const std::size_t need = bytes_needed(counts, outputs);
   if (need > cap)
-    throw OptionError("SkillOptions.basis", "the grid " + grid + " with " + std::to_string(outputs) + " outputs needs " +
+    throw OptionError("SkillOptions.basis", "the grid " + grid_text(knots_) + " with " + std::to_string(outputs) + " outputs needs " +
                                                 std::to_string(need >> 20) + " MiB of control vertices, over the cap of " +
                                                 std::to_string(cap >> 20) + " MiB; use fewer basis functions or components");
   Eigen::Index stride = 1;
@@ -192,6 +190,12 @@ bool evaluate_by_table(const Terms& t, int n, const std::vector<KnotVector>& kno
   return true;
 }
 }  // namespace
+
+std::string grid_text(const std::vector<KnotVector>& knots) {
+  std::string grid;
+  for (const auto& k : knots) grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
+  return grid;
+}
 
 std::uint32_t BsplineController::evaluate(const double* p, double* y) const noexcept {
   const int q = outputs();

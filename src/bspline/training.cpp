@@ -65,8 +65,7 @@ TrainingSummary train(BsplineController& c, const Eigen::MatrixXd& P, const Eige
                 " outputs, the controller " + std::to_string(c.inputs()) + " and " + std::to_string(c.outputs()));
   if (!P.allFinite() || !Y.allFinite()) throw NumericalError("train: the samples contain NaN or Inf");
   if (const double flops = detail::training_flops(c, P.rows(), Y.cols(), opt); flops > opt.max_flops) {
-    std::string grid;
-    for (const auto& k : c.knots()) grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
+    const std::string grid = grid_text(c.knots());
     char b[64];
     std::snprintf(b, sizeof b, "%.1e operations, over the cap of %.1e", flops, opt.max_flops);
     throw OptionError("TrainingOptions.max_flops",

@@ -62,13 +62,9 @@ void run(const InspectArgs& a) {
     in_names.push_back(m.has_eigenspace() ? "p" + std::to_string(i + 1) : m.input_columns()[static_cast<std::size_t>(i)]);
   const BsplineController* b = m.bspline();
   if (b) {
-    std::string grid;
     nlohmann::json knots = nlohmann::json::array();
-    for (const auto& k : b->knots()) {
-      grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
-      knots.push_back({{"order", k.order()}, {"knots", k.knots()}});
-    }
-    j["grid"] = grid;
+    for (const auto& k : b->knots()) knots.push_back({{"order", k.order()}, {"knots", k.knots()}});
+    j["grid"] = grid_text(b->knots());
     j["rules"] = b->rules();
     j["knots"] = knots;
     if (a.rules) j["rule_text"] = b->rules_text(in_names, m.output_columns(), a.max_rules);

@@ -145,9 +145,7 @@ json export_model(const SkillModel& m, const std::string& file, const std::strin
     }
   }
   if (const auto* b = m.bspline()) {
-    std::string grid;
-    for (const auto& k : b->knots()) grid += (grid.empty() ? "" : "x") + std::to_string(k.count());
-    j["grid"] = grid;
+    j["grid"] = grid_text(b->knots());
     j["rules"] = b->rules();
     if (b->inputs() >= 2) export_control(m, *b, dir, j);
   }
